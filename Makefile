@@ -1,0 +1,29 @@
+# flexbeam — see README.md
+PYTHON ?= python
+export PYTHONHASHSEED := 0
+
+.PHONY: derive check-derive test test-all bench bench-quick notebooks install
+
+install:
+	$(PYTHON) -m pip install -e '.[test]'
+
+derive:            ## regenerate generated/ from derive/ (byte-stable)
+	$(PYTHON) -m derive
+
+check-derive:      ## fail with a diff if generated/ is stale
+	$(PYTHON) -m derive --check
+
+test:              ## default test run (CI): everything but the slow cases
+	$(PYTHON) -m pytest -m "not slow"
+
+test-all:          ## including the slow cases
+	$(PYTHON) -m pytest
+
+bench:             ## full benchmark, writes bench/REPORT.md
+	$(PYTHON) -m flexbeam.bench --full
+
+bench-quick:       ## CI-sized benchmark (a few minutes)
+	$(PYTHON) -m flexbeam.bench --quick
+
+notebooks:         ## execute the notebooks in place
+	$(PYTHON) -m flexbeam.notebooks

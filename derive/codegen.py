@@ -1,0 +1,455 @@
+"""Code generation: one NumPy module per effect set from a :class:`derive.virtual_work.Derivation`.
+
+For an effect set E the model keeps exactly the terms whose effects are a subset of E (SPEC §4),
+collects them into the blocks of
+
+    M(ν) ν̈ + K(θ̇) ν = Q(ν, ν̇) + F_ext
+
+and prints them with a joint common-subexpression elimination per function. The modal integrals
+stay symbols of symbolic size, so the code works for any number of modes.
+"""
+
+from __future__ import annotations
+
+import textwrap
+from dataclasses import dataclass
+
+import sympy as sp
+from sympy.matrices.expressions.matexpr import MatrixExpr
+
+from . import modal
+from .beam import RIGID
+from .printer import ONE, ModalPrinter, ops_count
+from .virtual_work import EFFECTS, Derivation, VirtualWork
+
+LETTERS = {"axial": "a", "inertial": "i", "centrifugal": "c", "coriolis": "k", "foreshortening": "f", "rotary": "r"}
+PRESETS = {
+    "Un": frozenset({"axial", "rotary"}),
+    "Z": frozenset({"axial", "inertial", "centrifugal", "coriolis", "rotary"}),
+    "Sz": frozenset({"inertial", "centrifugal", "coriolis", "rotary"}),
+    "F": frozenset(EFFECTS),
+}
+ROWS = ("x", "y", "theta", "q", "eta")
+SLICE = {"x": "0", "y": "1", "theta": "2", "q": "iq", "eta": "ie"}
+
+
+def module_name(effects) -> str:
+    letters = "".join(LETTERS[e] for e in EFFECTS if e in effects)
+    return "eom_" + (letters or "0")
+
+
+def all_effect_sets():
+    sets = []
+    for mask in range(2 ** len(EFFECTS)):
+        sets.append(frozenset(e for i, e in enumerate(EFFECTS) if mask >> i & 1))
+    return sorted(sets, key=lambda s: (len(s), module_name(s)))
+
+
+# -- helpers on modal expressions ------------------------------------------------------------------
+def is_matrix(e) -> bool:
+    return isinstance(e, MatrixExpr)
+
+
+def jac(expr, var):
+    """∂expr/∂var in Jacobian layout (rows of expr, columns of var); var a vector or a scalar.
+
+    Differentiates term by term (SymPy's matrix calculus leaves some sums unevaluated) and
+    refuses to return an unevaluated derivative.
+    """
+    if _is_zero(expr) or not expr.has(var):
+        return 0
+    if isinstance(expr, (sp.MatAdd, sp.Add)):
+        return add([jac(a, var) for a in expr.args], None)
+    if isinstance(var, sp.MatrixSymbol):
+        d = expr.diff(var)
+        if _is_zero(d):
+            return 0
+        d = d.T if is_matrix(d) else d
+    else:
+        d = expr.diff(var)
+    if d.has(sp.Derivative):
+        raise ValueError(f"SymPy left an unevaluated derivative of {expr} by {var}")
+    return d
+
+
+def _is_zero(e) -> bool:
+    return e == 0 or isinstance(e, sp.ZeroMatrix) or (is_matrix(e) and e.is_ZeroMatrix)
+
+
+def add(terms, matrix_shape):
+    """Sum of scalar and matrix terms; scalars are lifted to 1×1 with ONE when needed."""
+    terms = [t for t in terms if not _is_zero(t)]
+    if not terms:
+        return 0
+    if any(is_matrix(t) for t in terms):
+        lifted = [t if is_matrix(t) else t * ONE for t in terms]
+        return sp.MatAdd(*lifted).doit() if len(lifted) > 1 else lifted[0]
+    return sp.Add(*terms)
+
+
+@dataclass
+class Blocks:
+    """Blocks of M, K, Q and the full residual rows of one effect set."""
+
+    M: dict
+    K: dict
+    Q: dict
+    R: dict
+
+
+def equation_blocks(deriv: Derivation, effects) -> Blocks:
+    terms = [t for t in deriv.select(effects) if t.source in ("inertia", "strain")]
+    accel_rigid = {n + "_tt": row for n, row in zip(RIGID, ("x", "y", "theta"))}
+    rigid_syms = {s.name: s for s in sp.Add(*[t.coeff for t in terms]).free_symbols}
+    M, K, Q, R = {}, {}, {}, {}
+    for t in terms:
+        e = t.coeff * t.form
+        R.setdefault(t.row, []).append(e)
+        accel = False
+        for name, col in accel_rigid.items():
+            s = rigid_syms.get(name)
+            if s is not None and t.coeff.has(s):
+                M.setdefault((t.row, col), []).append(sp.diff(t.coeff, s) * t.form)
+                accel = True
+        for col, vec in (("q", modal.qdd), ("eta", modal.etadd)):
+            if is_matrix(t.form) and t.form.has(vec):
+                M.setdefault((t.row, col), []).append(t.coeff * jac(t.form, vec))
+                accel = True
+        if accel:
+            continue
+        if t.row in ("q", "eta") and is_matrix(t.form) and (t.form.has(modal.q) or t.form.has(modal.eta)):
+            for col, vec in (("q", modal.q), ("eta", modal.eta)):
+                if t.form.has(vec):
+                    K.setdefault((t.row, col), []).append(t.coeff * jac(t.form, vec))
+            continue
+        Q.setdefault(t.row, []).append(-e)
+    return Blocks(
+        M={k: add(v, None) for k, v in M.items()},
+        K={k: add(v, None) for k, v in K.items()},
+        Q={k: add(v, None) for k, v in Q.items()},
+        R={k: add(v, None) for k, v in R.items()},
+    )
+
+
+# -- printing -----------------------------------------------------------------------------------------
+_printer = ModalPrinter()
+
+
+def pr(e) -> str:
+    return _printer.doprint(e)
+
+
+def cse_lines(outputs):
+    """Joint CSE over all outputs; returns (lines, printed outputs, ops before, ops after)."""
+    exprs = [o for o in outputs]
+    before = sum(ops_count(e) for e in exprs if not _is_zero(e))
+    repl, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("x"), order="canonical")
+    # inline trivial replacements (a transposed vector, a bare symbol)
+    keep, sub = [], {}
+    for s, e in repl:
+        e = e.xreplace(sub)
+        if isinstance(e, (sp.Symbol, sp.MatrixSymbol)) or (isinstance(e, sp.Transpose) and isinstance(e.arg, sp.MatrixSymbol)):
+            sub[s] = e
+        else:
+            keep.append((s, e))
+    reduced = [r.xreplace(sub) if hasattr(r, "xreplace") else r for r in reduced]
+    lines = [f"{pr(s)} = {pr(e)}" for s, e in keep]
+    after = sum(ops_count(e) for _, e in keep) + sum(ops_count(r) for r in reduced if not _is_zero(r))
+    return lines, [pr(r) for r in reduced], before, after
+
+
+def used_integrals(exprs):
+    names = set()
+    for e in exprs:
+        if hasattr(e, "atoms"):
+            names |= {a.name for a in e.atoms(sp.MatrixSymbol)} | {a.name for a in e.atoms(sp.Symbol)}
+    order = ["Mb", "J0", "Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G", "Kpsi", "Kphi"]
+    return [n for n in order if n in names]
+
+
+def unpack_lines(exprs, state=("nu",)):
+    lines = []
+    for n in used_integrals(exprs):
+        lines.append(f"{n} = I.{n}")
+    return lines
+
+
+STATE_UNPACK = {
+    "nu": ["xb, yb, th = nu[0], nu[1], nu[2]", "q = nu[iq]", "eta = nu[ie]"],
+    "nud": ["xbd, ybd, thd = nud[0], nud[1], nud[2]", "qd = nud[iq]", "etad = nud[ie]"],
+    "nudd": ["xbdd, ybdd, thdd = nudd[0], nudd[1], nudd[2]", "qdd = nudd[iq]", "etadd = nudd[ie]"],
+}
+
+
+def state_lines(exprs, names):
+    """Unpack only the state components the expressions use."""
+    used = set()
+    for e in exprs:
+        if hasattr(e, "atoms"):
+            used |= {a.name for a in e.atoms(sp.MatrixSymbol)} | {a.name for a in e.atoms(sp.Symbol)}
+    lines = []
+    table = {
+        "nu": (("x_b", "xb = nu[0]"), ("y_b", "yb = nu[1]"), ("theta", "th = nu[2]"), ("q", "q = nu[iq]"), ("eta", "eta = nu[ie]")),
+        "nud": (("x_b_t", "xbd = nud[0]"), ("y_b_t", "ybd = nud[1]"), ("theta_t", "thd = nud[2]"), ("qd", "qd = nud[iq]"), ("etad", "etad = nud[ie]")),
+        "nudd": (("x_b_tt", "xbdd = nudd[0]"), ("y_b_tt", "ybdd = nudd[1]"), ("theta_tt", "thdd = nudd[2]"), ("qdd", "qdd = nudd[iq]"), ("etadd", "etadd = nudd[ie]")),
+    }
+    for n in names:
+        for sym, line in table[n]:
+            if sym in used:
+                lines.append(line)
+    return lines
+
+
+def indent(lines, n=4):
+    return [" " * n + ln if ln else "" for ln in lines]
+
+
+def function(name, signature, doc, body_pre, outputs, assign, ret, checks):
+    """Assemble one generated function.
+
+    outputs: list of (target, expr); assign(target, code) -> line.
+    """
+    exprs = [e for _, e in outputs]
+    cse, printed, ops_before, ops_after = cse_lines(exprs)
+    lines = [f"def {name}({signature}):", *indent(['"""' + doc.strip() + "\n", *textwrap.dedent(f"    ops: {ops_after} after CSE ({ops_before} before)").splitlines(), '"""'])]
+    lines[-1] = "    " + '"""'
+    body = list(checks) + body_pre(exprs)
+    body += cse
+    for (target, _), code in zip(outputs, printed):
+        if code in ("0", "0.0"):
+            continue
+        body.append(assign(target, code))
+    body.append(f"return {ret}")
+    return "\n".join(lines + indent(body)) + "\n", ops_after
+
+
+SHAPE_CHECK = [
+    "na, nb = I.Mpsipsi.shape[0], I.Mphiphi.shape[0]",
+    "n = 3 + na + nb",
+    "iq, ie = slice(3, 3 + na), slice(3 + na, n)",
+]
+
+
+def _state_check(names, axial, dims="I"):
+    lines = list(SHAPE_CHECK)
+    if dims == "P":
+        lines[0] = "na, nb = P.psi.shape[1], P.phi.shape[1]"
+    if not axial:
+        lines += [
+            "if na:",
+            "    raise ValueError(f'this model has no axial dofs (effect \"axial\" is off) but the modal integrals have n_axial = {na}; build them with n_axial=0')",
+        ]
+    for n in names:
+        lines += [
+            f"if {n}.shape != (n,):",
+            f"    raise ValueError(f'{n} must have shape ({{n}},) = 3 + n_axial + n_bending, got {{{n}.shape}}')",
+        ]
+    return lines
+
+
+def block_target(row, col):
+    return f"M[{SLICE[row]}, {SLICE[col]}]"
+
+
+def generate_module(deriv: Derivation, effects, source_hash: str, header: str) -> tuple[str, dict]:
+    effects = frozenset(effects)
+    axial = "axial" in effects
+    B = equation_blocks(deriv, effects)
+    rows = [r for r in ROWS if axial or r != "q"]
+    preset = [k for k, v in PRESETS.items() if v == effects]
+    title = f"preset {preset[0]}" if preset else "custom effect set"
+    eff_list = ", ".join(e for e in EFFECTS if e in effects) or "none (rigid body + free-free bending, no coupling)"
+    ops = {}
+    parts = []
+
+    doc = f'''"""Generated flexbeam model: {title}. Effects: {eff_list}.
+
+{header}
+
+Equations of motion of the free-free beam in the floating frame at its instantaneous centroid:
+
+    M(nu) nu'' + K(theta') nu = Q(nu, nu') + F_ext
+
+State order: nu = (x_b [m], y_b [m], theta [rad], q_1..q_na, eta_1..eta_nb); q, eta are the
+modal coordinates of the mass-normalised axial and bending modes [m*sqrt(kg)]; nud = d(nu)/dt.
+n = 3 + na + nb with na = I.Mpsipsi.shape[0] (must be 0 without the axial effect) and
+nb = I.Mphiphi.shape[0]. I: flexbeam.modes.ModalIntegrals, P: flexbeam.modes.PointEval.
+Only terms whose effects are all in EFFECTS are in this file (SPEC §4).
+"""
+import numpy as np
+
+EFFECTS = frozenset({sorted(effects)!r})
+SOURCE_HASH = "{source_hash}"
+SYMPY_VERSION = "{sp.__version__}"
+'''
+    parts.append(doc)
+
+    # -- mass matrix ----------------------------------------------------------------------------
+    outs = [(block_target(r, c), e) for (r, c), e in sorted(B.M.items(), key=lambda kv: (ROWS.index(kv[0][0]), ROWS.index(kv[0][1])))]
+    src, ops["mass_matrix"] = function(
+        "mass_matrix", "nu, I", "Mass matrix M(nu), shape (n, n).",
+        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu"]) + ["M = np.zeros((n, n))"],
+        outs, lambda t, c: f"{t} = {c}", "M", _state_check(["nu"], axial),
+    )
+    parts.append(src)
+
+    # -- stiffness ------------------------------------------------------------------------------
+    outs = [(block_target(r, c), e) for (r, c), e in sorted(B.K.items(), key=lambda kv: ROWS.index(kv[0][0]))]
+    src, ops["stiffness"] = function(
+        "stiffness", "nud, I", "Stiffness K(theta'), shape (n, n): only the K44 (q) and K55 (eta) blocks.",
+        lambda ex: unpack_lines(ex) + state_lines(ex, ["nud"]) + ["K = np.zeros((n, n))"],
+        [(t.replace("M[", "K["), e) for t, e in outs], lambda t, c: f"{t} = {c}", "K", _state_check(["nud"], axial),
+    )
+    parts.append(src)
+
+    # -- forces -----------------------------------------------------------------------------------
+    outs = [(f"Q[{SLICE[r]}]", B.Q[r]) for r in rows if r in B.Q]
+    src, ops["forces"] = function(
+        "forces", "nu, nud, I", "Velocity-dependent generalized forces Q(nu, nud) without external loads, shape (n,).",
+        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu", "nud"]) + ["Q = np.zeros(n)"],
+        outs, lambda t, c: f"{t} = {c}", "Q", _state_check(["nu", "nud"], axial),
+    )
+    parts.append(src)
+
+    # -- fused right-hand side: M and f = Q - K nu --------------------------------------------------
+    fK = {}
+    for (r, c), e in B.K.items():
+        vec = modal.q if c == "q" else modal.eta
+        fK.setdefault(r, []).append(-(e * vec))
+    f_rows = {r: add([B.Q.get(r, 0)] + fK.get(r, []), None) for r in rows}
+    outs = [(block_target(r, c), e) for (r, c), e in sorted(B.M.items(), key=lambda kv: (ROWS.index(kv[0][0]), ROWS.index(kv[0][1])))]
+    outs += [(f"f[{SLICE[r]}]", e) for r, e in f_rows.items() if not _is_zero(e)]
+    src, ops["rhs"] = function(
+        "rhs", "nu, nud, I", "Mass matrix and force vector of M nu'' = f, f = Q - K nu (no external loads).",
+        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu", "nud"]) + ["M = np.zeros((n, n))", "f = np.zeros(n)"],
+        outs, lambda t, c: f"{t} = {c}", "M, f", _state_check(["nu", "nud"], axial),
+    )
+    parts.append(src)
+
+    # -- residual Jacobians --------------------------------------------------------------------------
+    pos = {"x": sp.Symbol("x_b", real=True), "y": sp.Symbol("y_b", real=True), "theta": sp.Symbol("theta", real=True), "q": modal.q, "eta": modal.eta}
+    vel = {"x": sp.Symbol("x_b_t", real=True), "y": sp.Symbol("y_b_t", real=True), "theta": sp.Symbol("theta_t", real=True), "q": modal.qd, "eta": modal.etad}
+    outs = []
+    for name, vars_ in (("Jp", pos), ("Jv", vel)):
+        for r in rows:
+            if r not in B.R:
+                continue
+            for c in rows:
+                d = jac(B.R[r], vars_[c])
+                if not _is_zero(d):
+                    outs.append((f"{name}[{SLICE[r]}, {SLICE[c]}]", d))
+    src, ops["residual_jacobians"] = function(
+        "residual_jacobians", "nu, nud, nudd, I",
+        "Jacobians of the residual R = M nu'' + K nu - Q: (dR/dnu, dR/dnud) at given nu''. Shapes (n, n).",
+        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu", "nud", "nudd"]) + ["Jp = np.zeros((n, n))", "Jv = np.zeros((n, n))"],
+        outs, lambda t, c: f"{t} = {c}", "Jp, Jv", _state_check(["nu", "nud", "nudd"], axial),
+    )
+    parts.append(src)
+
+    # -- energies ------------------------------------------------------------------------------------
+    kin = [t.coeff * t.form for t in deriv.select(effects, source="kinetic")]
+    src, ops["kinetic_energy"] = function(
+        "kinetic_energy", "nu, nud, I", "Kinetic energy T = 1/2 int(gamma v.v dV), derived from the velocity field directly [J].",
+        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu", "nud"]),
+        [("T", add(kin, None))], lambda t, c: f"{t} = {c}", "T", _state_check(["nu", "nud"], axial),
+    )
+    parts.append(src)
+    pot = [t.coeff * t.form for t in deriv.select(effects, source="potential")]
+    src, ops["potential_energy"] = function(
+        "potential_energy", "nu, I", "Strain energy U = 1/2 q.Kpsi.q + 1/2 eta.Kphi.eta [J].",
+        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu"]),
+        [("U", add(pot, None))], lambda t, c: f"{t} = {c}", "U", _state_check(["nu"], axial),
+    )
+    parts.append(src)
+
+    # -- point loads ------------------------------------------------------------------------------------
+    loads = {}
+    for t in deriv.select(effects, source="load"):
+        if t.row == "q" and not axial:
+            continue
+        loads.setdefault(t.row, []).append(t.coeff * t.form)
+    Lrows = {r: add(v, None) for r, v in loads.items()}
+    point_pre = [
+        "xP, psiP, phiP = P.x, P.psi, P.phi",
+        "bx, by = b[:, 0], b[:, 1]",
+        "if b.shape != (xP.shape[0], 2):",
+        "    raise ValueError(f'b must have shape (n_points, 2) = {(xP.shape[0], 2)}, got {b.shape}')",
+    ]
+
+    def load_pre(ex):
+        lines = unpack_lines(ex) + state_lines(ex, ["nu"]) + point_pre
+        names = {a.name for e in ex if hasattr(e, "atoms") for a in e.atoms(sp.MatrixSymbol)}
+        if "Cbx" in names:
+            lines.append("Cbx = np.einsum('j,jik->ik', bx, P.C)")
+        if "Cby" in names:
+            lines.append("Cby = np.einsum('j,jik->ik', by, P.C)")
+        return lines
+
+    outs = [(f"F[{SLICE[r]}]", Lrows[r]) for r in rows if r in Lrows]
+    src, ops["load_projection_body"] = function(
+        "load_projection_body", "nu, P, b",
+        "Generalized forces of point forces with BODY components b (n_points, 2) at the points of P, shape (n,).",
+        lambda ex: load_pre(ex) + ["F = np.zeros(n)"], outs, lambda t, c: f"{t} = {c}", "F", _state_check(["nu"], axial, "P"),
+    )
+    parts.append(src)
+    outs = []
+    for r in rows:
+        if r not in Lrows:
+            continue
+        for c in rows:
+            d = jac(Lrows[r], pos[c])
+            if not _is_zero(d):
+                outs.append((f"J[{SLICE[r]}, {SLICE[c]}]", d))
+    src, ops["load_jacobian_body"] = function(
+        "load_jacobian_body", "nu, P, b",
+        "d(load_projection_body)/dnu at fixed body components b, shape (n, n).",
+        lambda ex: load_pre(ex) + ["J = np.zeros((n, n))"], outs, lambda t, c: f"{t} = {c}", "J", _state_check(["nu"], axial, "P"),
+    )
+    parts.append(src)
+    parts.append(LOAD_WRAPPERS)
+
+    # -- point kinematics ------------------------------------------------------------------------------
+    pk = {}
+    for t in deriv.select(effects, source="position"):
+        pk.setdefault(t.row, []).append(t.coeff * t.form)
+    bxe, bye = add(pk["bx"], None), add(pk["by"], None)
+
+    def pos_pre(ex):
+        lines = unpack_lines(ex) + state_lines(ex, ["nu"]) + ["xP, psiP, phiP = P.x, P.psi, P.phi"]
+        names = {a.name for e in ex if hasattr(e, "atoms") for a in e.atoms(sp.MatrixSymbol)}
+        if "etaCeta_P" in names:
+            lines.append("etaCeta_P = np.einsum('i,jik,k->j', eta, P.C, eta)")
+        return lines + ["th = nu[2]", "c, s = np.cos(th), np.sin(th)"]
+
+    src, ops["point_positions"] = function(
+        "point_positions", "nu, P",
+        "Inertial positions r_j = r0 + A(theta) (x_j + u1_j, u2_j) of the points of P, shape (n_points, 2).",
+        pos_pre, [("u", bxe), ("v", bye)], lambda t, c: f"{t} = {c} + np.zeros_like(xP)", "np.stack((nu[0] + c * u - s * v, nu[1] + s * u + c * v), axis=1)",
+        _state_check(["nu"], axial, "P"),
+    )
+    parts.append(src)
+    parts.append(f"OPS = {dict(sorted(ops.items()))!r}\n")
+    return "\n\n".join(p.rstrip("\n") + "\n" for p in parts).replace("\n\n\n\n", "\n\n\n"), ops
+
+
+LOAD_WRAPPERS = '''def _body_components(nu, fb, fi):
+    """Body components b = fb + A(theta)^T fi and db/dtheta."""
+    c, s = np.cos(nu[2]), np.sin(nu[2])
+    bi = np.stack((c * fi[:, 0] + s * fi[:, 1], -s * fi[:, 0] + c * fi[:, 1]), axis=1)
+    dbi = np.stack((bi[:, 1], -bi[:, 0]), axis=1)
+    return fb + bi, dbi
+
+
+def load_projection(nu, P, fb, fi):
+    """Generalized forces of point forces: fb body components, fi inertial (dead) components, (n_points, 2) each."""
+    b, _ = _body_components(nu, fb, fi)
+    return load_projection_body(nu, P, b)
+
+
+def load_jacobian(nu, P, fb, fi):
+    """d(load_projection)/dnu including the rotation of dead loads into the body frame."""
+    b, db = _body_components(nu, fb, fi)
+    J = load_jacobian_body(nu, P, b)
+    J[:, 2] += load_projection_body(nu, P, db)
+    return J
+'''

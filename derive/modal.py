@@ -1,0 +1,175 @@
+"""Integration over the beam: field monomials → modal integrals (SPEC §1, §2).
+
+After separation of variables (eq. 19) w1 = ψ(x) q, w2 = φ(x) η, w2' = φ'(x) η and
+w_c = −½ ηᵀ C(x) η, every term of the virtual-work density is a product of
+
+    (rigid factor) · x^k · y^m · (weight of the variation) · (field factors)
+
+and its volume integral ∫γ(...)dV is one of a short list of modal integrals. This module holds
+that list. The integrals themselves are *numbers*, computed at run time by quadrature
+(`flexbeam.modes`): here they are matrix symbols with symbolic sizes n_a, n_b, so that the
+generated code works for any number of modes.
+
+Rules (each one is a fact about the centroidal floating frame or the section):
+- ∫ y dA = 0 (centroidal axis): odd powers of y vanish.
+- ∫γ dV = M_b, ∫γ x dV = 0 (origin at the centroid), ∫γ x² dV = J0.
+- ∫γ ψ dV = ∫γ φ dV = 0: the centroid constraint (6)-(7), exact for the free-free modes.
+- ∫γ C dV (the mean of w_c, second order) is neglected, as in the paper; it is recorded in
+  `NEGLECTED` and its size is reported at run time as a diagnostic (`ModalIntegrals.Cmean`).
+- Any other monomial has no modal integral here and raises `IntegrationError`: the derivation
+  fails loudly instead of silently dropping a term.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+n_a, n_b = sp.symbols("n_a n_b", integer=True, nonnegative=True)
+#: number of points of a point set (loads, outputs)
+n_p = sp.Symbol("n_p", integer=True, nonnegative=True)
+
+
+class IntegrationError(ValueError):
+    """A field monomial with no rule in the modal-integral catalogue."""
+
+
+def _vec(name, n):
+    return sp.MatrixSymbol(name, n, 1)
+
+
+# Generalized coordinates and their rates (vectors of symbolic length).
+q, qd, qdd = (_vec(s, n_a) for s in ("q", "qd", "qdd"))
+eta, etad, etadd = (_vec(s, n_b) for s in ("eta", "etad", "etadd"))
+VECTORS = {"q": (q, qd, qdd), "eta": (eta, etad, etadd)}
+
+# Modal integrals (numbers at run time). Rows are stored as 1×n matrix symbols.
+Mb, J0 = sp.symbols("Mb J0", positive=True)
+Sxpsi = sp.MatrixSymbol("Sxpsi", 1, n_a)
+Sxphi = sp.MatrixSymbol("Sxphi", 1, n_b)
+Mpsipsi = sp.MatrixSymbol("Mpsipsi", n_a, n_a)
+Mpsiphi = sp.MatrixSymbol("Mpsiphi", n_a, n_b)
+Mphiphi = sp.MatrixSymbol("Mphiphi", n_b, n_b)
+Rphiphi = sp.MatrixSymbol("Rphiphi", n_b, n_b)
+G = sp.MatrixSymbol("G", n_b, n_b)
+Kpsi = sp.MatrixSymbol("Kpsi", n_a, n_a)
+Kphi = sp.MatrixSymbol("Kphi", n_b, n_b)
+INTEGRALS = (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
+
+#: modal basis of each field, and the vector it multiplies
+FIELD_BASIS = {"w1": ("psi", "q"), "w2": ("phi", "eta"), "w2p": ("dphi", "eta")}
+#: (basis, basis, y power) → Gram-type integral ∫γ y^m aᵀ b dV; (a, b) order matters
+PAIR = {
+    ("psi", "psi", 0): Mpsipsi,
+    ("psi", "phi", 0): Mpsiphi,
+    ("phi", "psi", 0): Mpsiphi.T,
+    ("phi", "phi", 0): Mphiphi,
+    ("dphi", "dphi", 2): Rphiphi,
+}
+#: basis → first moment ∫γ x b dV (a row)
+FIRST_MOMENT = {"psi": Sxpsi, "phi": Sxphi}
+
+#: human-readable list of what the catalogue sets to zero and why (goes into the docs)
+NEGLECTED = {
+    "mean_wc": "∫γ w_c dV = −½ ηᵀ(∫γ C dV)η: mean of the foreshortening, second order, neglected "
+    "as in the paper (the centroid constraint (6) is imposed on w1, w2 only); size reported as "
+    "ModalIntegrals.Cmean",
+}
+
+
+@dataclass(frozen=True)
+class Factor:
+    """One field factor at the material point: w1, w2, w2p (k-th time derivative) or w_c."""
+
+    field: str
+    order: int  # time-derivative order 0, 1, 2
+
+
+def _field_vector(f: Factor):
+    basis, vec = FIELD_BASIS[f.field]
+    return basis, VECTORS[vec][f.order]
+
+
+def wc_first_moment(order: int):
+    """∫γ x d^k w_c/dt^k dV as a 1×1 matrix expression (w_c = −½ ηᵀ C(x) η)."""
+    if order == 0:
+        return sp.Rational(-1, 2) * eta.T * G * eta
+    if order == 1:
+        return -(eta.T * G * etad)
+    return -(etad.T * G * etad) - eta.T * G * etadd
+
+
+def integrate(k: int, m: int, factors: tuple[Factor, ...], weight: str | None):
+    """∫γ x^k y^m (weightᵀ) Π factors dV.
+
+    weight: None for a rigid row (result 1×1, or a scalar for no fields), or the basis of the
+    variation ('psi' for δw1, 'phi' for δw2, 'dphi' for δw2', 'C' for δw_c = −ηᵀC δη), in which
+    case the result is a column vector for the q or η row.
+    Returns a SymPy expression, or 0.
+    """
+    if m % 2:
+        return 0  # ∫ y dA = 0
+    wc = [f for f in factors if f.field == "wc"]
+    modal = [f for f in factors if f.field != "wc"]
+    key = (k, m, tuple((f.field, f.order) for f in factors), weight)
+
+    # -- foreshortening: w_c and δw_c carry their own integral G = ∫γ x C dV -----------------
+    if weight == "C" or wc:
+        if (weight == "C" and (wc or modal)) or (wc and (modal or len(wc) > 1 or weight)) or m:
+            raise IntegrationError(f"no modal integral for {key}: w_c beyond first order")
+        if k == 0:
+            return 0  # mean of w_c: neglected (NEGLECTED['mean_wc'])
+        if k != 1:
+            raise IntegrationError(f"no modal integral for {key}")
+        if weight == "C":  # ∫γ x (−ηᵀ C δη) dV → row η: −G η
+            return -(G * eta)
+        return wc_first_moment(wc[0].order)
+
+    bases = ([weight] if weight else []) + [FIELD_BASIS[f.field][0] for f in modal]
+    if len(bases) == 0:
+        if m:
+            raise IntegrationError(f"no modal integral for {key}")
+        return {0: Mb, 1: 0, 2: J0}.get(k) if k <= 2 else _fail(key)
+    if len(bases) == 1:
+        if m or k > 1:
+            _fail(key)
+        if k == 0:
+            return 0  # centroid constraint: ∫γ ψ dV = ∫γ φ dV = 0
+        row = FIRST_MOMENT.get(bases[0])
+        if row is None:
+            _fail(key)
+        if weight:
+            return row.T  # column for the q or η row
+        return row * _field_vector(modal[0])[1]
+    if len(bases) == 2 and k == 0:
+        mat = PAIR.get((bases[0], bases[1], m))
+        if mat is None:
+            _fail(key)
+        if weight:
+            return mat * _field_vector(modal[0])[1]
+        v1 = _field_vector(modal[0])[1]
+        v2 = _field_vector(modal[1])[1]
+        return v1.T * mat * v2
+    _fail(key)
+
+
+def _fail(key):
+    raise IntegrationError(f"no modal integral for x^k y^m fields weight = {key}")
+
+
+# -- strain energy: ∫ E F ψ'ᵀψ' dx = Kψ, ∫ E I φ''ᵀφ'' dx = Kφ -----------------------------------
+STRAIN_PAIR = {("w1x", 0): (Kpsi, "q"), ("w2xx", 2): (Kphi, "eta")}
+
+
+# -- point sets: fields evaluated at material points x_j (loads, outputs) --------------------------
+#: x_j (np×1), ψ(x_j) (np×na), φ(x_j) (np×nb); body components of the point forces b_x, b_y (np×1)
+xP = sp.MatrixSymbol("xP", n_p, 1)
+psiP = sp.MatrixSymbol("psiP", n_p, n_a)
+phiP = sp.MatrixSymbol("phiP", n_p, n_b)
+bx = sp.MatrixSymbol("bx", n_p, 1)
+by = sp.MatrixSymbol("by", n_p, 1)
+#: Σ_j b_x,j C(x_j) and Σ_j b_y,j C(x_j) (nb×nb), contracted by the generated code
+Cbx = sp.MatrixSymbol("Cbx", n_b, n_b)
+Cby = sp.MatrixSymbol("Cby", n_b, n_b)
+ones = sp.MatrixSymbol("onesP", n_p, 1)

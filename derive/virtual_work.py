@@ -1,0 +1,362 @@
+"""The method: principle of virtual work applied to a :class:`derive.beam.FloatingBeam`.
+
+    δU = δW_e + δW_in,   δW_in = −∫γ aᵀ δr dV               (paper eq. 12, 24)
+
+For every generalized coordinate s ∈ (x_b, y_b, θ, q, η) the coefficient of δs gives one row
+
+    L_s = ∫γ aᵀ ∂r/∂s dV + ∂U/∂s  =  F_s                    (F_s: external loads, eq. 15)
+
+and collecting the accelerations, the terms linear in the deformation and the rest brings it to
+the target form (paper eq. 25)
+
+    M(ν) ν̈ + K(θ̇) ν = Q(ν, ν̇) + F.
+
+Consistent truncation. The deformation amplitude ε orders the terms: w1, w2, w2' ~ ε and
+w_c ~ ε²; a variation counts like the field it varies (δw ~ ε, δw_c ~ ε²). The virtual work is
+kept to O(ε²) (the paper keeps w_c to first order and drops w1 w_c, w2 w_c, w_c², ...). This
+is exactly the variation of the kinetic energy truncated at O(ε²), so the equations are
+Lagrange's equations of that energy: energy and angular momentum are conserved (tested).
+
+Every resulting term is a :class:`Term` carrying the set of physical effects it belongs to
+(SPEC §4), decided from its structure, not typed in: a model is a selection of terms.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from . import modal
+from .beam import FIELD_ORDER, FIELDS, RIGID, FloatingBeam, x, y
+
+EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
+ORDER = 2  # truncation order in ε
+
+ROW_OF_VARIATION = {"x_b": "x", "y_b": "y", "theta": "theta", "w1": "q", "w2": "eta", "w2p": "eta", "wc": "eta"}
+WEIGHT_OF_VARIATION = {"w1": "psi", "w2": "phi", "w2p": "dphi", "wc": "C"}
+
+
+@dataclass(frozen=True)
+class Term:
+    """One term of a row: ``coeff · form`` with its effects.
+
+    row:    'x', 'y', 'theta', 'q' or 'eta'
+    coeff:  scalar SymPy expression in the rigid-body quantities (θ̇, θ̈, ẍ_b, ...)
+    form:   modal expression (a scalar, a 1×1 or column matrix expression)
+    source: 'inertia', 'strain', 'load' (point forces), 'kinetic', 'position'
+    monomial: the field monomial it came from, for documentation
+    """
+
+    row: str
+    coeff: sp.Expr
+    form: object
+    effects: frozenset
+    source: str
+    monomial: str = ""
+
+    def expr(self):
+        return self.coeff * self.form
+
+
+@dataclass
+class Derivation:
+    """All terms of the equations of motion (and of energy, loads and point kinematics)."""
+
+    terms: list = field(default_factory=list)
+
+    def select(self, effects, source=None, row=None):
+        effects = frozenset(effects)
+        return [
+            t
+            for t in self.terms
+            if t.effects <= effects and (source is None or t.source == source) and (row is None or t.row == row)
+        ]
+
+
+class VirtualWork:
+    """Forms and integrates the virtual work of a :class:`FloatingBeam`."""
+
+    def __init__(self, beam: FloatingBeam | None = None):
+        self.beam = beam or FloatingBeam()
+        self.eps = sp.Symbol("epsilon", positive=True)
+        b = self.beam
+        self.field_symbols = {}  # symbol -> (field, time-derivative order)
+        for n in FIELDS:
+            for k in range(3):
+                self.field_symbols[b.jets[n][k]] = (n, k)
+        self.variation_symbols = {v: n for n, v in b.variations.items()}
+        self.rigid = {n: b.jets[n] for n in RIGID}
+
+    # -- truncation --------------------------------------------------------------------------
+    def truncate(self, expr, order: int = ORDER):
+        """Keep the terms of total order ≤ `order` in ε (fields and their variations)."""
+        e = self.eps
+        rep = {s: e ** FIELD_ORDER[n] * s for s, (n, _) in self.field_symbols.items()}
+        rep.update({v: e ** FIELD_ORDER[n] * v for v, n in self.variation_symbols.items() if n in FIELD_ORDER})
+        expanded = sp.expand(expr.xreplace(rep))
+        kept = [tm for tm in sp.Add.make_args(expanded) if sp.degree(tm, e) <= order]
+        return sp.Add(*kept).subs(e, 1)
+
+    @staticmethod
+    def _trig(expr):
+        """Simplify cos²θ + sin²θ = 1 (the rotation is orthogonal), term by term."""
+        return sp.expand(sp.trigsimp(sp.expand(expr)))
+
+    # -- densities ---------------------------------------------------------------------------
+    def inertia_density(self):
+        """aᵀ δr at the material point (so that −∫γ(...)dV = δW_in), truncated."""
+        b = self.beam
+        a = b.acceleration()
+        dr = b.virtual_displacement()
+        A = b.rotation(b.jets["theta"][0])
+        # body-frame components: aᵀδr = (Aᵀa)ᵀ(Aᵀδr)
+        ab = (A.T * a).applyfunc(self._trig)
+        drb = (A.T * dr).applyfunc(self._trig)
+        return self.truncate(self._trig((ab.T * drb)[0, 0]))
+
+    def kinetic_density(self):
+        """½ vᵀv at the material point, truncated (independent of the virtual work)."""
+        b = self.beam
+        v = b.velocity()
+        A = b.rotation(b.jets["theta"][0])
+        vb = (A.T * v).applyfunc(self._trig)
+        return self.truncate(self._trig(sp.Rational(1, 2) * (vb.T * vb)[0, 0]))
+
+    def point_load_density(self):
+        """fᵀ δr at a material point on the axis (y = 0), with f = A b, b the body components."""
+        b = self.beam
+        bxs, bys = sp.symbols("b_x b_y", real=True)
+        dr = b.virtual_displacement().subs(y, 0)
+        A = b.rotation(b.jets["theta"][0])
+        drb = (A.T * dr).applyfunc(self._trig)
+        return self.truncate(bxs * drb[0] + bys * drb[1]), (bxs, bys)
+
+    def point_position(self):
+        """Body-frame position ρ0 + u of a material point on the axis (y = 0), truncated."""
+        b = self.beam
+        rb = (sp.Matrix([x, 0]) + b.to_symbols(b.displacement())).subs(y, 0)
+        return rb.applyfunc(self.truncate)
+
+    # -- analysis of a monomial --------------------------------------------------------------
+    def split(self, term):
+        """term → (coefficient, k, m, field factors, variation name or None)."""
+        coeff, k, m, factors, var = sp.Integer(1), 0, 0, [], None
+        for f in sp.Mul.make_args(term):
+            base, exp = f.as_base_exp()
+            if base == x:
+                k += int(exp)
+            elif base == y:
+                m += int(exp)
+            elif base in self.field_symbols:
+                n, order = self.field_symbols[base]
+                factors += [modal.Factor(n, order)] * int(exp)
+            elif base in self.variation_symbols:
+                if var is not None or exp != 1:
+                    raise modal.IntegrationError(f"term not linear in the variations: {term}")
+                var = self.variation_symbols[base]
+            else:
+                coeff *= f
+        # canonical order: positions before rates before accelerations (accelerations rightmost)
+        factors.sort(key=lambda fc: (fc.order, FIELDS.index(fc.field)))
+        return coeff, k, m, tuple(factors), var
+
+    def effects_of(self, row, coeff, m, factors, var, source):
+        th = self.rigid["theta"]
+        tags = set()
+        fields = {f.field for f in factors}
+        if row == "q" or "w1" in fields:
+            tags.add("axial")
+        if "wc" in fields or var == "wc":
+            tags.add("foreshortening")
+        if m == 2:
+            tags.add("rotary")
+        if source == "inertia":
+            deg_rate = sp.degree(coeff, th[1]) if coeff.has(th[1]) else 0
+            if deg_rate >= 2:
+                tags.add("centrifugal")
+            elif deg_rate == 1:
+                tags.add("coriolis")
+            if coeff.has(th[2]) and (row in ("q", "eta") or factors):
+                tags.add("inertial")
+            accel = [f for f in factors if f.order == 2]
+            if row == "theta" and accel:
+                tags.add("inertial")
+            if row in ("q", "eta") and any(ROW_OF_VARIATION[f.field] != row for f in accel):
+                tags.add("inertial")
+        if source == "load" and row == "theta" and factors:
+            tags.add("inertial")  # the moment arm of a point force follows the deformation
+        return frozenset(tags)
+
+    # -- integration -------------------------------------------------------------------------
+    def integrate_inertia(self):
+        terms = []
+        for tm in sp.Add.make_args(self.inertia_density()):
+            coeff, k, m, factors, var = self.split(tm)
+            if var is None:
+                raise modal.IntegrationError(f"inertia term without a variation: {tm}")
+            row = ROW_OF_VARIATION[var]
+            weight = WEIGHT_OF_VARIATION.get(var)
+            form = modal.integrate(k, m, factors, weight)
+            if form == 0:
+                continue
+            tags = self.effects_of(row, coeff, m, factors, var, "inertia")
+            terms.append(Term(row, coeff, form, tags, "inertia", str(tm)))
+        return terms
+
+    def integrate_kinetic(self):
+        """Kinetic energy T = ½∫γ vᵀv dV as terms (row '')."""
+        terms = []
+        for tm in sp.Add.make_args(self.kinetic_density()):
+            coeff, k, m, factors, var = self.split(tm)
+            form = modal.integrate(k, m, factors, None)
+            if form == 0:
+                continue
+            tags = self.kinetic_effects(coeff, m, factors)
+            terms.append(Term("", coeff, form, tags, "kinetic", str(tm)))
+        return terms
+
+    def kinetic_effects(self, coeff, m, factors):
+        """Effects of a kinetic-energy term: the term whose variation produces them."""
+        th = self.rigid["theta"]
+        fields = {f.field for f in factors}
+        tags = set()
+        if "w1" in fields:
+            tags.add("axial")
+        if "wc" in fields:
+            tags.add("foreshortening")
+        if m == 2:
+            tags.add("rotary")
+        deg = sp.degree(coeff, th[1]) if coeff.has(th[1]) else 0
+        if deg and factors:
+            # θ̇-dependent deformation terms of T are those of m33, m34, m35
+            tags.add("inertial")
+        return frozenset(tags)
+
+    def integrate_strain(self):
+        """δU = ∫ E ε_x δε_x dV truncated at O(ε²): EF w1' δw1' + EI w2'' δw2'' (eq. 18)."""
+        dens, E, (w1x, w2x, w2xx) = self.beam.strain_energy_density()
+        e = self.eps
+        d1, d2, d3 = sp.symbols("delta_w1x delta_w2x delta_w2xx", real=True)
+        # variation of the density: Σ ∂U/∂s δs (δ of the x-derivative fields)
+        var = sum(sp.diff(dens, s) * d for s, d in ((w1x, d1), (w2x, d2), (w2xx, d3)))
+        rep = {w1x: e * w1x, w2x: e * w2x, w2xx: e * w2xx, d1: e * d1, d2: e * d2, d3: e * d3}
+        expanded = sp.expand(var.xreplace(rep))
+        kept = sp.Add(*[tm for tm in sp.Add.make_args(expanded) if sp.degree(tm, e) <= ORDER]).subs(e, 1)
+        terms, potential = [], []
+        dvar = {d1: "w1x", d2: "w2x", d3: "w2xx"}
+        for tm in sp.Add.make_args(kept):
+            coeff, mpow, fields, dv = sp.Integer(1), 0, [], None
+            for f in sp.Mul.make_args(tm):
+                base, exp = f.as_base_exp()
+                if base == y:
+                    mpow += int(exp)
+                elif base in (w1x, w2x, w2xx):
+                    fields += [base.name] * int(exp)
+                elif base in dvar:
+                    dv = dvar[base]
+                else:
+                    coeff *= f
+            if mpow % 2:
+                continue  # ∫ y dA = 0
+            if len(fields) != 1 or fields[0] != dv or (dv, mpow) not in modal.STRAIN_PAIR:
+                raise modal.IntegrationError(f"no stiffness integral for strain term {tm}")
+            K, vec = modal.STRAIN_PAIR[(dv, mpow)]
+            if coeff != E:
+                raise modal.IntegrationError(f"unexpected strain coefficient {coeff} in {tm}")
+            v = modal.VECTORS[vec][0]
+            row = vec
+            tags = frozenset({"axial"}) if vec == "q" else frozenset()
+            terms.append(Term(row, sp.Integer(1), K * v, tags, "strain", str(tm)))
+            potential.append(Term("", sp.Rational(1, 2), v.T * K * v, tags, "potential", str(tm)))
+        return terms, potential
+
+    def integrate_point_loads(self):
+        """Generalized forces of point forces (SPEC §5), summed over a point set."""
+        dens, (bxs, bys) = self.point_load_density()
+        terms = []
+        for tm in sp.Add.make_args(dens):
+            coeff, k, m, factors, var = self.split(tm)
+            if m:
+                continue
+            bsym = [s for s in (bxs, bys) if coeff.has(s)]
+            if len(bsym) != 1 or var is None:
+                raise modal.IntegrationError(f"unexpected load term {tm}")
+            coeff = coeff.subs(bsym[0], 1)
+            bvec, Cb = (modal.bx, modal.Cbx) if bsym[0] == bxs else (modal.by, modal.Cby)
+            row = ROW_OF_VARIATION[var]
+            weight = WEIGHT_OF_VARIATION.get(var)
+            form = sum_points(k, factors, weight, bvec, Cb)
+            if form == 0:
+                continue
+            tags = self.effects_of(row, coeff, m, factors, var, "load")
+            terms.append(Term(row, coeff, form, tags, "load", str(tm)))
+        return terms
+
+    def point_kinematics(self):
+        """Body-frame coordinates (x_j + u1, u2) of a point set, as terms of rows 'u1', 'u2'."""
+        rb = self.point_position()
+        terms = []
+        for row, comp in zip(("bx", "by"), rb):
+            for tm in sp.Add.make_args(sp.expand(comp)):
+                coeff, k, m, factors, var = self.split(tm)
+                form = point_field(k, factors)
+                tags = set()
+                if any(f.field == "w1" for f in factors):
+                    tags.add("axial")
+                if any(f.field == "wc" for f in factors):
+                    tags.add("foreshortening")
+                terms.append(Term(row, coeff, form, frozenset(tags), "position", str(tm)))
+        return terms
+
+    def derive(self) -> Derivation:
+        strain, potential = self.integrate_strain()
+        terms = self.integrate_inertia() + strain + potential + self.integrate_kinetic()
+        terms += self.integrate_point_loads() + self.point_kinematics()
+        return Derivation(terms)
+
+
+def sum_points(k, factors, weight, bvec, Cb):
+    """Σ_j b_j x_j^k (weight_j)ᵀ Π fields_j over a point set, as a matrix expression."""
+    modal_f = [f for f in factors if f.field != "wc"]
+    wc = [f for f in factors if f.field == "wc"]
+    if weight == "C":
+        if factors or k:
+            raise modal.IntegrationError("δw_c load term beyond first order")
+        return -(Cb * modal.eta)  # Σ_j b_j (−C(x_j) η)
+    if wc:
+        if len(factors) > 1 or k or weight or wc[0].order:
+            raise modal.IntegrationError("w_c load term beyond first order")
+        return sp.Rational(-1, 2) * modal.eta.T * Cb * modal.eta
+    P = {"psi": modal.psiP, "phi": modal.phiP}
+    if weight:
+        if weight not in P or modal_f or k:
+            raise modal.IntegrationError(f"unexpected load term weight={weight} {factors} x^{k}")
+        return P[weight].T * bvec
+    if not modal_f:
+        return {0: modal.ones.T * bvec, 1: modal.xP.T * bvec}[k]
+    if len(modal_f) == 1 and k == 0 and modal_f[0].field in ("w1", "w2") and modal_f[0].order == 0:
+        basis, vec = modal.FIELD_BASIS[modal_f[0].field]
+        v = modal.VECTORS[vec][0]
+        return v.T * P[basis].T * bvec
+    raise modal.IntegrationError(f"unexpected load term {factors} x^{k}")
+
+
+def point_field(k, factors):
+    """Field value at each point of a point set (an n_p column or the coordinate vector)."""
+    if not factors:
+        if k == 1:
+            return modal.xP
+        raise modal.IntegrationError("unexpected constant in point kinematics")
+    if len(factors) != 1 or k:
+        raise modal.IntegrationError(f"unexpected point-kinematics term {factors}")
+    f = factors[0]
+    if f.field == "wc":
+        return sp.Rational(-1, 2) * WC_POINTS
+    basis, vec = modal.FIELD_BASIS[f.field]
+    P = {"psi": modal.psiP, "phi": modal.phiP}
+    return P[basis] * modal.VECTORS[vec][0]
+
+
+#: the n_p-vector (ηᵀ C(x_j) η)_j, computed by the generated code with an einsum
+WC_POINTS = sp.MatrixSymbol("etaCeta_P", modal.n_p, 1)

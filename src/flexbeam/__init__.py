@@ -1,0 +1,29 @@
+"""flexbeam: rigid-flexible coupled dynamics of free-floating slender beams.
+
+Public API::
+
+    import flexbeam
+    model = flexbeam.load_model("F", n_axial=2, n_bending=4)     # or effects={...}
+    result = flexbeam.simulate("transport", "Sz", n_bending=4)    # a Result (status, columns, counters)
+
+The equations are derived with SymPy in ``derive/`` and generated into the package
+``flexbeam_generated``; this runtime never imports SymPy.
+"""
+
+from .errors import FlexbeamError, OptionError, ParameterError, SceneError, SolverError
+from .model import EFFECTS, PRESETS, Model, load_model, resolve_effects
+from .modes import Beam, modal_integrals, point_eval
+from .simulate import METHODS, Result, simulate
+
+__all__ = [
+    "EFFECTS", "PRESETS", "METHODS", "Beam", "Model", "Result", "FlexbeamError", "OptionError",
+    "ParameterError", "SceneError", "SolverError", "load_model", "modal_integrals", "point_eval",
+    "resolve_effects", "simulate", "advise",
+]
+
+
+def advise(scene):
+    """The effects a scene needs, with the reasons (see flexbeam.advisor)."""
+    from .advisor import advise as _advise
+
+    return _advise(scene)

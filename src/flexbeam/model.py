@@ -1,0 +1,210 @@
+"""Models: a generated equation module bound to a beam and a number of modes.
+
+A *model* is a set of physical effects (SPEC §4); the paper's four fidelities are named presets:
+
+=====  ==========================================================  =================================
+name   effects                                                     what it is
+=====  ==========================================================  =================================
+Un     axial, rotary                                               uncoupled: rigid body + free-free vibration
+Z      axial, inertial, centrifugal, coriolis, rotary              zero-order (no foreshortening)
+Sz     inertial, centrifugal, coriolis, rotary                     simplified zero-order (Z with w1 = 0)
+F      all six                                                     first-order (dynamic stiffening)
+=====  ==========================================================  =================================
+
+Any other subset is allowed: the generated package has one module per subset, and a model only
+ever calls the module of its own subset, so the code of an effect it leaves out is never run.
+"""
+
+from __future__ import annotations
+
+import importlib
+import warnings
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+import flexbeam_generated as _gen
+
+from .errors import OptionError
+from .modes import MAX_MODES, Beam, ModalIntegrals, PointEval, axial_frequencies, bending_frequencies, modal_integrals, point_eval
+
+EFFECTS: tuple[str, ...] = tuple(_gen.EFFECTS)
+PRESETS: dict[str, frozenset] = dict(_gen.PRESETS)
+EFFECT_HELP = {
+    "axial": "axial deformation dofs q (stiff: 122 rad/s and up for the paper's beam)",
+    "inertial": "deformation-dependent inertia m33, m34, m35 and the deformed moment arm of loads",
+    "centrifugal": "theta_dot^2 softening terms in K44, K55 and Qq",
+    "coriolis": "2 theta_dot terms in Q_theta, Qq, Q_eta",
+    "foreshortening": "w_c: the G and C terms (dynamic stiffening)",
+    "rotary": "rotary inertia of the section, R_phiphi",
+}
+
+
+class ModelWarning(UserWarning):
+    """An option or an effect combination that does not do what one might expect."""
+
+
+def resolve_effects(model=None, effects=None) -> tuple[frozenset, str]:
+    """(effect set, display name) from a preset name and/or an explicit effect collection."""
+    if effects is not None:
+        if isinstance(effects, str):
+            effects = [e.strip() for e in effects.split(",") if e.strip()]
+        eff = frozenset(effects)
+        unknown = sorted(eff - set(EFFECTS))
+        if unknown:
+            raise OptionError(
+                f"unknown effect(s) {', '.join(map(repr, unknown))}: the effects are {', '.join(EFFECTS)}"
+            )
+        names = [k for k, v in PRESETS.items() if v == eff]
+        return eff, names[0] if names else "{" + ",".join(e for e in EFFECTS if e in eff) + "}"
+    if model is None:
+        model = "F"
+    if isinstance(model, str):
+        if model not in PRESETS:
+            raise OptionError(
+                f"unknown model {model!r}: choose a preset ({', '.join(PRESETS)}) or give an explicit set of effects "
+                f"from {', '.join(EFFECTS)}"
+            )
+        return PRESETS[model], model
+    return resolve_effects(effects=model)
+
+
+def _check_count(name, value, lo=0):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= MAX_MODES:
+        raise OptionError(f"{name} = {value!r} is not allowed: it must be an integer from {lo} to {MAX_MODES}")
+    return int(value)
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """A generated model with its modal integrals: evaluates M, f, Jacobians, loads, points."""
+
+    effects: frozenset
+    name: str
+    beam: Beam
+    n_axial: int
+    n_bending: int
+    integrals: ModalIntegrals
+    module: object = field(repr=False)
+
+    @property
+    def n(self) -> int:
+        """Number of generalized coordinates 3 + n_axial + n_bending."""
+        return 3 + self.n_axial + self.n_bending
+
+    @property
+    def is_lagrangian(self) -> bool:
+        """True when the selected terms derive from one energy (conservation laws hold).
+
+        The deformation-dependent inertia, its centrifugal and its Coriolis terms come from the
+        same terms of the kinetic energy: keep all three or none.
+        """
+        dyn = {"inertial", "centrifugal", "coriolis"} & self.effects
+        return len(dyn) in (0, 3)
+
+    def coordinate_names(self) -> list[str]:
+        return ["x_b", "y_b", "theta"] + [f"q{i + 1}" for i in range(self.n_axial)] + [f"eta{i + 1}" for i in range(self.n_bending)]
+
+    # -- the generated functions, bound to the integrals -------------------------------------
+    def mass_matrix(self, nu):
+        return self.module.mass_matrix(np.asarray(nu, float), self.integrals)
+
+    def stiffness(self, nud):
+        return self.module.stiffness(np.asarray(nud, float), self.integrals)
+
+    def forces(self, nu, nud):
+        return self.module.forces(np.asarray(nu, float), np.asarray(nud, float), self.integrals)
+
+    def rhs(self, nu, nud):
+        """(M, f) of M ν̈ = f + F_ext with f = Q − Kν."""
+        return self.module.rhs(nu, nud, self.integrals)
+
+    def residual_jacobians(self, nu, nud, nudd):
+        return self.module.residual_jacobians(nu, nud, nudd, self.integrals)
+
+    def kinetic_energy(self, nu, nud):
+        return float(self.module.kinetic_energy(np.asarray(nu, float), np.asarray(nud, float), self.integrals))
+
+    def potential_energy(self, nu):
+        return float(self.module.potential_energy(np.asarray(nu, float), self.integrals))
+
+    def energy(self, nu, nud):
+        """Total mechanical energy T + U [J]."""
+        return self.kinetic_energy(nu, nud) + self.potential_energy(nu)
+
+    def angular_momentum(self, nu, nud):
+        """Angular momentum about the centroid: row θ of M times ν̇ [kg m²/s]."""
+        nud = np.asarray(nud, float)
+        return float(self.mass_matrix(nu)[2] @ nud)
+
+    def linear_momentum(self, nud):
+        return self.beam.mass * np.asarray(nud, float)[:2]
+
+    def points(self, xs) -> PointEval:
+        return point_eval(self.beam, tuple(float(v) for v in np.atleast_1d(xs)), self.n_axial, self.n_bending)
+
+    def point_positions(self, nu, P: PointEval):
+        return self.module.point_positions(np.asarray(nu, float), P)
+
+    def load_projection(self, nu, P: PointEval, fb, fi):
+        return self.module.load_projection(np.asarray(nu, float), P, np.asarray(fb, float), np.asarray(fi, float))
+
+    def load_jacobian(self, nu, P: PointEval, fb, fi):
+        return self.module.load_jacobian(np.asarray(nu, float), P, np.asarray(fb, float), np.asarray(fi, float))
+
+    # -- diagnostics ------------------------------------------------------------------------------
+    @cached_property
+    def frequencies(self) -> dict:
+        """Free-free natural frequencies [rad/s] of the modes in the model (non-rotating)."""
+        return {
+            "bending": bending_frequencies(self.beam, self.n_bending),
+            "axial": axial_frequencies(self.beam, self.n_axial),
+        }
+
+    def effective_stiffness(self, theta_dot: float) -> np.ndarray:
+        """K(θ̇) restricted to the deformation dofs, for validity checks."""
+        nud = np.zeros(self.n)
+        nud[2] = theta_dot
+        return self.stiffness(nud)[3:, 3:]
+
+    def describe(self) -> str:
+        eff = ", ".join(e for e in EFFECTS if e in self.effects) or "none"
+        return f"{self.name} (effects: {eff}; n_axial={self.n_axial}, n_bending={self.n_bending}; module {self.module.__name__})"
+
+
+def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam | None = None) -> Model:
+    """Build a model.
+
+    model: a preset name ('Un', 'Z', 'Sz', 'F') or a collection of effect names;
+    effects: an explicit effect collection (takes precedence over `model`);
+    n_axial: axial modes (default 2 when the 'axial' effect is on, else must be 0 or None);
+    n_bending: bending modes (default 4); beam: flexbeam.modes.Beam (the paper's by default).
+    """
+    eff, name = resolve_effects(model, effects)
+    if effects is not None and model not in (None, "F") and isinstance(model, str):
+        warnings.warn(f"both model={model!r} and effects were given: using the effects {name}", ModelWarning, stacklevel=2)
+    beam = beam if beam is not None else Beam.paper()
+    if not isinstance(beam, Beam):
+        raise OptionError(f"beam must be a flexbeam.modes.Beam, got {type(beam).__name__}")
+    if "axial" in eff:
+        n_axial = 2 if n_axial is None else _check_count("n_axial", n_axial)
+    else:
+        if n_axial not in (None, 0):
+            raise OptionError(
+                f"n_axial = {n_axial!r} but model {name} has no axial dofs (effect 'axial' is off): "
+                "omit n_axial, set it to 0, or add the 'axial' effect"
+            )
+        n_axial = 0
+    n_bending = _check_count("n_bending", n_bending)
+    integrals = modal_integrals(beam, n_axial, n_bending)
+    module = importlib.import_module("flexbeam_generated." + _gen.MODULES[eff])
+    m = Model(eff, name, beam, n_axial, n_bending, integrals, module)
+    if not m.is_lagrangian:
+        warnings.warn(
+            f"effect set {name} keeps only part of inertial/centrifugal/coriolis: these come from the same "
+            "kinetic-energy terms, so this model does not conserve energy or angular momentum",
+            ModelWarning,
+            stacklevel=2,
+        )
+    return m
