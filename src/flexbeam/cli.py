@@ -1,0 +1,370 @@
+"""Command line interface: ``flexbeam simulate | scenes | plot``.
+
+Examples::
+
+    flexbeam scenes                                  # list the built-in scenes and parameters
+    flexbeam scenes spinup --set fac=1.2             # describe one (or a TOML file: validate it)
+    flexbeam scenes transport --toml > my.toml       # a built-in as an editable TOML scene
+    flexbeam simulate spinup --model F --set fac=1.2 --out out/spinup_F.csv
+    flexbeam simulate transport --effects inertial,centrifugal,coriolis,rotary --out out/tr.csv
+    flexbeam simulate my.toml --model auto --n-bending 4 --out out/my.csv
+    flexbeam plot out/spinup_F.csv out/spinup_Z.csv --out out/spinup.png
+
+Exit codes: 0 success; 2 bad input (scene, option or file -- reported before integrating, as
+``flexbeam: error: <message>``, no traceback); 3 solver failure, divergence or a run stopped as
+invalid (the partial result is written next to the intended output as ``<stem>.partial.csv`` with
+the reason in ``<stem>.partial.meta.json``; a previous good result file is never overwritten);
+130 interrupted.  The runtime (``flexbeam.simulate``, ``flexbeam.advise``) is imported lazily.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import math
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence, TextIO
+
+from flexbeam.errors import FlexbeamError, OptionError, SolverError
+
+__all__ = ["main", "EFFECTS", "MODELS", "parse_effects", "build_parser"]
+
+#: The six physical effects (SPEC §4) accepted by --effects.
+EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
+#: Model presets accepted by --model ("auto": let flexbeam.advise pick the effects).
+MODELS = ("Un", "Z", "Sz", "F", "auto")
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
+
+
+class _ArgumentError(Exception):
+    """argparse's usage errors, turned into exit code 2 without SystemExit."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise _ArgumentError(f"{message}\n(see '{self.prog} --help')")
+
+
+def _model_arg(text: str) -> str:
+    table = {m.lower(): m for m in MODELS}
+    key = text.strip().lower()
+    if key not in table:
+        close = difflib.get_close_matches(text, MODELS, n=1, cutoff=0.5)
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not allowed: choose one of {', '.join(MODELS)}"
+            + (f"; did you mean {close[0]!r}?" if close else ""))
+    return table[key]
+
+
+def parse_effects(text: str) -> frozenset[str]:
+    """``"axial, centrifugal"`` -> frozenset; ``"none"`` or ``""`` -> the empty set."""
+    items = [s.strip().lower() for s in text.replace(";", ",").split(",")]
+    items = [s for s in items if s]
+    if items == ["none"]:
+        return frozenset()
+    bad = [s for s in items if s not in EFFECTS]
+    if bad:
+        close = difflib.get_close_matches(bad[0], EFFECTS, n=1, cutoff=0.6)
+        raise OptionError(
+            f"--effects: unknown effect {bad[0]!r} (in {text!r}); the effects are "
+            f"{', '.join(EFFECTS)} (comma-separated, or 'none')"
+            + (f"; did you mean {close[0]!r}?" if close else ""))
+    return frozenset(items)
+
+
+def _positive_float(name: str):
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not (math.isfinite(v) and v > 0.0):
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: it must be a "
+                                             "finite number > 0")
+        return v
+    return conv
+
+
+def _count(name: str):
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: it must be a "
+                                             "whole number >= 0") from None
+        if v < 0:
+            raise argparse.ArgumentTypeError(f"{text!r} is not allowed: it must be a "
+                                             "whole number >= 0")
+        return v
+    return conv
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="flexbeam", description="Rigid-flexible dynamics of a free-free beam in "
+                "large planar motion: simulate scenes, list them, plot results.")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    s = sub.add_parser("simulate", help="integrate a scene and write a CSV",
+                       description="Integrate SCENE (a built-in name or a TOML file) with a model "
+                       "and write the CSV (t,xl,yl,xm,ym,xr,yr,xc,yc,theta,...) plus a "
+                       ".meta.json sidecar.")
+    s.add_argument("scene", metavar="SCENE", help="built-in scene name (see 'flexbeam scenes') "
+                   "or path of a .toml scene file")
+    s.add_argument("--model", type=_model_arg, metavar="{Un,Z,Sz,F,auto}",
+                   help="model preset, or 'auto' to let flexbeam pick the effects the scene needs")
+    s.add_argument("--effects", metavar="LIST",
+                   help=f"comma-separated effect set instead of a preset ({', '.join(EFFECTS)}; "
+                   "'none' for none)")
+    s.add_argument("--n-axial", type=_count("--n-axial"), metavar="N",
+                   help="number of axial modes (default: the model's)")
+    s.add_argument("--n-bending", type=_count("--n-bending"), metavar="N",
+                   help="number of bending modes (default: the model's)")
+    s.add_argument("--method", metavar="NAME", help="integrator (default: the runtime's)")
+    s.add_argument("--rtol", type=_positive_float("--rtol"), metavar="X",
+                   help="relative tolerance")
+    s.add_argument("--atol", type=_positive_float("--atol"), metavar="X",
+                   help="absolute tolerance")
+    s.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene parameter (repeatable), e.g. --set fac=1.2, "
+                   "--set t_end=600, --set beam.mass=700, --set load[1].fy.t1=4")
+    s.add_argument("--stop-on-invalid", action="store_true",
+                   help="stop (exit 3) when the model leaves its range of validity")
+    s.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV")
+    prog = s.add_mutually_exclusive_group()
+    prog.add_argument("--progress", dest="progress", action="store_const", const=True,
+                      default=None, help="always show the progress bar")
+    prog.add_argument("--no-progress", dest="progress", action="store_const", const=False,
+                      help="never show the progress bar")
+    s.add_argument("-q", "--quiet", action="store_true", help="no summary line")
+
+    sc = sub.add_parser("scenes", help="list the built-in scenes, or describe/validate one",
+                        description="Without SCENE: list the built-in scenes and their "
+                        "parameters.  With SCENE (a built-in or a TOML file): validate it and "
+                        "describe it (or print it as TOML with --toml).")
+    sc.add_argument("scene", nargs="?", metavar="SCENE")
+    sc.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    sc.add_argument("--toml", action="store_true", help="print SCENE as a TOML scene file")
+
+    pl = sub.add_parser("plot", help="draw trajectory figures (PNG) of one or more runs",
+                        description="Overlay the runs of several CSV files in the paper's "
+                        "figures: 'transport' (X(t) and X-Y of both ends in the window) or "
+                        "'paths' (X-Y of left end, midpoint, right end).")
+    pl.add_argument("csv", nargs="+", metavar="FILE.csv")
+    pl.add_argument("--out", metavar="FIG.png", help="output PNG (default: first CSV name "
+                    "with .png)")
+    pl.add_argument("--kind", choices=("auto", "transport", "paths"), default="auto")
+    pl.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"),
+                    help="time window (default: the scene's)")
+    pl.add_argument("--labels", metavar="A,B,...", help="comma-separated legend labels")
+    pl.add_argument("--title", help="figure title")
+    return p
+
+
+# --------------------------------------------------------------------------------------------
+def _err(stream: TextIO, message: str) -> None:
+    print(f"flexbeam: error: {message}", file=stream)
+
+
+def _note(stream: TextIO, message: str) -> None:
+    print(f"flexbeam: {message}", file=stream)
+
+
+def _fmt_effects(effects: Any) -> str:
+    if effects is None:
+        return "?"
+    if isinstance(effects, str):
+        return effects
+    items = [str(e) for e in effects]
+    items.sort(key=lambda e: (EFFECTS.index(e) if e in EFFECTS else len(EFFECTS), e))
+    return ",".join(items) if items else "none"
+
+
+def _fmt_warning(w: Any) -> str:
+    if isinstance(w, dict):
+        t = w.get("t")
+        msg = str(w.get("message", w))
+        return f"t = {t:g} s: {msg}" if isinstance(t, (int, float)) else msg
+    return str(w)
+
+
+def _check_out(path_text: str) -> Path:
+    out = Path(path_text)
+    if out.suffix.lower() != ".csv":
+        raise OptionError(f"--out {path_text!r} is not allowed: give a file name ending in .csv")
+    if out.exists() and out.is_dir():
+        raise OptionError(f"--out {path_text!r} is a directory; give a file name like run.csv")
+    parent = out.parent if str(out.parent) else Path(".")
+    if parent.exists() and not parent.is_dir():
+        raise OptionError(f"--out {path_text!r}: {str(parent)!r} is not a directory")
+    if not parent.exists():
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OptionError(f"--out {path_text!r}: cannot create the directory "
+                              f"{str(parent)!r}: {exc.strerror}") from None
+    if not os.access(parent, os.W_OK):
+        raise OptionError(f"--out {path_text!r}: the directory {str(parent)!r} is not writable")
+    return out
+
+
+def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
+    from flexbeam.scenes import load_scene, parse_set_options
+
+    overrides = parse_set_options(args.overrides)
+    scene = load_scene(args.scene, overrides)
+    effects = parse_effects(args.effects) if args.effects is not None else None
+    if args.model is None and effects is None:
+        raise OptionError("give --model {Un,Z,Sz,F,auto} or --effects LIST")
+    out = _check_out(args.out)
+
+    import flexbeam
+
+    model = args.model
+    if effects is not None and model is not None:
+        _note(err, f"both --model {model} and --effects given: using the effects "
+              f"{_fmt_effects(effects)}")
+        model = None
+    elif model == "auto":
+        effects, reasons = flexbeam.advise(scene)
+        effects = frozenset(effects)
+        _note(err, f"--model auto: effects {_fmt_effects(effects)}")
+        for reason in reasons:
+            print(f"  - {reason}", file=err)
+        model = None
+
+    bar = None
+    if args.progress is not False:
+        from flexbeam.progress import ProgressBar
+
+        bar = ProgressBar(f"{scene.name}", scene.t_end, stream=err,
+                          force=True if args.progress else None)
+    kwargs = dict(n_axial=args.n_axial, n_bending=args.n_bending, effects=effects,
+                  method=args.method, rtol=args.rtol, atol=args.atol, progress=bar,
+                  stop_on_invalid=args.stop_on_invalid)
+    try:
+        result = flexbeam.simulate(scene, model, **kwargs)
+    except SolverError as exc:
+        if bar is not None:
+            bar.close("failed")
+        _err(err, f"solver failure: {exc} (no result written)")
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        if bar is not None:
+            bar.close("interrupted")
+        raise
+    except BaseException:
+        if bar is not None:
+            bar.close("failed")
+        raise
+    if bar is not None:
+        bar.close(result.status)
+
+    from flexbeam.io import write_result
+
+    written = write_result(result, out)
+    meta = result.meta()
+    for w in meta.get("warnings") or []:
+        _note(err, f"warning: {_fmt_warning(w)}")
+    if written.dropped_rows:
+        _note(err, f"warning: {written.dropped_rows} output row(s) containing NaN/inf were not "
+              f"written to {written.csv}")
+    cpu = meta.get("cpu_time")
+    cpu_text = f"{cpu:.3g} s" if isinstance(cpu, (int, float)) else "?"
+    summary = (f"{result.status}: scene {scene.name}, model {meta.get('model', model)} "
+               f"(effects {_fmt_effects(meta.get('effects', effects))}), "
+               f"method {meta.get('method', args.method)}, nfev {meta.get('nfev', '?')}, "
+               f"CPU {cpu_text} -> {written.csv} ({written.rows} rows)")
+    if result.ok:
+        if not args.quiet:
+            _note(err, summary)
+        return EXIT_OK
+    _err(err, f"run {result.status}: {result.message}")
+    _note(err, summary)
+    if out.exists():
+        _note(err, f"the previous result {str(out)!r} was left untouched")
+    return EXIT_FAILED
+
+
+def _cmd_scenes(args: argparse.Namespace, out: TextIO) -> int:
+    from flexbeam.scenes import (BUILTINS, PARAMETER_HELP, builtin_defaults, load_scene,
+                                 parse_set_options)
+
+    overrides = parse_set_options(args.overrides)
+    if args.scene is not None:
+        scene = load_scene(args.scene, overrides)
+        text = scene.to_toml() if args.toml else scene.describe() + "\n"
+        out.write(text)
+        return EXIT_OK
+    if overrides or args.toml:
+        raise OptionError("--set and --toml need a SCENE (e.g. flexbeam scenes spinup --toml)")
+    print("Built-in scenes (override parameters with --set KEY=VALUE):", file=out)
+    beam_keys: dict[str, float] = {}
+    for name, entry in BUILTINS.items():
+        print(f"\n{name}: {entry.description}", file=out)
+        for key, value in builtin_defaults(name).items():
+            if key.startswith("beam."):
+                beam_keys[key] = value
+                continue
+            print(f"    {key:<14} = {value:<12.6g} {PARAMETER_HELP.get(key, '')}", file=out)
+    print("\nBeam parameters of every scene (default: the paper's beam):", file=out)
+    for key, value in beam_keys.items():
+        print(f"    {key:<20} = {value:<12.6g} {PARAMETER_HELP.get(key, '')}", file=out)
+    print("\nTOML scene files: see docs/scenes.md; 'flexbeam scenes FILE.toml' validates one.",
+          file=out)
+    return EXIT_OK
+
+
+def _cmd_plot(args: argparse.Namespace, err: TextIO) -> int:
+    from flexbeam.plot import plot_runs
+
+    out = Path(args.out) if args.out else Path(args.csv[0]).with_suffix(".png")
+    if out.suffix.lower() != ".png":
+        raise OptionError(f"--out {str(out)!r} is not allowed: give a file name ending in .png")
+    labels = [s.strip() for s in args.labels.split(",")] if args.labels else None
+    written = plot_runs(args.csv, out, kind=args.kind,
+                        window=tuple(args.window) if args.window else None, labels=labels,
+                        title=args.title)
+    _note(err, f"wrote {written}")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (see the module docstring)."""
+    out, err = sys.stdout, sys.stderr
+    parser = build_parser()
+    try:
+        args = parser.parse_args(list(argv) if argv is not None else None)
+    except _ArgumentError as exc:
+        _err(err, str(exc))
+        return EXIT_BAD_INPUT
+    except SystemExit as exc:  # --help / --version
+        return int(exc.code or 0) if not isinstance(exc.code, str) else EXIT_BAD_INPUT
+    if args.command is None:
+        parser.print_help(out)
+        return EXIT_BAD_INPUT
+    t0 = time.perf_counter()
+    try:
+        if args.command == "simulate":
+            return _cmd_simulate(args, err)
+        if args.command == "scenes":
+            return _cmd_scenes(args, out)
+        return _cmd_plot(args, err)
+    except SolverError as exc:
+        _err(err, str(exc))
+        return EXIT_FAILED
+    except FlexbeamError as exc:
+        _err(err, str(exc))
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        _err(err, f"interrupted after {time.perf_counter() - t0:.1f} s")
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # e.g. 'flexbeam scenes | head'
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
