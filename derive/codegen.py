@@ -167,20 +167,6 @@ def used_integrals(exprs):
     return [n for n in order if n in names]
 
 
-def unpack_lines(exprs, state=("nu",)):
-    lines = []
-    for n in used_integrals(exprs):
-        lines.append(f"{n} = I.{n}")
-    return lines
-
-
-STATE_UNPACK = {
-    "nu": ["xb, yb, th = nu[0], nu[1], nu[2]", "q = nu[iq]", "eta = nu[ie]"],
-    "nud": ["xbd, ybd, thd = nud[0], nud[1], nud[2]", "qd = nud[iq]", "etad = nud[ie]"],
-    "nudd": ["xbdd, ybdd, thdd = nudd[0], nudd[1], nudd[2]", "qdd = nudd[iq]", "etadd = nudd[ie]"],
-}
-
-
 def state_lines(exprs, names):
     """Unpack only the state components the expressions use."""
     used = set()
@@ -204,40 +190,64 @@ def indent(lines, n=4):
     return [" " * n + ln if ln else "" for ln in lines]
 
 
-def function(name, signature, doc, body_pre, outputs, assign, ret, checks):
-    """Assemble one generated function.
+INTEGRAL_ARGS = ("Mb", "J0", "Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G", "Kpsi", "Kphi")
+POINT_ARGS = ("xP", "psiP", "phiP", "C")
+POINT_FROM = {"xP": "P.x", "psiP": "P.psi", "phiP": "P.phi", "C": "P.C"}
 
-    outputs: list of (target, expr); assign(target, code) -> line.
+
+def function(name, state, doc, body_pre, outputs, assign, ret, axial, kind="I", extra=(), post=()):
+    """Assemble one generated function as a pure-array kernel ``_name`` and a checked wrapper.
+
+    The kernel takes the state arrays and the modal integrals (kind "I") or the point-set
+    arrays (kind "P") as plain arguments and uses only NumPy operations that numba can compile
+    (no attribute access, no einsum, no string formatting); the wrapper checks shapes and
+    unpacks the integrals or the point set.
+    outputs: list of (target, expr); assign(target, code) -> line; extra: (kernel arg, wrapper expr).
     """
     exprs = [e for _, e in outputs]
     cse, printed, ops_before, ops_after = cse_lines(exprs)
-    lines = [f"def {name}({signature}):", *indent(['"""' + doc.strip() + "\n", *textwrap.dedent(f"    ops: {ops_after} after CSE ({ops_before} before)").splitlines(), '"""'])]
-    lines[-1] = "    " + '"""'
-    body = list(checks) + body_pre(exprs)
-    body += cse
+    data = INTEGRAL_ARGS if kind == "I" else POINT_ARGS
+    kargs = list(state) + list(data) + [k for k, _ in extra]
+    body = ["na, nb = Mpsipsi.shape[0], Mphiphi.shape[0]" if kind == "I" else "na, nb = psiP.shape[1], phiP.shape[1]"]
+    body += ["n = 3 + na + nb", "iq, ie = slice(3, 3 + na), slice(3 + na, n)"]
+    body += body_pre(exprs) + cse
     for (target, _), code in zip(outputs, printed):
         if code in ("0", "0.0"):
             continue
         body.append(assign(target, code))
+    body += list(post)
     body.append(f"return {ret}")
-    return "\n".join(lines + indent(body)) + "\n", ops_after
+    kernel = [f"def _{name}({', '.join(kargs)}):", f'    """Kernel of `{name}` (plain arrays; numba-compilable). ops: {ops_after} after CSE ({ops_before} before)."""']
+    kernel += indent(body)
+    # extra kernel arguments: (name, wrapper expression); "@arg=expr" also adds `arg` to the wrapper signature
+    wargs = [*state] + ([f"I.{a}" for a in data] if kind == "I" else [POINT_FROM[a] for a in data]) + [w.split("=", 1)[1] if w.startswith("@") else w for _, w in extra]
+    wsig = ", ".join(list(state) + (["I"] if kind == "I" else ["P"]) + [w[1:].split("=")[0] for _, w in extra if w.startswith("@")])
+    wrapper = [f"def {name}({wsig}):", f'    """{doc.strip()}"""']
+    checks = _state_check(state, axial, kind)
+    if extra:
+        checks += [
+            "if b.shape != (P.x.shape[0], 2):",
+            "    raise ValueError(f'b must have shape (n_points, 2) = {(P.x.shape[0], 2)}, got {b.shape}')",
+        ]
+    wrapper += indent(checks + [f"return _{name}({', '.join(wargs)})"])
+    return "\n".join(kernel) + "\n\n\n" + "\n".join(wrapper) + "\n", ops_after
 
 
 SHAPE_CHECK = [
     "na, nb = I.Mpsipsi.shape[0], I.Mphiphi.shape[0]",
     "n = 3 + na + nb",
-    "iq, ie = slice(3, 3 + na), slice(3 + na, n)",
 ]
 
 
 def _state_check(names, axial, dims="I"):
+    """Shape checks of the wrapper (the kernels assume correct shapes)."""
     lines = list(SHAPE_CHECK)
     if dims == "P":
         lines[0] = "na, nb = P.psi.shape[1], P.phi.shape[1]"
     if not axial:
         lines += [
             "if na:",
-            "    raise ValueError(f'this model has no axial dofs (effect \"axial\" is off) but the modal integrals have n_axial = {na}; build them with n_axial=0')",
+            "    raise ValueError(f'this model has no axial dofs (effect \"axial\" is off) but the modal data have n_axial = {na}; build them with n_axial=0')",
         ]
     for n in names:
         lines += [
@@ -275,6 +285,8 @@ modal coordinates of the mass-normalised axial and bending modes [m*sqrt(kg)]; n
 n = 3 + na + nb with na = I.Mpsipsi.shape[0] (must be 0 without the axial effect) and
 nb = I.Mphiphi.shape[0]. I: flexbeam.modes.ModalIntegrals, P: flexbeam.modes.PointEval.
 Only terms whose effects are all in EFFECTS are in this file (SPEC §4).
+Each function `name` checks shapes and calls its kernel `_name`, which takes plain arrays and
+uses only NumPy operations numba can compile (flexbeam's optional compiled backend).
 """
 import numpy as np
 
@@ -287,27 +299,27 @@ SYMPY_VERSION = "{sp.__version__}"
     # -- mass matrix ----------------------------------------------------------------------------
     outs = [(block_target(r, c), e) for (r, c), e in sorted(B.M.items(), key=lambda kv: (ROWS.index(kv[0][0]), ROWS.index(kv[0][1])))]
     src, ops["mass_matrix"] = function(
-        "mass_matrix", "nu, I", "Mass matrix M(nu), shape (n, n).",
-        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu"]) + ["M = np.zeros((n, n))"],
-        outs, lambda t, c: f"{t} = {c}", "M", _state_check(["nu"], axial),
+        "mass_matrix", ["nu"], "Mass matrix M(nu), shape (n, n).",
+        lambda ex: state_lines(ex, ["nu"]) + ["M = np.zeros((n, n))"],
+        outs, lambda t, c: f"{t} = {c}", "M", axial,
     )
     parts.append(src)
 
     # -- stiffness ------------------------------------------------------------------------------
     outs = [(block_target(r, c), e) for (r, c), e in sorted(B.K.items(), key=lambda kv: ROWS.index(kv[0][0]))]
     src, ops["stiffness"] = function(
-        "stiffness", "nud, I", "Stiffness K(theta'), shape (n, n): only the K44 (q) and K55 (eta) blocks.",
-        lambda ex: unpack_lines(ex) + state_lines(ex, ["nud"]) + ["K = np.zeros((n, n))"],
-        [(t.replace("M[", "K["), e) for t, e in outs], lambda t, c: f"{t} = {c}", "K", _state_check(["nud"], axial),
+        "stiffness", ["nud"], "Stiffness K(theta'), shape (n, n): only the K44 (q) and K55 (eta) blocks.",
+        lambda ex: state_lines(ex, ["nud"]) + ["K = np.zeros((n, n))"],
+        [(t.replace("M[", "K["), e) for t, e in outs], lambda t, c: f"{t} = {c}", "K", axial,
     )
     parts.append(src)
 
     # -- forces -----------------------------------------------------------------------------------
     outs = [(f"Q[{SLICE[r]}]", B.Q[r]) for r in rows if r in B.Q]
     src, ops["forces"] = function(
-        "forces", "nu, nud, I", "Velocity-dependent generalized forces Q(nu, nud) without external loads, shape (n,).",
-        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu", "nud"]) + ["Q = np.zeros(n)"],
-        outs, lambda t, c: f"{t} = {c}", "Q", _state_check(["nu", "nud"], axial),
+        "forces", ["nu", "nud"], "Velocity-dependent generalized forces Q(nu, nud) without external loads, shape (n,).",
+        lambda ex: state_lines(ex, ["nu", "nud"]) + ["Q = np.zeros(n)"],
+        outs, lambda t, c: f"{t} = {c}", "Q", axial,
     )
     parts.append(src)
 
@@ -320,9 +332,9 @@ SYMPY_VERSION = "{sp.__version__}"
     outs = [(block_target(r, c), e) for (r, c), e in sorted(B.M.items(), key=lambda kv: (ROWS.index(kv[0][0]), ROWS.index(kv[0][1])))]
     outs += [(f"f[{SLICE[r]}]", e) for r, e in f_rows.items() if not _is_zero(e)]
     src, ops["rhs"] = function(
-        "rhs", "nu, nud, I", "Mass matrix and force vector of M nu'' = f, f = Q - K nu (no external loads).",
-        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu", "nud"]) + ["M = np.zeros((n, n))", "f = np.zeros(n)"],
-        outs, lambda t, c: f"{t} = {c}", "M, f", _state_check(["nu", "nud"], axial),
+        "rhs", ["nu", "nud"], "Mass matrix and force vector of M nu'' = f, f = Q - K nu (no external loads).",
+        lambda ex: state_lines(ex, ["nu", "nud"]) + ["M = np.zeros((n, n))", "f = np.zeros(n)"],
+        outs, lambda t, c: f"{t} = {c}", "M, f", axial,
     )
     parts.append(src)
 
@@ -339,26 +351,26 @@ SYMPY_VERSION = "{sp.__version__}"
                 if not _is_zero(d):
                     outs.append((f"{name}[{SLICE[r]}, {SLICE[c]}]", d))
     src, ops["residual_jacobians"] = function(
-        "residual_jacobians", "nu, nud, nudd, I",
+        "residual_jacobians", ["nu", "nud", "nudd"],
         "Jacobians of the residual R = M nu'' + K nu - Q: (dR/dnu, dR/dnud) at given nu''. Shapes (n, n).",
-        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu", "nud", "nudd"]) + ["Jp = np.zeros((n, n))", "Jv = np.zeros((n, n))"],
-        outs, lambda t, c: f"{t} = {c}", "Jp, Jv", _state_check(["nu", "nud", "nudd"], axial),
+        lambda ex: state_lines(ex, ["nu", "nud", "nudd"]) + ["Jp = np.zeros((n, n))", "Jv = np.zeros((n, n))"],
+        outs, lambda t, c: f"{t} = {c}", "Jp, Jv", axial,
     )
     parts.append(src)
 
     # -- energies ------------------------------------------------------------------------------------
     kin = [t.coeff * t.form for t in deriv.select(effects, source="kinetic")]
     src, ops["kinetic_energy"] = function(
-        "kinetic_energy", "nu, nud, I", "Kinetic energy T = 1/2 int(gamma v.v dV), derived from the velocity field directly [J].",
-        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu", "nud"]),
-        [("T", add(kin, None))], lambda t, c: f"{t} = {c}", "T", _state_check(["nu", "nud"], axial),
+        "kinetic_energy", ["nu", "nud"], "Kinetic energy T = 1/2 int(gamma v.v dV), derived from the velocity field directly [J].",
+        lambda ex: state_lines(ex, ["nu", "nud"]),
+        [("T", add(kin, None))], lambda t, c: f"{t} = {c}", "T", axial,
     )
     parts.append(src)
     pot = [t.coeff * t.form for t in deriv.select(effects, source="potential")]
     src, ops["potential_energy"] = function(
-        "potential_energy", "nu, I", "Strain energy U = 1/2 q.Kpsi.q + 1/2 eta.Kphi.eta [J].",
-        lambda ex: unpack_lines(ex) + state_lines(ex, ["nu"]),
-        [("U", add(pot, None))], lambda t, c: f"{t} = {c}", "U", _state_check(["nu"], axial),
+        "potential_energy", ["nu"], "Strain energy U = 1/2 q.Kpsi.q + 1/2 eta.Kphi.eta [J].",
+        lambda ex: state_lines(ex, ["nu"]),
+        [("U", add(pot, None))], lambda t, c: f"{t} = {c}", "U", axial,
     )
     parts.append(src)
 
@@ -369,27 +381,22 @@ SYMPY_VERSION = "{sp.__version__}"
             continue
         loads.setdefault(t.row, []).append(t.coeff * t.form)
     Lrows = {r: add(v, None) for r, v in loads.items()}
-    point_pre = [
-        "xP, psiP, phiP = P.x, P.psi, P.phi",
-        "bx, by = b[:, 0], b[:, 1]",
-        "if b.shape != (xP.shape[0], 2):",
-        "    raise ValueError(f'b must have shape (n_points, 2) = {(xP.shape[0], 2)}, got {b.shape}')",
-    ]
+    load_extra = (("bx", "@b=np.ascontiguousarray(b[:, 0])"), ("by", "np.ascontiguousarray(b[:, 1])"))
 
     def load_pre(ex):
-        lines = unpack_lines(ex) + state_lines(ex, ["nu"]) + point_pre
+        lines = state_lines(ex, ["nu"])
         names = {a.name for e in ex if hasattr(e, "atoms") for a in e.atoms(sp.MatrixSymbol)}
         if "Cbx" in names:
-            lines.append("Cbx = np.einsum('j,jik->ik', bx, P.C)")
+            lines.append("Cbx = (bx @ C.reshape(C.shape[0], nb * nb)).reshape(nb, nb)  # sum_j bx_j C(x_j)")
         if "Cby" in names:
-            lines.append("Cby = np.einsum('j,jik->ik', by, P.C)")
+            lines.append("Cby = (by @ C.reshape(C.shape[0], nb * nb)).reshape(nb, nb)  # sum_j by_j C(x_j)")
         return lines
 
     outs = [(f"F[{SLICE[r]}]", Lrows[r]) for r in rows if r in Lrows]
     src, ops["load_projection_body"] = function(
-        "load_projection_body", "nu, P, b",
+        "load_projection_body", ["nu"],
         "Generalized forces of point forces with BODY components b (n_points, 2) at the points of P, shape (n,).",
-        lambda ex: load_pre(ex) + ["F = np.zeros(n)"], outs, lambda t, c: f"{t} = {c}", "F", _state_check(["nu"], axial, "P"),
+        lambda ex: load_pre(ex) + ["F = np.zeros(n)"], outs, lambda t, c: f"{t} = {c}", "F", axial, "P", load_extra,
     )
     parts.append(src)
     outs = []
@@ -401,9 +408,9 @@ SYMPY_VERSION = "{sp.__version__}"
             if not _is_zero(d):
                 outs.append((f"J[{SLICE[r]}, {SLICE[c]}]", d))
     src, ops["load_jacobian_body"] = function(
-        "load_jacobian_body", "nu, P, b",
+        "load_jacobian_body", ["nu"],
         "d(load_projection_body)/dnu at fixed body components b, shape (n, n).",
-        lambda ex: load_pre(ex) + ["J = np.zeros((n, n))"], outs, lambda t, c: f"{t} = {c}", "J", _state_check(["nu"], axial, "P"),
+        lambda ex: load_pre(ex) + ["J = np.zeros((n, n))"], outs, lambda t, c: f"{t} = {c}", "J", axial, "P", load_extra,
     )
     parts.append(src)
     parts.append(LOAD_WRAPPERS)
@@ -415,17 +422,17 @@ SYMPY_VERSION = "{sp.__version__}"
     bxe, bye = add(pk["bx"], None), add(pk["by"], None)
 
     def pos_pre(ex):
-        lines = unpack_lines(ex) + state_lines(ex, ["nu"]) + ["xP, psiP, phiP = P.x, P.psi, P.phi"]
+        lines = state_lines(ex, ["nu"])
         names = {a.name for e in ex if hasattr(e, "atoms") for a in e.atoms(sp.MatrixSymbol)}
         if "etaCeta_P" in names:
-            lines.append("etaCeta_P = np.einsum('i,jik,k->j', eta, P.C, eta)")
-        return lines + ["th = nu[2]", "c, s = np.cos(th), np.sin(th)"]
+            lines.append("etaCeta_P = (C.reshape(C.shape[0] * nb, nb) @ eta).reshape(C.shape[0], nb) @ eta  # eta.C(x_j).eta")
+        return lines + ["c, s = np.cos(nu[2]), np.sin(nu[2])", "r = np.empty((xP.shape[0], 2))"]
 
     src, ops["point_positions"] = function(
-        "point_positions", "nu, P",
+        "point_positions", ["nu"],
         "Inertial positions r_j = r0 + A(theta) (x_j + u1_j, u2_j) of the points of P, shape (n_points, 2).",
-        pos_pre, [("u", bxe), ("v", bye)], lambda t, c: f"{t} = {c} + np.zeros_like(xP)", "np.stack((nu[0] + c * u - s * v, nu[1] + s * u + c * v), axis=1)",
-        _state_check(["nu"], axial, "P"),
+        lambda ex: pos_pre(ex), [("u", bxe), ("v", bye)], lambda t, c: f"{t} = {c}",
+        "r", axial, "P", post=["r[:, 0] = nu[0] + c * u - s * v", "r[:, 1] = nu[1] + s * u + c * v"],
     )
     parts.append(src)
     parts.append(f"OPS = {dict(sorted(ops.items()))!r}\n")
