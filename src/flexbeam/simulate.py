@@ -84,6 +84,7 @@ class Result:
     cpu_time: float = 0.0
     wall_time: float = 0.0
     warnings: list = field(default_factory=list)
+    backend: str = "numpy"
 
     @property
     def ok(self) -> bool:
@@ -120,6 +121,7 @@ class Result:
             "n_bending": self.model.n_bending,
             "method": self.method,
             "method_reason": self.method_reason,
+            "backend": self.backend,
             "rtol": self.rtol,
             "atol": self.atol,
             "nfev": self.nfev,
@@ -223,14 +225,14 @@ class _RHS:
         self.njev = 0
         self.progress = progress
         self.t_end = t_end
-        self._last = time.monotonic()
+        self.t_hi = math.inf
 
     def __call__(self, t, y):
         self.nfev += 1
         n = self.n
         nu, nud = y[:n], y[n:]
         M, f = self.model.rhs(nu, nud)
-        F = self.loads(t, nu)
+        F = self.loads(min(t, self.t_hi), nu)  # loads: left limit at the end of a segment
         if F is not None:
             f = f + F
         nudd = np.linalg.solve(M, f)
@@ -241,12 +243,13 @@ class _RHS:
         n = self.n
         nu, nud = y[:n], y[n:]
         M, f = self.model.rhs(nu, nud)
-        F = self.loads(t, nu)
+        tl = min(t, self.t_hi)
+        F = self.loads(tl, nu)
         if F is not None:
             f = f + F
         nudd = np.linalg.solve(M, f)
         Jp, Jv = self.model.residual_jacobians(nu, nud, nudd)
-        JL = self.loads.jacobian(t, nu)
+        JL = self.loads.jacobian(tl, nu)
         if JL is not None:
             Jp = Jp - JL
         J = np.zeros((2 * n, 2 * n))
@@ -279,6 +282,7 @@ def simulate(
     progress=None,
     stop_on_invalid=False,
     t_end=None,
+    backend="auto",
 ) -> Result:
     """Integrate `model` on `scene` and return a :class:`Result` (never raises on divergence).
 
@@ -287,7 +291,8 @@ def simulate(
     n_bending and effects must be omitted); method: one of METHODS (default per model, see
     default_method); rtol (default 1e-8), atol (default = rtol, absolute in SI units);
     progress: callable(t, t_end); stop_on_invalid: stop when the model leaves its range of
-    validity (keeps the partial result, status 'invalid').
+    validity (keeps the partial result, status 'invalid'); backend: 'auto' (compiled numba
+    DOP853 when available and the method is DOP853, else NumPy + SciPy), 'numpy' or 'numba'.
     """
     if isinstance(scene, str):
         from .scenes import load_scene
@@ -320,116 +325,241 @@ def simulate(
 
     loads = _Loads(scene, mdl)
     y0 = initial_state(scene, mdl)
-    rhs = _RHS(mdl, loads)
-    out_pts_names = [nm for nm, _ in scene.points]
-    P_out = mdl.points([x for _, x in scene.points])
-    L = mdl.beam.length
     ts = np.asarray(scene.output_times(), float)
     ts = ts[ts <= t_final * (1 + 1e-12)]
-    n = mdl.n
-    Y = np.full((len(ts), 2 * n), np.nan)
-    warns = [(0.0, w) for w in model_warnings]
-    status, message = "success", f"reached t = {t_final:g} s"
-    nlu = 0
-    nsteps = 0
+    run = _Run(scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid)
+    for w in model_warnings:
+        run.warn(0.0, w)
+    backend_used = _choose_backend(backend, method, scene, mdl)
     cpu0, wall0 = time.process_time(), time.perf_counter()
-    # segments between load breakpoints: the solver restarts at each kink of the loads
-    bps = [b for b in scene.breakpoints() if 0 < b < t_final]
-    edges = [0.0] + bps + [t_final]
-    k = 0  # next sample index
-    if ts.size and ts[0] <= 0.0:
-        Y[0] = y0
-        k = 1
-    y = y0
-    invalid_reported = set()
-    tip = mdl.points([-0.5 * L, 0.0, 0.5 * L])
-    Jac = None
-    if method in IMPLICIT and jacobian == "analytic":
-        Jac = rhs.jac
-    last_progress = time.monotonic()
-    try:
-        for a, b in zip(edges[:-1], edges[1:]):
-            if b <= a:
-                continue
-            kw = dict(rtol=rtol, atol=atol, max_step=max_step)
-            if method in IMPLICIT:
-                kw["jac"] = Jac
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                solver = METHODS[method](rhs, a, y, b, **kw)
-            while solver.status == "running":
-                t_old = solver.t
-                msg = solver.step()
-                nsteps += 1
-                if solver.status == "failed":
-                    raise SolverError(f"{method} failed at t = {solver.t:.6g} s: {msg}")
-                yn = solver.y
-                if not np.all(np.isfinite(yn)):
-                    status, message = "diverged", f"non-finite state at t = {solver.t:.6g} s"
-                    break
-                # samples in (t_old, t]
-                if k < len(ts) and ts[k] <= solver.t:
-                    dense = solver.dense_output()
-                    while k < len(ts) and ts[k] <= solver.t * (1 + 1e-14) + 1e-14:
-                        Y[k] = dense(ts[k]) if ts[k] < solver.t else yn
-                        k += 1
-                # validity and divergence checks on the deflection of the ends and midpoint
-                nu = yn[:n]
-                defl = np.abs(tip.phi @ nu[3 + mdl.n_axial:])
-                dmax = float(defl.max()) if defl.size else 0.0
-                if dmax > DIVERGED_DEFLECTION * L:
-                    status = "diverged"
-                    message = (
-                        f"the deflection reached {dmax:.3g} m ({dmax / L:.0%} of L) at t = {solver.t:.4g} s: "
-                        f"model {mdl.name} diverges (outside its range of validity)"
-                    )
-                    break
-                if dmax > VALID_DEFLECTION * L and "deflection" not in invalid_reported:
-                    invalid_reported.add("deflection")
-                    warns.append((float(solver.t), f"deflection {dmax:.3g} m exceeds {VALID_DEFLECTION:.0%} of L: beyond the small-deformation assumption"))
-                    if stop_on_invalid:
-                        status, message = "invalid", f"stopped at t = {solver.t:.4g} s: {warns[-1][1]}"
-                        break
-                if "stiffness" not in invalid_reported and mdl.n > 3:
-                    thd = yn[n + 2]
-                    w_min = float(np.linalg.eigvalsh(_sym(mdl.effective_stiffness(thd)))[0]) if mdl.n > 3 else 1.0
-                    if w_min <= 0:
-                        invalid_reported.add("stiffness")
-                        warns.append((float(solver.t), f"effective stiffness K(theta_dot) not positive definite at theta_dot = {thd:.4g} rad/s (lowest eigenvalue {w_min:.3g}): the model softens to instability here"))
-                        if stop_on_invalid:
-                            status, message = "invalid", f"stopped at t = {solver.t:.4g} s: {warns[-1][1]}"
-                            break
-                if progress is not None and time.monotonic() - last_progress > 0.2:
-                    progress(float(solver.t), t_final)
-                    last_progress = time.monotonic()
-            nlu += getattr(solver, "nlu", 0)
-            if status != "success":
-                break
-            y = solver.y
-    except SolverError as exc:
-        status, message = "failed", str(exc)
-    except np.linalg.LinAlgError as exc:
-        status, message = "failed", f"singular mass matrix: {exc} (the model left its range of validity)"
+    if backend_used == "numba":
+        run.integrate_numba(y0)
+    else:
+        run.integrate_scipy(y0, jacobian)
+    run.check_stiffness()
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     if progress is not None:
-        progress(t_final if status == "success" else float(ts[max(k - 1, 0)]) if len(ts) else 0.0, t_final)
-    ts, Y = ts[:k], Y[:k]
+        progress(t_final if run.status == "success" else run.t_reached, t_final)
+    k = run.k
+    tt, Y = ts[:k], run.Y[:k]
+    n = mdl.n
     nus, nuds = Y[:, :n], Y[:, n:]
-    points = {nm: np.empty((len(ts), 2)) for nm in out_pts_names}
-    energy = np.empty(len(ts))
-    H = np.empty(len(ts))
-    for i in range(len(ts)):
+    names = [nm for nm, _ in scene.points]
+    P_out = mdl.points([x for _, x in scene.points])
+    points = {nm: np.empty((len(tt), 2)) for nm in names}
+    energy = np.empty(len(tt))
+    H = np.empty(len(tt))
+    for i in range(len(tt)):
         xy = mdl.point_positions(nus[i], P_out)
-        for j, nm in enumerate(out_pts_names):
+        for j, nm in enumerate(names):
             points[nm][i] = xy[j]
         energy[i] = mdl.energy(nus[i], nuds[i])
         H[i] = mdl.angular_momentum(nus[i], nuds[i])
     return Result(
-        scene=scene, model=mdl, method=method, method_reason=reason, rtol=rtol, atol=atol,
-        t=ts, nu=nus, nud=nuds, points=points, energy=energy, angular_momentum=H,
-        status=status, message=message, nfev=rhs.nfev, njev=rhs.njev, nlu=nlu, nsteps=nsteps,
-        cpu_time=cpu, wall_time=wall, warnings=warns,
+        scene=scene, model=mdl, method=method + (" (numba)" if backend_used == "numba" else ""), method_reason=reason,
+        rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points=points, energy=energy, angular_momentum=H,
+        status=run.status, message=run.message, nfev=run.nfev, njev=run.njev, nlu=run.nlu, nsteps=run.nsteps,
+        cpu_time=cpu, wall_time=wall, warnings=sorted(run.warnings), backend=backend_used,
     )
+
+
+def _choose_backend(backend, method, scene, mdl):
+    from . import fast
+
+    if backend not in ("auto", "numpy", "numba"):
+        raise OptionError(f"backend = {backend!r}: choose 'auto', 'numpy' or 'numba'")
+    if backend == "numpy":
+        return "numpy"
+    reason = None
+    if method != "DOP853":
+        reason = f"the compiled backend implements DOP853 only (method {method})"
+    elif not fast.HAVE_NUMBA:
+        reason = "numba is not installed (pip install 'flexbeam[fast]')"
+    else:
+        try:
+            fast.compile_loads(scene, mdl)
+        except fast.NotCompilable as exc:
+            reason = str(exc)
+    if reason is None:
+        return "numba"
+    if backend == "numba":
+        raise OptionError(f"backend 'numba' is not available for this run: {reason}")
+    return "numpy"
+
+
+class _Run:
+    """State of one integration: samples, counters, status, warnings (shared by both engines)."""
+
+    def __init__(self, scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid):
+        self.scene, self.mdl, self.loads, self.ts, self.t_final = scene, mdl, loads, ts, t_final
+        self.method, self.rtol, self.atol, self.max_step = method, rtol, atol, max_step
+        self.progress, self.stop_on_invalid = progress, stop_on_invalid
+        n = mdl.n
+        self.Y = np.full((len(ts), 2 * n), np.nan)
+        self.k = 0
+        self.status, self.message = "success", f"reached t = {t_final:g} s"
+        self.nfev = self.njev = self.nlu = self.nsteps = 0
+        self.warnings = []
+        self.reported = set()
+        self.t_reached = 0.0
+        L = mdl.beam.length
+        self.tip = mdl.points([-0.5 * L, 0.0, 0.5 * L])
+        self.L = L
+        bps = [b for b in scene.breakpoints() if 0 < b < t_final]
+        self.edges = [0.0] + bps + [t_final]
+        self._last_progress = time.monotonic()
+
+    def warn(self, t, msg):
+        self.warnings.append((float(t), msg))
+
+    def first_samples(self, y0):
+        if len(self.ts) and self.ts[0] <= 0.0:
+            self.Y[0] = y0
+            self.k = 1
+
+    def tick(self, t):
+        if self.progress is not None and time.monotonic() - self._last_progress > 0.2:
+            self.progress(float(t), self.t_final)
+            self._last_progress = time.monotonic()
+
+    def deflection_check(self, t, y):
+        """False when the run must stop (diverged, or invalid with stop_on_invalid)."""
+        mdl = self.mdl
+        defl = np.abs(self.tip.phi @ y[3 + mdl.n_axial:mdl.n])
+        dmax = float(defl.max()) if defl.size else 0.0
+        if dmax > DIVERGED_DEFLECTION * self.L:
+            self.diverged(t, dmax)
+            return False
+        if dmax > VALID_DEFLECTION * self.L:
+            return self.invalid_deflection(t, dmax)
+        return True
+
+    def diverged(self, t, dmax=None):
+        self.status = "diverged"
+        if dmax is None:
+            self.message = f"non-finite state at t = {t:.6g} s"
+        else:
+            self.message = (
+                f"the deflection reached {dmax:.3g} m ({dmax / self.L:.0%} of L) at t = {t:.4g} s: "
+                f"model {self.mdl.name} diverges (outside its range of validity)"
+            )
+
+    def invalid_deflection(self, t, dmax=None):
+        if "deflection" in self.reported:
+            return True
+        self.reported.add("deflection")
+        size = f"{dmax:.3g} m " if dmax is not None else ""
+        self.warn(t, f"deflection {size}exceeds {VALID_DEFLECTION:.0%} of L: beyond the small-deformation assumption")
+        if self.stop_on_invalid:
+            self.status, self.message = "invalid", f"stopped at t = {t:.4g} s: {self.warnings[-1][1]}"
+            return False
+        return True
+
+    def check_stiffness(self):
+        """Effective stiffness K(θ̇) of the deformation dofs along the samples (first loss of definiteness)."""
+        mdl, n = self.mdl, self.mdl.n
+        if n == 3 or self.k == 0:
+            return
+        for i in range(self.k):
+            thd = self.Y[i, n + 2]
+            K = mdl.effective_stiffness(thd)
+            w = float(np.linalg.eigvalsh(0.5 * (K + K.T))[0])
+            if w <= 0:
+                t = float(self.ts[i])
+                self.warn(t, f"effective stiffness K(theta_dot) not positive definite at theta_dot = {thd:.4g} rad/s "
+                             f"(lowest eigenvalue {w:.3g}): the model softens to instability here")
+                earlier = self.status == "success" or (self.status in ("invalid", "diverged") and t < self.t_reached)
+                if self.stop_on_invalid and earlier:
+                    self.status, self.message = "invalid", f"stopped at t = {t:.4g} s: {self.warnings[-1][1]}"
+                    self.k = i + 1
+                    self.t_reached = t
+                break
+
+    # -- engine 1: SciPy's solvers step by step (any method; analytic Jacobian for implicit ones) -------
+    def integrate_scipy(self, y0, jacobian):
+        mdl, n = self.mdl, self.mdl.n
+        rhs = _RHS(mdl, self.loads)
+        self.first_samples(y0)
+        ts, y = self.ts, y0
+        try:
+            for a, b in zip(self.edges[:-1], self.edges[1:]):
+                if b <= a:
+                    continue
+                rhs.t_hi = np.nextafter(b, -np.inf)
+                kw = dict(rtol=self.rtol, atol=self.atol, max_step=self.max_step)
+                if self.method in IMPLICIT:
+                    kw["jac"] = rhs.jac if jacobian == "analytic" else None
+                solver = METHODS[self.method](rhs, a, y, b, **kw)
+                while solver.status == "running":
+                    msg = solver.step()
+                    self.nsteps += 1
+                    if solver.status == "failed":
+                        raise SolverError(f"{self.method} failed at t = {solver.t:.6g} s: {msg}")
+                    yn = solver.y
+                    self.t_reached = float(solver.t)
+                    if not np.all(np.isfinite(yn)):
+                        self.diverged(solver.t)
+                        break
+                    if self.k < len(ts) and ts[self.k] <= solver.t:
+                        dense = solver.dense_output()
+                        while self.k < len(ts) and ts[self.k] <= solver.t * (1 + 1e-14) + 1e-14:
+                            self.Y[self.k] = dense(ts[self.k]) if ts[self.k] < solver.t else yn
+                            self.k += 1
+                    if not self.deflection_check(solver.t, yn):
+                        break
+                    self.tick(solver.t)
+                self.nlu += getattr(solver, "nlu", 0)
+                self.njev += getattr(solver, "njev", 0) if jacobian == "fd" else 0
+                if self.status != "success":
+                    break
+                y = solver.y
+        except SolverError as exc:
+            self.status, self.message = "failed", str(exc)
+        except np.linalg.LinAlgError as exc:
+            self.status, self.message = "failed", f"singular mass matrix: {exc} (the model left its range of validity)"
+        self.nfev += rhs.nfev
+        self.njev += rhs.njev
+
+    # -- engine 2: compiled DOP853 (numba), same tableau and step control ------------------------------
+    def integrate_numba(self, y0):
+        from . import fast
+
+        mdl, n = self.mdl, self.mdl.n
+        drv = fast.driver(mdl.module.__name__)
+        coeffs = fast.coefficients()
+        I = fast.integral_tuple(mdl.integrals)
+        LD = fast.load_tuple(fast.compile_loads(self.scene, mdl))
+        tipphi = np.ascontiguousarray(self.tip.phi)
+        self.first_samples(y0)
+        y, t, h = np.array(y0, float), 0.0, 0.0
+        chunk = max(self.t_final / 20.0, 1e-9)  # return to Python for progress about 20 times
+        L = self.L
+        codes = {3: "step size too small", 5: "too many steps"}
+        for a, b in zip(self.edges[:-1], self.edges[1:]):
+            while t < b and self.status == "success":
+                te = min(b, t + chunk)
+                if b - te < 1e-9 * max(1.0, b):
+                    te = b
+                t, y, h, self.k, st, nf, ns, nrej, tinv = drv.run(
+                    y, t, te, h, self.ts, self.k, self.Y, self.rtol, self.atol, self.max_step, n, I, LD, tipphi,
+                    3 + mdl.n_axial, DIVERGED_DEFLECTION * L, VALID_DEFLECTION * L, self.stop_on_invalid, 10**9, *coeffs)
+                self.nfev += nf
+                self.nsteps += ns
+                self.t_reached = float(t)
+                if tinv >= 0:
+                    self.invalid_deflection(tinv)
+                if st == 1:
+                    defl = np.abs(tipphi @ y[3 + mdl.n_axial:n])
+                    self.diverged(t, float(defl.max()))
+                elif st == 2:
+                    self.diverged(t)
+                elif st == 4:
+                    self.invalid_deflection(t)
+                elif st in codes:
+                    self.status, self.message = "failed", f"DOP853 (numba) failed at t = {t:.6g} s: {codes[st]}"
+                self.tick(t)
+            if self.status != "success":
+                break
 
 
 def _sym(A):

@@ -1,0 +1,406 @@
+"""Optional compiled backend: the generated kernels and a DOP853 integrator compiled with numba.
+
+The pure NumPy path (:mod:`flexbeam.simulate` with SciPy's solvers) is always available; this
+backend is used when numba is installed and the run uses the explicit DOP853 method. It
+integrates exactly the same generated equations (the kernels ``_rhs`` and
+``_load_projection_body`` of the generated module, compiled as they are) with the same DOP853
+tableau, error norm and step-size control as SciPy's ``DOP853``, including its 7th-order dense
+output for the samples; the whole step loop runs in compiled code, which removes the Python
+overhead per right-hand-side call (tens of µs) that dominates these small systems.
+
+For each generated module a small driver module is written from a template into the cache
+folder (``$FLEXBEAM_CACHE`` or ``~/.cache/flexbeam``) so that numba can cache the compiled
+code on disk; the first run of a model compiles it (seconds), later runs load it.
+
+Loads are compiled too: every scene profile is flattened into a table of terms
+(constant, pulse, smoothed ramp, cosine torque, linear table), evaluated in compiled code.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import profiles as pr
+
+try:  # pragma: no cover - exercised when numba is installed
+    import numba  # noqa: F401
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    HAVE_NUMBA = False
+
+
+class NotCompilable(Exception):
+    """A scene element that the compiled backend cannot represent (the NumPy path is used)."""
+
+
+# -- loads as data ----------------------------------------------------------------------------------
+K_CONST, K_PULSE, K_RAMP, K_COS, K_TABLE = range(5)
+
+
+def _flatten(p, coef, terms, tab_t, tab_v):
+    if isinstance(p, pr.Constant):
+        if p.value != 0.0:
+            terms.append((K_CONST, coef * p.value, 0.0, 0.0, 0.0))
+    elif isinstance(p, pr.Pulse):
+        terms.append((K_PULSE, coef * p.value, p.t0, p.t1, 0.0))
+    elif isinstance(p, pr.SmoothedRampAcceleration):
+        terms.append((K_RAMP, coef, p.V, p.tau, p.T_e))
+    elif isinstance(p, pr.CosineTorque):
+        terms.append((K_COS, coef * p.amplitude, p.T_e, 0.0, 0.0))
+    elif isinstance(p, pr.Table):
+        off = len(tab_t)
+        tab_t.extend(p.times)
+        tab_v.extend(p.values)
+        terms.append((K_TABLE, coef, float(off), float(len(p.times)), 0.0))
+    elif isinstance(p, pr.Scaled):
+        _flatten(p.profile, coef * p.factor, terms, tab_t, tab_v)
+    elif isinstance(p, pr.Sum):
+        for q in p.terms:
+            _flatten(q, coef, terms, tab_t, tab_v)
+    else:
+        raise NotCompilable(f"profile {type(p).__name__} has no compiled form")
+
+
+def compile_loads(scene, model):
+    """Arrays describing the scene's loads for the compiled right-hand side."""
+    pf = list(scene.point_forces)
+    names = model.coordinate_names()
+    alias = {"x": "x_b", "y": "y_b", "theta": "theta"}
+    channels = []  # (profile, kind, index): kind 0 body fx/fy, 1 inertial, 2 generalized dof
+    for i, f in enumerate(pf):
+        channels.append((f.fx, i, 0))
+        channels.append((f.fy, i, 1))
+    gen_dof = []
+    for g in scene.generalized:
+        nm = alias.get(g.dof, g.dof)
+        gen_dof.append(names.index(nm))
+        channels.append((g.profile, len(gen_dof) - 1, 2))
+    terms, tab_t, tab_v, start = [], [], [], [0]
+    for prof, _, _ in channels:
+        _flatten(prof, 1.0, terms, tab_t, tab_v)
+        start.append(len(terms))
+    P = model.points([f.x for f in pf]) if pf else model.points([0.0])
+    return dict(
+        n_forces=len(pf),
+        is_body=np.array([f.frame == "body" for f in pf] or [False], dtype=np.bool_),
+        gen_dof=np.array(gen_dof or [0], dtype=np.int64),
+        n_gen=len(gen_dof),
+        ch_start=np.array(start, dtype=np.int64),
+        term_kind=np.array([t[0] for t in terms] or [0], dtype=np.int64),
+        term_par=np.array([t[1:] for t in terms] or [(0.0, 0.0, 0.0, 0.0)], dtype=np.float64).reshape(-1, 4),
+        tab_t=np.array(tab_t or [0.0], dtype=np.float64),
+        tab_v=np.array(tab_v or [0.0], dtype=np.float64),
+        xP=np.ascontiguousarray(P.x),
+        psiP=np.ascontiguousarray(P.psi),
+        phiP=np.ascontiguousarray(P.phi),
+        CP=np.ascontiguousarray(P.C),
+    )
+
+
+# -- the compiled driver, one per generated module ----------------------------------------------------
+_TEMPLATE = r'''
+# Written by flexbeam.fast for flexbeam_generated.{module} (template hash {thash}). Do not edit.
+import math
+import numpy as np
+import numba
+from flexbeam_generated.{module} import _rhs as _rhs_py, _load_projection_body as _load_py
+
+_rhs = numba.njit(cache=True)(_rhs_py)
+_load = numba.njit(cache=True)(_load_py)
+
+
+@numba.njit(cache=True)
+def profile_sum(t, a, b, kind, par, tab_t, tab_v):
+    v = 0.0
+    for k in range(a, b):
+        kd = kind[k]
+        c = par[k, 0]
+        if kd == 0:
+            v += c
+        elif kd == 1:
+            if par[k, 1] <= t and t < par[k, 2]:
+                v += c
+        elif kd == 2:
+            V, tau, Te = par[k, 1], par[k, 2], par[k, 3]
+            if 0.0 <= t and t < tau:
+                v += c * (V / tau) * (1.0 - math.cos(2.0 * math.pi * t / tau))
+            elif Te <= t and t < Te + tau:
+                v -= c * (V / tau) * (1.0 - math.cos(2.0 * math.pi * (t - Te) / tau))
+        elif kd == 3:
+            Te = par[k, 1]
+            if 0.0 <= t and t <= Te:
+                v += c * (1.0 - math.cos(2.0 * math.pi * t / Te))
+        else:
+            off = int(par[k, 1])
+            m = int(par[k, 2])
+            if tab_t[off] <= t and t <= tab_t[off + m - 1]:
+                j = off
+                while j < off + m - 2 and tab_t[j + 1] <= t:
+                    j += 1
+                w = (t - tab_t[j]) / (tab_t[j + 1] - tab_t[j]) if tab_t[j + 1] > tab_t[j] else 0.0
+                v += c * (tab_v[j] + (tab_v[j + 1] - tab_v[j]) * w)
+    return v
+
+
+@numba.njit(cache=True)
+def deriv(t, y, n, I, LD, t_hi):
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
+    (nf, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
+    nu = y[:n]
+    nud = y[n:]
+    M, f = _rhs(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
+    tl = t if t < t_hi else t_hi  # loads: left limit at the end of a segment
+    if nf > 0:
+        c = math.cos(nu[2])
+        s = math.sin(nu[2])
+        bx = np.empty(nf)
+        by = np.empty(nf)
+        for i in range(nf):
+            fx = profile_sum(tl, ch_start[2 * i], ch_start[2 * i + 1], kind, par, tab_t, tab_v)
+            fy = profile_sum(tl, ch_start[2 * i + 1], ch_start[2 * i + 2], kind, par, tab_t, tab_v)
+            if is_body[i]:
+                bx[i] = fx
+                by[i] = fy
+            else:
+                bx[i] = c * fx + s * fy
+                by[i] = -s * fx + c * fy
+        f = f + _load(nu, xP, psiP, phiP, CP, bx, by)
+    for g in range(ngen):
+        k = 2 * nf + g
+        f[gen_dof[g]] += profile_sum(tl, ch_start[k], ch_start[k + 1], kind, par, tab_t, tab_v)
+    out = np.empty(2 * n)
+    out[:n] = nud
+    out[n:] = np.linalg.solve(M, f)
+    return out
+
+
+@numba.njit(cache=True)
+def run(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, I, LD, tipphi, ie, defl_div, defl_valid,
+        stop_valid, max_steps, A, B, C, E3, E5, D, AX, CX):
+    """DOP853 from t to t_end (as scipy.integrate.DOP853). Returns
+    (t, y, h_abs, k, status, nfev, nsteps, nrej, t_invalid): status 0 reached, 1 diverged
+    (deflection), 2 non-finite, 3 step too small, 4 invalid (stop_valid), 5 max_steps."""
+    m = y.shape[0]
+    K = np.empty((16, m))
+    t_hi = np.nextafter(t_end, -np.inf)
+    f = deriv(t, y, n, I, LD, t_hi)
+    nfev = 1
+    nsteps = 0
+    nrej = 0
+    t_invalid = -1.0
+    status = 0
+    if h_abs <= 0.0:  # initial step as scipy's select_initial_step (order 7)
+        scale = atol + np.abs(y) * rtol
+        d0 = math.sqrt(np.sum((y / scale) ** 2) / m)
+        d1 = math.sqrt(np.sum((f / scale) ** 2) / m)
+        h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+        h0 = min(h0, t_end - t)
+        f1 = deriv(t + h0, y + h0 * f, n, I, LD, t_hi)
+        nfev += 1
+        d2 = math.sqrt(np.sum(((f1 - f) / scale) ** 2) / m) / h0
+        if d1 <= 1e-15 and d2 <= 1e-15:
+            h1 = max(1e-6, h0 * 1e-3)
+        else:
+            h1 = (0.01 / max(d1, d2)) ** (1.0 / 8.0)
+        h_abs = min(100 * h0, h1, t_end - t, max_step)
+    while t < t_end:
+        if nsteps >= max_steps:
+            status = 5
+            break
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        h_abs = min(h_abs, max_step)
+        if h_abs < min_step:
+            h_abs = min_step
+        accepted = False
+        rejected = False
+        while not accepted:
+            if h_abs < min_step:
+                status = 3
+                break
+            h = h_abs
+            t_new = t + h
+            if t_new > t_end:
+                t_new = t_end
+            h = t_new - t
+            h_abs = abs(h)
+            K[0] = f
+            for s in range(1, 12):
+                dy = np.zeros(m)
+                for j in range(s):
+                    dy += A[s, j] * K[j]
+                K[s] = deriv(t + C[s] * h, y + h * dy, n, I, LD, t_hi)
+            acc = np.zeros(m)
+            for j in range(12):
+                acc += B[j] * K[j]
+            y_new = y + h * acc
+            f_new = deriv(t + h, y_new, n, I, LD, t_hi)
+            K[12] = f_new
+            nfev += 12
+            scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
+            e5 = np.zeros(m)
+            e3 = np.zeros(m)
+            for j in range(13):
+                e5 += E5[j] * K[j]
+                e3 += E3[j] * K[j]
+            e5 = e5 / scale
+            e3 = e3 / scale
+            n5 = np.sum(e5 * e5)
+            n3 = np.sum(e3 * e3)
+            if n5 == 0.0 and n3 == 0.0:
+                err = 0.0
+            else:
+                err = abs(h) * n5 / math.sqrt((n5 + 0.01 * n3) * m)
+            if not math.isfinite(err):
+                err = 1e10
+            if err < 1.0:
+                factor = 10.0 if err == 0.0 else min(10.0, 0.9 * err ** (-1.0 / 8.0))
+                if rejected:
+                    factor = min(1.0, factor)
+                h_abs *= factor
+                accepted = True
+            else:
+                h_abs *= max(0.2, 0.9 * err ** (-1.0 / 8.0))
+                rejected = True
+                nrej += 1
+        if status != 0:
+            break
+        nsteps += 1
+        if not np.all(np.isfinite(y_new)):
+            status = 2
+            break
+        # samples in (t, t_new] from the 7th-order dense output
+        if k < ts.shape[0] and ts[k] <= t_new:
+            for s in range(13, 16):
+                dy = np.zeros(m)
+                for j in range(s):
+                    dy += AX[s - 13, j] * K[j]
+                K[s] = deriv(t + CX[s - 13] * h, y + h * dy, n, I, LD, t_hi)
+            nfev += 3
+            F = np.empty((7, m))
+            dlt = y_new - y
+            F[0] = dlt
+            F[1] = h * f - dlt
+            F[2] = 2 * dlt - h * (f_new + f)
+            for r in range(4):
+                acc = np.zeros(m)
+                for j in range(16):
+                    acc += D[r, j] * K[j]
+                F[3 + r] = h * acc
+            while k < ts.shape[0] and ts[k] <= t_new:
+                if ts[k] >= t_new:
+                    Ys[k] = y_new
+                else:
+                    x = (ts[k] - t) / h
+                    yy = np.zeros(m)
+                    for i in range(7):
+                        yy += F[6 - i]
+                        if i % 2 == 0:
+                            yy *= x
+                        else:
+                            yy *= 1.0 - x
+                    Ys[k] = yy + y
+                k += 1
+        t = t_new
+        y = y_new
+        f = f_new
+        # deflection of the tracked points relative to the frame
+        dmax = 0.0
+        for p in range(tipphi.shape[0]):
+            d = 0.0
+            for j in range(tipphi.shape[1]):
+                d += tipphi[p, j] * y[ie + j]
+            dmax = max(dmax, abs(d))
+        if dmax > defl_div:
+            status = 1
+            break
+        if dmax > defl_valid and t_invalid < 0.0:
+            t_invalid = t
+            if stop_valid:
+                status = 4
+                break
+    return t, y, h_abs, k, status, nfev, nsteps, nrej, t_invalid
+'''
+
+_THASH = hashlib.sha256(_TEMPLATE.encode()).hexdigest()[:12]
+_DRIVERS = {}
+
+
+def cache_dir() -> Path:
+    base = os.environ.get("FLEXBEAM_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "flexbeam")
+    return Path(base) / "numba"
+
+
+def driver(module_name: str):
+    """The compiled driver module for a generated module (written and imported on first use)."""
+    if not HAVE_NUMBA:
+        raise NotCompilable("numba is not installed: pip install 'flexbeam[fast]'")
+    short = module_name.rsplit(".", 1)[-1]
+    if short in _DRIVERS:
+        return _DRIVERS[short]
+    d = cache_dir()
+    d.mkdir(parents=True, exist_ok=True)
+    path = d / f"fast_{short}_{_THASH}.py"
+    text = _TEMPLATE.format(module=short, thash=_THASH)
+    if not path.exists() or path.read_text() != text:
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    spec = importlib.util.spec_from_file_location(f"flexbeam_fast_{short}", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    _DRIVERS[short] = mod
+    return mod
+
+
+def coefficients():
+    from scipy.integrate._ivp import dop853_coefficients as dc
+
+    ns = dc.N_STAGES
+    return (
+        np.ascontiguousarray(dc.A[:ns, :ns]), np.ascontiguousarray(dc.B), np.ascontiguousarray(dc.C[:ns]),
+        np.ascontiguousarray(dc.E3), np.ascontiguousarray(dc.E5), np.ascontiguousarray(dc.D),
+        np.ascontiguousarray(dc.A[ns + 1:]), np.ascontiguousarray(dc.C[ns + 1:]),
+    )
+
+
+def integral_tuple(I):
+    c = np.ascontiguousarray
+    return (float(I.Mb), float(I.J0), c(I.Sxpsi), c(I.Sxphi), c(I.Mpsipsi), c(I.Mpsiphi), c(I.Mphiphi),
+            c(I.Rphiphi), c(I.G), c(I.Kpsi), c(I.Kphi))
+
+
+def load_tuple(LD):
+    return (LD["n_forces"], LD["is_body"], LD["gen_dof"], LD["n_gen"], LD["ch_start"], LD["term_kind"],
+            LD["term_par"], LD["tab_t"], LD["tab_v"], LD["xP"], LD["psiP"], LD["phiP"], LD["CP"])
+
+
+def warm_up(model) -> float:
+    """Compile (or load from the cache) the driver of a model; returns the seconds it took."""
+    import time
+
+    t0 = time.perf_counter()
+    drv = driver(model.module.__name__)
+    n = model.n
+    y = np.zeros(2 * n)
+    I = integral_tuple(model.integrals)
+    from .scenes import Scene  # noqa: F401  (type only)
+
+    LD = dict(n_forces=0, is_body=np.zeros(1, np.bool_), gen_dof=np.zeros(1, np.int64), n_gen=0,
+              ch_start=np.zeros(1, np.int64), term_kind=np.zeros(1, np.int64), term_par=np.zeros((1, 4)),
+              tab_t=np.zeros(1), tab_v=np.zeros(1), xP=np.zeros(1), psiP=np.zeros((1, model.n_axial)),
+              phiP=np.zeros((1, model.n_bending)), CP=np.zeros((1, model.n_bending, model.n_bending)))
+    ts = np.zeros(0)
+    Ys = np.zeros((0, 2 * n))
+    tip = np.zeros((3, model.n_bending))
+    drv.run(y, 0.0, 1e-3, 0.0, ts, 0, Ys, 1e-6, 1e-6, math.inf, n, I, load_tuple(LD), tip, 3 + model.n_axial,
+            1e9, 1e9, False, 10, *coefficients())
+    return time.perf_counter() - t0
