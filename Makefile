@@ -2,7 +2,7 @@
 PYTHON ?= python
 export PYTHONHASHSEED := 0
 
-.PHONY: derive check-derive test test-all bench bench-quick notebooks install
+.PHONY: derive check-derive test test-all bench bench-quick notebooks install demo
 
 install:
 	$(PYTHON) -m pip install -e '.[test]'
@@ -27,3 +27,9 @@ bench-quick:       ## CI-sized benchmark (a few minutes)
 
 notebooks:         ## execute the notebooks in place
 	$(PYTHON) -m flexbeam.notebooks
+
+demo:              ## the main job: the paper's case 1 (transport) with Un, Sz and F, CSVs and a figure in out/
+	flexbeam simulate transport --model Un --out out/transport_Un.csv
+	flexbeam simulate transport --model Sz --out out/transport_Sz.csv
+	flexbeam simulate transport --model F --out out/transport_F.csv
+	flexbeam plot out/transport_Un.csv out/transport_Sz.csv out/transport_F.csv --out out/transport.png

@@ -1,4 +1,4 @@
-"""Command line interface: ``flexbeam simulate | scenes | plot``.
+"""Command line interface: ``flexbeam simulate | scenes | plot | crosscheck``.
 
 Examples::
 
@@ -9,6 +9,7 @@ Examples::
     flexbeam simulate transport --effects inertial,centrifugal,coriolis,rotary --out out/tr.csv
     flexbeam simulate my.toml --model auto --n-bending 4 --out out/my.csv
     flexbeam plot out/spinup_F.csv out/spinup_Z.csv --out out/spinup.png
+    flexbeam crosscheck freespin --set fac=1.2 --model F --out out/xc   # vs Exudyn ANCF
 
 Exit codes: 0 success; 2 bad input (scene, option or file -- reported before integrating, as
 ``flexbeam: error: <message>``, no traceback); 3 solver failure, divergence or a run stopped as
@@ -161,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="time window (default: the scene's)")
     pl.add_argument("--labels", metavar="A,B,...", help="comma-separated legend labels")
     pl.add_argument("--title", help="figure title")
+    _add_crosscheck_parser(sub)
     return p
 
 
@@ -332,6 +334,124 @@ def _cmd_plot(args: argparse.Namespace, err: TextIO) -> int:
     return EXIT_OK
 
 
+# --------------------------------------------------------------------------------------------
+# crosscheck: the scene against a geometrically exact beam (Exudyn ANCF, optional extra)
+# --------------------------------------------------------------------------------------------
+def _add_crosscheck_parser(sub: Any) -> None:
+    c = sub.add_parser(
+        "crosscheck", help="compare a model with a geometrically exact ANCF beam (Exudyn)",
+        description="Run SCENE with a model and with a free-free beam of Exudyn ANCF cable "
+        "elements (optional extra: pip install 'flexbeam[crosscheck]'), and write "
+        "DIR/model.csv, DIR/ancf.csv, DIR/ancf_refined.csv, DIR/report.md (distances, "
+        "energy and angular-momentum balance, timings, convergence of the reference) and "
+        "DIR/overlay.png.  See docs/crosscheck.md.")
+    c.add_argument("scene", metavar="SCENE", help="built-in scene name or .toml scene file")
+    c.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scene parameter (repeatable), e.g. --set fac=1.2")
+    c.add_argument("--model", type=_model_arg, default=None, metavar="{Un,Z,Sz,F,auto}",
+                   help="model preset (default F), or 'auto' (flexbeam.advise)")
+    c.add_argument("--effects", metavar="LIST", help="comma-separated effect set instead of a "
+                   "preset")
+    c.add_argument("--n-axial", type=_count("--n-axial"), metavar="N",
+                   help="axial modes of the model")
+    c.add_argument("--n-bending", type=_count("--n-bending"), metavar="N",
+                   help="bending modes of the model")
+    c.add_argument("--method", metavar="NAME", help="integrator of the model")
+    c.add_argument("--rtol", type=_positive_float("--rtol"), metavar="X",
+                   help="relative tolerance of the model run")
+    c.add_argument("--atol", type=_positive_float("--atol"), metavar="X",
+                   help="absolute tolerance of the model run")
+    c.add_argument("--elements", type=_count("--elements"), default=None, metavar="N",
+                   help="ANCF cable elements (default 32)")
+    c.add_argument("--step", type=_positive_float("--step"), default=None, metavar="H",
+                   help="RK4 step of the ANCF run [s] (default: just under its stability "
+                   "limit, a whole fraction of dt_out)")
+    c.add_argument("--no-refine", dest="refine", action="store_false",
+                   help="skip the refined ANCF run (2x elements, half the step) that estimates "
+                   "the accuracy of the reference")
+    c.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    prog = c.add_mutually_exclusive_group()
+    prog.add_argument("--progress", dest="progress", action="store_const", const=True,
+                      default=None, help="always show the progress bars")
+    prog.add_argument("--no-progress", dest="progress", action="store_const", const=False,
+                      help="never show the progress bars")
+    c.add_argument("-q", "--quiet", action="store_true", help="no summary")
+
+
+def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
+    from flexbeam.scenes import load_scene, parse_set_options
+
+    overrides = parse_set_options(args.overrides)
+    scene = load_scene(args.scene, overrides)
+    effects = parse_effects(args.effects) if args.effects is not None else None
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise OptionError(f"--out {args.out!r} is not a directory: give the directory for "
+                          "model.csv, ancf.csv, report.md and overlay.png")
+    if args.elements is not None and args.elements < 2:
+        raise OptionError(f"--elements {args.elements} is not allowed: at least 2 elements")
+
+    from flexbeam import crosscheck as xc
+
+    if not xc.exudyn_available():
+        raise OptionError("the crosscheck needs Exudyn, which is not installed: "
+                          "pip install 'flexbeam[crosscheck]'")
+    model = args.model if args.model is not None else ("F" if effects is None else None)
+    if effects is not None and args.model is not None:
+        _note(err, f"both --model {args.model} and --effects given: using the effects "
+              f"{_fmt_effects(effects)}")
+        model = None
+    elif model == "auto":
+        import flexbeam
+
+        effects, reasons = flexbeam.advise(scene)
+        effects = frozenset(effects)
+        _note(err, f"--model auto: effects {_fmt_effects(effects)}")
+        for reason in reasons:
+            print(f"  - {reason}", file=err)
+        model = None
+
+    bars: dict[str, Any] = {}
+
+    def progress(stage: str, t: float, t_end: float) -> None:
+        if args.progress is False:
+            return
+        bar = bars.get(stage)
+        if bar is None:
+            for other in bars.values():
+                other.close("done")
+            from flexbeam.progress import ProgressBar
+
+            bar = bars[stage] = ProgressBar(f"{scene.name} {stage}", t_end, stream=err,
+                                            force=True if args.progress else None)
+        bar(t, t_end)
+
+    try:
+        cc = xc.crosscheck(scene, model, n_axial=args.n_axial, n_bending=args.n_bending,
+                           effects=effects, method=args.method, rtol=args.rtol,
+                           atol=args.atol, elements=args.elements, step=args.step,
+                           refine=args.refine, progress=progress)
+    finally:
+        for bar in bars.values():
+            bar.close("done")
+    files = xc.write_crosscheck(cc, out)
+    if not args.quiet:
+        d = cc.distance["points"]
+        worst = max(("l", "m", "r"), key=lambda p: d[p]["position"]["max"])
+        acc = (cc.convergence["points"][worst]["position"]["max"]
+               if cc.convergence is not None else float("nan"))
+        _note(err, f"crosscheck {scene.name}: model {cc.model.name} ({cc.model.status}) vs ANCF "
+              f"{cc.ancf.elements} el ({cc.ancf.status}): max distance "
+              f"{d[worst]['position']['max']:.3g} m at point {worst}, reference accuracy "
+              f"{acc:.2g} m; model CPU {cc.model.cpu_time:.3g} s, ANCF CPU "
+              f"{cc.ancf.cpu_time:.3g} s -> {files['report']}")
+    if not cc.ancf.ok:
+        _err(err, f"the ANCF reference did not succeed ({cc.ancf.status}: {cc.ancf.message}); "
+             "its partial result and the report were written")
+        return EXIT_FAILED
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (see the module docstring)."""
     out, err = sys.stdout, sys.stderr
@@ -352,6 +472,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_simulate(args, err)
         if args.command == "scenes":
             return _cmd_scenes(args, out)
+        if args.command == "crosscheck":
+            return _cmd_crosscheck(args, err)
         return _cmd_plot(args, err)
     except SolverError as exc:
         _err(err, str(exc))

@@ -584,66 +584,75 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
                                            axialStiffness=scene.beam.EA,
                                            nodeNumbers=[nodes[e], nodes[e + 1]]))
     ref_flat = ref.reshape(-1)
+    n_coord = 4 * (N + 1)
     # state shared by the user functions
-    st = {"k": 0, "t_lo": 0.0, "theta": float(scene.initial.theta), "q_prev": q0.reshape(-1),
-          "work": 0.0, "imp": 0.0, "status": "success", "message": ""}
-    delta = 1e-7 * step
-
+    st = {"k": 0, "theta": float(scene.initial.theta), "theta_prev": float(scene.initial.theta),
+          "F": np.zeros(n_coord), "work": 0.0, "imp": 0.0, "q_prev": q0.reshape(-1).copy(),
+          "status": "success", "message": ""}
+    sd = mbs.systemData
+    obj = None
     if loads.active:
-        def force(mbs_, t, item, q, q_t):
-            # the load of the step [t_lo, t_lo + h]: evaluate the profiles inside it, so that a
-            # jump at a step boundary acts on the correct side in every RK stage
-            t_eval = min(max(t, st["t_lo"] + delta), st["t_lo"] + step - delta)
-            Q = (np.asarray(q) + ref_flat).reshape(nr, 2)
-            th = mesh.mean_axis(Q, st["theta"]) if loads.needs_axis else None
-            return loads.rows(t_eval, Q, th).reshape(-1)
+        F0 = loads.rows(0.5 * step, Q0, float(scene.initial.theta)).reshape(-1)
+        st["F"] = F0
+        obj = mbs.AddObject(ii.ObjectGenericODE2(nodeNumbers=nodes,
+                                                 massMatrix=np.zeros((n_coord, n_coord)),
+                                                 forceVector=F0))
 
-        n = 4 * (N + 1)
-        mbs.AddObject(ii.ObjectGenericODE2(nodeNumbers=nodes, massMatrix=np.zeros((n, n)),
-                                           forceUserFunction=force))
-
-    samples_q = np.full((n_samples, 4 * (N + 1)), np.nan)
-    samples_v = np.full((n_samples, 4 * (N + 1)), np.nan)
+    samples_q = np.full((n_samples, n_coord), np.nan)
+    samples_v = np.full((n_samples, n_coord), np.nan)
     samples_w = np.zeros(n_samples)
     samples_i = np.zeros(n_samples)
     samples_q[0] = q0.reshape(-1)
     samples_v[0] = v0.reshape(-1)
     L = mesh.L
-    sd = mbs.systemData
     last_prog = [time.monotonic()]
 
     def pre_step(mbs_, t):
-        st["t_lo"] = st["k"] * step
+        # the loads of the step [t_lo, t_lo + h], frozen at its midpoint: time t_lo + h/2 and
+        # the predicted configuration Q + V h/2 (second order; a jump of a profile at a step
+        # boundary acts on the correct side)
+        t_lo = (round(t / step) - 1) * step
+        q = sd.GetODE2Coordinates()
+        v = sd.GetODE2Coordinates_t()
+        Qm = (q + 0.5 * step * v + ref_flat).reshape(nr, 2)
+        th = None
+        if loads.needs_axis:  # extrapolate the unwrapping reference to mid-step
+            ref_th = st["theta"] + 0.5 * (st["theta"] - st["theta_prev"])
+            th = mesh.mean_axis(Qm, ref_th)
+        F = loads.rows(t_lo + 0.5 * step, Qm, th).reshape(-1)
+        st["F"] = F
+        mbs_.SetObjectParameter(obj, "forceVector", F)
         return True
 
-    def post_step(mbs_, t):
-        st["k"] += 1
-        k = st["k"]
+    def post_step(mbs_, t):  # also called once for the initial state (t = 0): skipped
+        k = int(round(t / step))
+        if k <= st["k"]:
+            return True
+        st["k"] = k
         q = sd.GetODE2Coordinates()
-        if loads.active:
-            qm = 0.5 * (q + st["q_prev"])
-            Qm = (qm + ref_flat).reshape(nr, 2)
-            rc = mesh.centroid(Qm)
-            th = mesh.mean_axis(Qm, st["theta"], rc) if loads.needs_axis else None
-            F = loads.rows(st["t_lo"] + 0.5 * step, Qm, th)
-            st["work"] += float(np.sum(F.reshape(-1) * (q - st["q_prev"])))
-            st["imp"] += mesh.moment_of(F, Qm, rc) * step
-            if th is not None:
-                st["theta"] = th
+        if loads.active:  # the applied (frozen) loads: exact work, trapezoidal angular impulse
+            F = st["F"]
+            st["work"] += float(F @ (q - st["q_prev"]))
+            Qa = (0.5 * (q + st["q_prev"]) + ref_flat).reshape(nr, 2)
+            st["imp"] += mesh.moment_of(F.reshape(nr, 2), Qa, mesh.centroid(Qa)) * step
             st["q_prev"] = q
+            if loads.needs_axis:
+                Q = (q + ref_flat).reshape(nr, 2)
+                st["theta_prev"], st["theta"] = st["theta"], mesh.mean_axis(Q, st["theta"])
         if k % m_out == 0:
             j = k // m_out
             samples_q[j] = q
             samples_v[j] = sd.GetODE2Coordinates_t()
             samples_w[j] = st["work"]
             samples_i[j] = st["imp"]
-            Q = (q + ref_flat).reshape(nr, 2)
             if not np.all(np.isfinite(q)):
                 st["status"], st["message"] = "diverged", f"non-finite state at t = {t:.6g} s"
                 return False
+            Q = (q + ref_flat).reshape(nr, 2)
             rc = mesh.centroid(Q)
             th = mesh.mean_axis(Q, st["theta"], rc)
-            st["theta"] = th
+            if not loads.needs_axis:
+                st["theta"] = th
             nrm = np.array([-math.sin(th), math.cos(th)])
             dmax = float(np.max(np.abs((Q[0::2] - rc) @ nrm)))
             if dmax > DIVERGED_DEFLECTION * L:
@@ -655,7 +664,8 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
                 last_prog[0] = time.monotonic()
         return True
 
-    mbs.SetPreStepUserFunction(pre_step)
+    if loads.active:
+        mbs.SetPreStepUserFunction(pre_step)
     mbs.SetPostStepUserFunction(post_step)
     mbs.Assemble()
     ltg = [list(sd.GetNodeLTGODE2(nd)) for nd in nodes]
@@ -724,3 +734,536 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
         work=samples_w[:n_ok], angular_impulse=samples_i[:n_ok], status=status,
         message=message, nsteps=int(st["k"]), cpu_time=cpu, wall_time=wall, setup_time=setup,
         initial_info=info, exudyn_version=exudyn_version() or "", Q=Qs, V=Vs)
+
+
+# ============================================================================================
+# the model side: a finer internal grid for the balance of work and angular impulse
+# ============================================================================================
+#: The model's work and angular impulse are summed on an internal grid of at most this step [s].
+BALANCE_STEP = 0.01
+
+
+def _model_loads(scene, model):
+    """[(kind, ...)] of the scene's loads for the model's balance (see _model_balance)."""
+    names = model.coordinate_names()
+    alias = {"x": "x_b", "y": "y_b", "theta": "theta"}
+    gen = []
+    for g in scene.generalized:
+        nm = alias.get(g.dof, g.dof)
+        if nm not in names:
+            raise OptionError(f"generalized load on {g.dof!r} but model {model.name} has the "
+                              f"coordinates {', '.join(names)}")
+        gen.append((names.index(nm), g.profile))
+    return list(scene.point_forces), gen
+
+
+def _model_balance(result, scene) -> tuple[np.ndarray, np.ndarray]:
+    """(work, angular impulse) of the loads along a model run, cumulative at its samples.
+
+    Work: Σ f(t_mid)·Δr_j at the load points (exact for piecewise-constant dead forces; a body
+    force turns with the frame angle at mid-interval) plus Σ g(t_mid) Δν for generalized loads.
+    Angular impulse: Σ F_θ,ext(t_mid, ν_mid) Δt, the generalized θ-force of all loads -- the
+    rate of the model's angular momentum about the centroid.
+    """
+    mdl = result.model
+    t, nu = result.t, result.nu
+    n = len(t)
+    W, I = np.zeros(n), np.zeros(n)
+    pfs, gen = _model_loads(scene, mdl)
+    if n < 2 or (not pfs and not gen):
+        return W, I
+    P = mdl.points([p.x for p in pfs]) if pfs else None
+    if P is not None:
+        R = np.array([mdl.point_positions(nu[i], P) for i in range(n)])  # (n, np, 2)
+    for i in range(n - 1):
+        tm = 0.5 * (t[i] + t[i + 1])
+        num = 0.5 * (nu[i] + nu[i + 1])
+        dW = 0.0
+        Fth = 0.0
+        if pfs:
+            fb = np.zeros((len(pfs), 2))
+            fi = np.zeros((len(pfs), 2))
+            for j, p in enumerate(pfs):
+                v = (p.fx(tm), p.fy(tm))
+                if p.frame == "body":
+                    fb[j] = v
+                else:
+                    fi[j] = v
+            A = _rot(float(num[2]))
+            f_in = fb @ A.T + fi
+            dW += float(np.sum(f_in * (R[i + 1] - R[i])))
+            Fth += float(mdl.load_projection(num, P, fb, fi)[2])
+        for k, prof in gen:
+            g = prof(tm)
+            dW += g * float(nu[i + 1, k] - nu[i, k])
+            if k == 2:
+                Fth += g
+        W[i + 1] = W[i] + dW
+        I[i + 1] = I[i] + Fth * (t[i + 1] - t[i])
+    return W, I
+
+
+class _ModelRun:
+    """A model Result (subsampled to the scene's output times) with the balance columns."""
+
+    def __init__(self, result, scene, idx, work, impulse):
+        self.full = result
+        self.result = dataclasses.replace(
+            result, scene=scene, t=result.t[idx], nu=result.nu[idx], nud=result.nud[idx],
+            points={k: v[idx] for k, v in result.points.items()}, energy=result.energy[idx],
+            angular_momentum=result.angular_momentum[idx])
+        self.work = work[idx]
+        self.angular_impulse = impulse[idx]
+
+    ok = property(lambda self: True)  # written under its fixed name even when it diverged
+    status = property(lambda self: self.result.status)
+    message = property(lambda self: self.result.message)
+    t = property(lambda self: self.result.t)
+    energy = property(lambda self: self.result.energy)
+    angular_momentum = property(lambda self: self.result.angular_momentum)
+    cpu_time = property(lambda self: self.result.cpu_time)
+    wall_time = property(lambda self: self.result.wall_time)
+
+    @property
+    def name(self) -> str:
+        return str(self.result.model.name)
+
+    def columns(self) -> dict:
+        cols = dict(self.result.columns())
+        cols["work"] = self.work
+        cols["ang_impulse"] = self.angular_impulse
+        return cols
+
+    def meta(self) -> dict:
+        meta = self.result.meta()
+        meta["written_by"] = "flexbeam crosscheck (model.csv is written under this name even " \
+                             "when the run did not succeed: see status)"
+        return meta
+
+
+def run_model(scene, model="F", *, n_axial=None, n_bending=None, effects=None, method=None,
+              rtol=None, atol=None, progress=None) -> _ModelRun:
+    """The model side of the crosscheck: :func:`flexbeam.simulate` sampled at the scene's output
+    times, plus the work and angular impulse of its loads (from an internal grid of at most
+    :data:`BALANCE_STEP` when the scene has loads)."""
+    from flexbeam.simulate import simulate
+
+    has_loads = bool(scene.point_forces or scene.generalized)
+    k = max(1, math.ceil(scene.dt_out / BALANCE_STEP - 1e-9)) if has_loads else 1
+    fine = dataclasses.replace(scene, dt_out=scene.dt_out / k) if k > 1 else scene
+    res = simulate(fine, model, n_axial=n_axial, n_bending=n_bending, effects=effects,
+                   method=method, rtol=rtol, atol=atol, progress=progress)
+    W, I = _model_balance(res, scene)
+    ts = np.asarray(scene.output_times(), float)
+    idx = np.arange(0, len(res.t), k)
+    idx = idx[: min(len(idx), len(ts))]
+    if len(idx) and not np.allclose(res.t[idx], ts[: len(idx)], rtol=0, atol=1e-9 * scene.t_end):
+        raise SolverError("internal: the model samples do not fall on the output times")
+    return _ModelRun(res, scene, idx, W, I)
+
+
+# ============================================================================================
+# comparison
+# ============================================================================================
+def _deflection(xy: np.ndarray, c: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """Transverse coordinate of a point relative to a run's own mean axis (centroid, theta)."""
+    return -np.sin(theta) * (xy[:, 0] - c[:, 0]) + np.cos(theta) * (xy[:, 1] - c[:, 1])
+
+
+def _stats(d: np.ndarray, t: np.ndarray) -> dict:
+    if d.size == 0:
+        return {"max": math.nan, "rms": math.nan, "t_max": math.nan, "final": math.nan}
+    i = int(np.nanargmax(d)) if np.any(np.isfinite(d)) else 0
+    return {"max": float(d[i]), "rms": float(np.sqrt(np.mean(d**2))), "t_max": float(t[i]),
+            "final": float(d[-1])}
+
+
+def compare_runs(a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray],
+                 points=TRACKED) -> dict:
+    """Distances between two runs' columns (dicts with t, x<p>, y<p>, xc, yc, theta).
+
+    Per point p: ``position`` -- |r_a − r_b|; ``deflection`` -- the difference of the transverse
+    coordinates relative to each run's own mean axis (centroid and theta); each as max, RMS,
+    time of the max, final value, over the common samples.  ``theta``: |θ_a − θ_b|.
+    """
+    n = min(len(a["t"]), len(b["t"]))
+    t = np.asarray(a["t"][:n], float)
+    if n and not np.allclose(t, b["t"][:n], rtol=0, atol=1e-9 * max(1.0, float(t[-1]))):
+        raise OptionError("the two runs are not sampled at the same times")
+    ca = np.column_stack([a["xc"][:n], a["yc"][:n]])
+    cb = np.column_stack([b["xc"][:n], b["yc"][:n]])
+    tha, thb = np.asarray(a["theta"][:n]), np.asarray(b["theta"][:n])
+    out: dict[str, Any] = {"samples": n, "t_end": float(t[-1]) if n else 0.0, "points": {}}
+    for p in points:
+        ra = np.column_stack([a["x" + p][:n], a["y" + p][:n]])
+        rb = np.column_stack([b["x" + p][:n], b["y" + p][:n]])
+        entry = {"position": _stats(np.hypot(*(ra - rb).T), t)}
+        if p != "c":
+            dd = np.abs(_deflection(ra, ca, tha) - _deflection(rb, cb, thb))
+            entry["deflection"] = _stats(dd, t)
+        out["points"][p] = entry
+    out["theta"] = _stats(np.abs(tha - thb), t)
+    return out
+
+
+def balance(run) -> dict:
+    """Energy and angular-momentum balance of a run with ``t, energy, angular_momentum, work,
+    angular_impulse``: residuals E − E0 − W and H − H0 − ∫M dt (max absolute and relative to
+    the scale of the quantity)."""
+    E, H = np.asarray(run.energy, float), np.asarray(run.angular_momentum, float)
+    W, I = np.asarray(run.work, float), np.asarray(run.angular_impulse, float)
+    out = {}
+    for key, X, Y in (("energy", E, W), ("angmom", H, I)):
+        if X.size == 0:
+            out[key] = {"initial": math.nan, "final": math.nan, "max_residual": math.nan,
+                        "relative": math.nan, "input": math.nan}
+            continue
+        res = X - X[0] - Y
+        scale = max(float(np.max(np.abs(X))), float(np.max(np.abs(Y))), 1e-300)
+        out[key] = {"initial": float(X[0]), "final": float(X[-1]), "input": float(Y[-1]),
+                    "max_residual": float(np.max(np.abs(res))),
+                    "relative": float(np.max(np.abs(res)) / scale)}
+    return out
+
+
+# ============================================================================================
+# the crosscheck
+# ============================================================================================
+@dataclass
+class Crosscheck:
+    """Both runs, the refined reference and the comparison (see :func:`crosscheck`)."""
+
+    scene: object
+    model: _ModelRun
+    ancf: AncfResult
+    refined: AncfResult | None
+    distance: dict
+    convergence: dict | None
+    balances: dict
+    points: tuple
+
+    def report(self) -> str:
+        """The report as Markdown."""
+        return _report(self)
+
+    def plot(self, path) -> Path:
+        """The overlay figure (PNG)."""
+        return _plot(self, Path(path))
+
+
+def _refined_step(scene, elements: int, step: float, safety: float) -> float:
+    ref_default, _ = default_step(scene.beam, 2 * elements, scene.dt_out, safety)
+    target = min(0.5 * step, ref_default)
+    m = max(1, math.ceil(scene.dt_out / target - 1e-9))
+    return scene.dt_out / m
+
+
+def crosscheck(scene, model="F", *, n_axial=None, n_bending=None, effects=None, method=None,
+               rtol=None, atol=None, elements: int | None = None, step: float | None = None,
+               refine: bool = True, safety: float = DEFAULT_SAFETY,
+               progress: Callable[[str, float, float], None] | None = None) -> Crosscheck:
+    """Run ``scene`` with the model and with the Exudyn ANCF beam and compare them.
+
+    model, n_axial, n_bending, effects, method, rtol, atol: as for :func:`flexbeam.simulate`;
+    elements (default 32), step (default: just under the RK4 stability limit): the ANCF
+    reference; refine: also run 2×elements with at most half the step, and report the change
+    (the accuracy of the reference).  progress: callable(stage, t, t_end) with stage 'model',
+    'ancf' or 'refined'.
+    """
+    if isinstance(scene, str):
+        from flexbeam.scenes import load_scene
+
+        scene = load_scene(scene)
+    _exudyn()  # fail before the model run when Exudyn is missing
+    elements = DEFAULT_ELEMENTS if elements is None else elements
+    mesh = AncfMesh(scene.beam, elements)  # validates elements
+    del mesh
+
+    def stage(name):
+        return None if progress is None else (lambda t, te: progress(name, t, te))
+
+    mrun = run_model(scene, model, n_axial=n_axial, n_bending=n_bending, effects=effects,
+                     method=method, rtol=rtol, atol=atol, progress=stage("model"))
+    ancf = simulate_ancf(scene, elements, step, safety=safety, progress=stage("ancf"))
+    refined = None
+    if refine:
+        h2 = _refined_step(scene, elements, ancf.step, safety)
+        refined = simulate_ancf(scene, 2 * elements, h2, safety=safety,
+                                progress=stage("refined"))
+    points = tuple(TRACKED) + tuple(nm for nm, _ in scene.points if nm not in TRACKED)
+    distance = compare_runs(mrun.columns(), ancf.columns(), points)
+    conv = compare_runs(ancf.columns(), refined.columns(), points) if refined else None
+    bal = {"model": balance(mrun), "ancf": balance(ancf)}
+    if refined is not None:
+        bal["refined"] = balance(refined)
+    return Crosscheck(scene, mrun, ancf, refined, distance, conv, bal, points)
+
+
+# ============================================================================================
+# report
+# ============================================================================================
+def _g(x: float, digits: int = 3) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "–"
+    return f"{x:.{digits}g}"
+
+
+def _model_desc(run: _ModelRun) -> tuple[str, str]:
+    r = run.result
+    m = r.model
+    eff = ", ".join(e for e in ("axial", "inertial", "centrifugal", "coriolis",
+                                "foreshortening", "rotary") if e in m.effects) or "none"
+    return (f"model {m.name} (effects {eff}; n_axial = {m.n_axial}, n_bending = {m.n_bending})",
+            f"{r.method}, rtol = {r.rtol:g}, atol = {r.atol:g}")
+
+
+def _ancf_desc(a: AncfResult) -> tuple[str, str]:
+    return (f"{a.elements} ANCF cable elements (element length {a.scene.beam.length / a.elements:.4g} m)",
+            f"RK44, h = {a.step:.4g} s ({a.step / a.stability_limit:.2f} × the stability limit "
+            f"{a.stability_limit:.4g} s), {a.nsteps} steps")
+
+
+def _resolution(cc: Crosscheck, p: str, what: str = "position") -> float:
+    if cc.convergence is None:
+        return math.nan
+    return cc.convergence["points"][p][what]["max"]
+
+
+def _report(cc: Crosscheck) -> str:
+    sc, mr, an, rf = cc.scene, cc.model, cc.ancf, cc.refined
+    mname = mr.name
+    lines: list[str] = []
+    add = lines.append
+    add(f"# Cross-check of scene `{sc.name}`: model {mname} vs a geometrically exact beam "
+        f"(Exudyn ANCF)")
+    add("")
+    add(sc.describe().replace("\n", "  \n"))
+    add("")
+    params = dict(getattr(sc, "params", {}))
+    if params:
+        add("Parameters: " + ", ".join(f"`{k} = {v}`" for k, v in params.items()))
+        add("")
+    add("## Runs")
+    add("")
+    mdesc, mint = _model_desc(mr)
+    adesc, aint = _ancf_desc(an)
+    head = ["", f"model {mname}", "ANCF reference"]
+    rows = [["what", mdesc, adesc], ["integrator", mint, aint],
+            ["status", f"{mr.status}: {mr.message}", f"{an.status}: {an.message}"],
+            ["samples", str(len(mr.t)), str(len(an.t))],
+            ["wall time [s]", _g(mr.wall_time), _g(an.wall_time)],
+            ["CPU time [s]", _g(mr.cpu_time), _g(an.cpu_time)]]
+    if rf is not None:
+        head.append("ANCF refined")
+        rdesc, rint = _ancf_desc(rf)
+        for row, v in zip(rows, [rdesc, rint, f"{rf.status}: {rf.message}", str(len(rf.t)),
+                                 _g(rf.wall_time), _g(rf.cpu_time)]):
+            row.append(v)
+    add("| " + " | ".join(head) + " |")
+    add("|" + "---|" * len(head))
+    for row in rows:
+        add("| " + " | ".join(row) + " |")
+    add("")
+    if mr.status != "success":
+        add(f"**The model run did not succeed ({mr.status}: {mr.message}).** The distances "
+            f"below cover its samples up to t = {mr.t[-1] if len(mr.t) else 0:g} s.")
+        add("")
+    if an.status != "success":
+        add(f"**The ANCF reference did not succeed ({an.status}: {an.message}): the comparison "
+            "is not trustworthy.**")
+        add("")
+    d = cc.distance
+    add(f"## Distance model {mname} − ANCF")
+    add("")
+    add(f"Over {d['samples']} common samples, t = 0 … {d['t_end']:g} s.  *Position*: "
+        "|r_model − r_ANCF|.  *Deflection*: difference of the transverse coordinate of the point "
+        "relative to each run's own mean axis (centroid and theta).  *Reference accuracy*: the "
+        "largest change of the ANCF solution when mesh and step are refined once.")
+    add("")
+    add("| point | max position [m] | RMS position [m] | at t [s] | final [m] | max deflection [m] "
+        "| RMS deflection [m] | reference accuracy [m] |")
+    add("|---|---|---|---|---|---|---|---|")
+    worst = (None, -1.0)
+    for p in cc.points:
+        e = d["points"][p]
+        pos = e["position"]
+        de = e.get("deflection")
+        res = _resolution(cc, p)
+        label = _POINT_LABEL.get(p, f"point {p}")
+        add(f"| {label} | {_g(pos['max'])} | {_g(pos['rms'])} | {_g(pos['t_max'], 4)} | "
+            f"{_g(pos['final'])} | {_g(de['max']) if de else '–'} | "
+            f"{_g(de['rms']) if de else '–'} | {_g(res)} |")
+        if p != "c" and math.isfinite(pos["max"]) and pos["max"] > worst[1]:
+            worst = (p, pos["max"])
+    th = d["theta"]
+    add(f"| theta [rad] | {_g(th['max'])} | {_g(th['rms'])} | {_g(th['t_max'], 4)} | "
+        f"{_g(th['final'])} | | | "
+        f"{_g(cc.convergence['theta']['max']) if cc.convergence else '–'} |")
+    add("")
+    if worst[0] is not None:
+        p, dist = worst
+        res = _resolution(cc, p)
+        label = _POINT_LABEL.get(p, f"point {p}")
+        if math.isfinite(res):
+            if dist > 10.0 * res:
+                add(f"The largest distance, {dist:.3g} m at the {label}, is {dist / max(res, 1e-300):.2g} "
+                    f"times the accuracy of the reference ({res:.2g} m): it is the model's error "
+                    "on this maneuver, not the reference's.")
+            else:
+                add(f"The largest distance, {dist:.3g} m at the {label}, is not well above the "
+                    f"accuracy of the reference ({res:.2g} m): refine the reference "
+                    f"(`--elements {2 * an.elements}`) before reading it as the model's error.")
+        else:
+            add(f"The largest distance is {dist:.3g} m at the {label} (reference accuracy not "
+                "estimated: run without `--no-refine`).")
+        add("")
+    add("## Convergence of the ANCF reference")
+    add("")
+    add(f"Used: {adesc}; {aint}.")
+    if rf is not None and cc.convergence is not None:
+        rdesc, rint = _ancf_desc(rf)
+        add(f"Refined once: {rdesc}; {rint}.")
+        add("")
+        add("| point | max change, position [m] | RMS change [m] | max change, deflection [m] |")
+        add("|---|---|---|---|")
+        for p in cc.points:
+            e = cc.convergence["points"][p]
+            de = e.get("deflection")
+            add(f"| {_POINT_LABEL.get(p, f'point {p}')} | {_g(e['position']['max'])} | "
+                f"{_g(e['position']['rms'])} | {_g(de['max']) if de else '–'} |")
+        add(f"| theta [rad] | {_g(cc.convergence['theta']['max'])} | "
+            f"{_g(cc.convergence['theta']['rms'])} | |")
+    else:
+        add("")
+        add("Not refined (`--no-refine`): the accuracy of the reference is not estimated.")
+    add("")
+    add("## Energy and angular-momentum balance")
+    add("")
+    add("Residuals E(t) − E(0) − W(t) and H(t) − H(0) − ∫M dt, with W the work of the loads and "
+        "∫M dt their angular impulse about the centroid (zero without loads: then these are the "
+        "drifts of the conserved quantities).  Relative: to the largest |E|, |W| (|H|, |∫M|).")
+    add("")
+    add("| run | E(0) [J] | W(end) [J] | max energy residual [J] | relative | H(0) [kg m²/s] "
+        "| ∫M dt (end) | max H residual | relative |")
+    add("|---|---|---|---|---|---|---|---|---|")
+    names = {"model": f"model {mname}", "ancf": f"ANCF {an.elements} el",
+             "refined": f"ANCF {rf.elements} el" if rf else ""}
+    for key, b in cc.balances.items():
+        e, h = b["energy"], b["angmom"]
+        add(f"| {names[key]} | {_g(e['initial'], 10)} | {_g(e['input'], 6)} | "
+            f"{_g(e['max_residual'])} | {_g(e['relative'])} | {_g(h['initial'], 10)} | "
+            f"{_g(h['input'], 6)} | {_g(h['max_residual'])} | {_g(h['relative'])} |")
+    add("")
+    add("The ANCF run has no rotary inertia of the section (the model's `rotary` effect, R_phiphi, "
+        "has no counterpart) and its initial shape is the inextensible one centred on the "
+        "scene's centroid (see docs/crosscheck.md).")
+    add("")
+    add(f"Exudyn {an.exudyn_version}; initial centroid correction {an.initial_info.get('centroid_shift', 0):.2g} m, "
+        f"mean-axis correction {an.initial_info.get('axis_rotation', 0):.2g} rad.")
+    add("")
+    return "\n".join(lines)
+
+
+# ============================================================================================
+# plot
+# ============================================================================================
+def _plot(cc: Crosscheck, path: Path) -> Path:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    import io as _io
+
+    from flexbeam.io import atomic_write_bytes
+
+    mc, ac = cc.model.columns(), cc.ancf.columns()
+    n = min(len(mc["t"]), len(ac["t"]))
+    t = ac["t"][:n]
+    fig = Figure(figsize=(13, 9), layout="constrained")
+    (ax_p, ax_d), (ax_e, ax_b) = fig.subplots(2, 2)
+    colors = {"l": "C0", "m": "C1", "r": "C2", "c": "C3"}
+    mname = cc.model.name
+    for p in ("l", "m", "r"):
+        ax_p.plot(mc["x" + p][:n], mc["y" + p][:n], "-", color=colors[p], lw=1.0,
+                  label=f"{_POINT_LABEL[p]}, {mname}")
+        ax_p.plot(ac["x" + p][:n], ac["y" + p][:n], "--", color="k", lw=0.7)
+    ax_p.plot([], [], "--", color="k", lw=0.7, label="ANCF")
+    ax_p.set_aspect("equal", adjustable="datalim")
+    ax_p.set_xlabel("X [m]")
+    ax_p.set_ylabel("Y [m]")
+    ax_p.set_title("X–Y paths")
+    cm = np.column_stack([mc["xc"][:n], mc["yc"][:n]])
+    ca = np.column_stack([ac["xc"][:n], ac["yc"][:n]])
+    for p in ("l", "m", "r"):
+        dm = _deflection(np.column_stack([mc["x" + p][:n], mc["y" + p][:n]]), cm, mc["theta"][:n])
+        da = _deflection(np.column_stack([ac["x" + p][:n], ac["y" + p][:n]]), ca, ac["theta"][:n])
+        ax_d.plot(t, dm, "-", color=colors[p], lw=1.0, label=f"{_POINT_LABEL[p]}, {mname}")
+        ax_d.plot(t, da, "--", color="k", lw=0.7)
+    ax_d.plot([], [], "--", color="k", lw=0.7, label="ANCF")
+    ax_d.set_xlabel("t [s]")
+    ax_d.set_ylabel("deflection from the mean axis [m]")
+    ax_d.set_title("deflection relative to the mean axis")
+    tiny = 1e-12
+    for p in cc.points[:4]:
+        d = np.hypot(mc["x" + p][:n] - ac["x" + p][:n], mc["y" + p][:n] - ac["y" + p][:n])
+        ax_e.semilogy(t, np.maximum(d, tiny), "-", color=colors.get(p), lw=1.0,
+                      label=f"{_POINT_LABEL.get(p, p)}: {mname} − ANCF")
+    if cc.refined is not None:
+        rc = cc.refined.columns()
+        k = min(n, len(rc["t"]))
+        d = np.max([np.hypot(ac["x" + p][:k] - rc["x" + p][:k], ac["y" + p][:k] - rc["y" + p][:k])
+                    for p in ("l", "m", "r")], axis=0)
+        ax_e.semilogy(t[:k], np.maximum(d, tiny), ":", color="0.4", lw=1.2,
+                      label=f"ANCF change on refinement ({cc.ancf.elements}→{cc.refined.elements} el)")
+    ax_e.set_xlabel("t [s]")
+    ax_e.set_ylabel("distance [m]")
+    ax_e.set_title("distance between the runs")
+    for key, run, style in (("model", cc.model, "-"), ("ancf", cc.ancf, "--")):
+        E, W = np.asarray(run.energy, float), np.asarray(run.work, float)
+        H, I = np.asarray(run.angular_momentum, float), np.asarray(run.angular_impulse, float)
+        if E.size == 0:
+            continue
+        tt = np.asarray(run.t, float)
+        se = max(float(np.max(np.abs(E))), float(np.max(np.abs(W))), 1e-300)
+        sh = max(float(np.max(np.abs(H))), float(np.max(np.abs(I))), 1e-300)
+        lab = mname if key == "model" else "ANCF"
+        ax_b.semilogy(tt, np.maximum(np.abs(E - E[0] - W) / se, 1e-17), style, color="C0",
+                      lw=1.0, label=f"energy, {lab}")
+        ax_b.semilogy(tt, np.maximum(np.abs(H - H[0] - I) / sh, 1e-17), style, color="C3",
+                      lw=1.0, label=f"angular momentum, {lab}")
+    ax_b.set_xlabel("t [s]")
+    ax_b.set_ylabel("relative residual")
+    ax_b.set_title("balance: |E − E0 − W|, |H − H0 − ∫M dt| (relative)")
+    for ax in (ax_p, ax_d, ax_e, ax_b):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="x-small")
+    fig.suptitle(f"crosscheck {cc.scene.name}: model {mname} vs ANCF ({cc.ancf.elements} elements)")
+    FigureCanvasAgg(fig)
+    buf = _io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    atomic_write_bytes(path, buf.getvalue())
+    return path
+
+
+# ============================================================================================
+# files
+# ============================================================================================
+def write_crosscheck(cc: Crosscheck, out_dir) -> dict:
+    """Write model.csv, ancf.csv (+ .meta.json sidecars), ancf_refined.csv, report.md and
+    overlay.png into ``out_dir`` (created if missing); returns {name: path}."""
+    from flexbeam.io import atomic_write_text, write_result
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OptionError(f"--out {str(out)!r} is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    files = {}
+    files["model"] = write_result(cc.model, out / "model.csv").csv
+    files["ancf"] = write_result(cc.ancf, out / "ancf.csv").csv
+    if cc.refined is not None:
+        files["refined"] = write_result(cc.refined, out / "ancf_refined.csv").csv
+    files["plot"] = cc.plot(out / "overlay.png")
+    report = cc.report()
+    report += ("\n## Files\n\n" + "\n".join(
+        f"- `{Path(p).name}`" for p in files.values()) + "\n- `report.md` (this file)\n")
+    files["report"] = out / "report.md"
+    atomic_write_text(files["report"], report)
+    return files

@@ -98,10 +98,10 @@ def compile_loads(scene, model):
         term_par=np.array([t[1:] for t in terms] or [(0.0, 0.0, 0.0, 0.0)], dtype=np.float64).reshape(-1, 4),
         tab_t=np.array(tab_t or [0.0], dtype=np.float64),
         tab_v=np.array(tab_v or [0.0], dtype=np.float64),
-        xP=np.ascontiguousarray(P.x),
-        psiP=np.ascontiguousarray(P.psi),
-        phiP=np.ascontiguousarray(P.phi),
-        CP=np.ascontiguousarray(P.C),
+        xP=np.array(P.x, dtype=np.float64, order="C"),
+        psiP=np.array(P.psi, dtype=np.float64, order="C"),
+        phiP=np.array(P.phi, dtype=np.float64, order="C"),
+        CP=np.array(P.C, dtype=np.float64, order="C"),
     )
 
 
@@ -112,9 +112,14 @@ import math
 import numpy as np
 import numba
 from flexbeam_generated.{module} import _rhs as _rhs_py, _load_projection_body as _load_py
+from flexbeam_generated.{module} import _residual_jacobians as _rjac_py, _load_jacobian_body as _ljac_py
+from flexbeam_generated.{module} import _stiffness as _stiff_py
 
 _rhs = numba.njit(cache=True)(_rhs_py)
 _load = numba.njit(cache=True)(_load_py)
+_rjac = numba.njit(cache=True)(_rjac_py)
+_ljac = numba.njit(cache=True)(_ljac_py)
+_stiff = numba.njit(cache=True)(_stiff_py)
 
 
 @numba.njit(cache=True)
@@ -151,6 +156,58 @@ def profile_sum(t, a, b, kind, par, tab_t, tab_v):
 
 
 @numba.njit(cache=True)
+def body_loads(tl, nu, LD):
+    """Body components (bx, by) of the point forces and d(bx, by)/dtheta of their dead parts."""
+    (nf, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
+    c = math.cos(nu[2])
+    s = math.sin(nu[2])
+    bx = np.empty(nf)
+    by = np.empty(nf)
+    dbx = np.zeros(nf)
+    dby = np.zeros(nf)
+    for i in range(nf):
+        fx = profile_sum(tl, ch_start[2 * i], ch_start[2 * i + 1], kind, par, tab_t, tab_v)
+        fy = profile_sum(tl, ch_start[2 * i + 1], ch_start[2 * i + 2], kind, par, tab_t, tab_v)
+        if is_body[i]:
+            bx[i] = fx
+            by[i] = fy
+        else:
+            bx[i] = c * fx + s * fy
+            by[i] = -s * fx + c * fy
+            dbx[i] = by[i]
+            dby[i] = -bx[i]
+    return bx, by, dbx, dby
+
+
+@numba.njit(cache=True)
+def jacobian(t, y, n, I, LD, t_hi):
+    """Analytic Jacobian of the first-order system from the generated residual and load Jacobians."""
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
+    (nf, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
+    nu = y[:n]
+    nud = y[n:]
+    M, f = _rhs(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
+    tl = t if t < t_hi else t_hi
+    JL = np.zeros((n, n))
+    if nf > 0:
+        bx, by, dbx, dby = body_loads(tl, nu, LD)
+        f = f + _load(nu, xP, psiP, phiP, CP, bx, by)
+        JL = _ljac(nu, xP, psiP, phiP, CP, bx, by)
+        JL[:, 2] += _load(nu, xP, psiP, phiP, CP, dbx, dby)
+    for g in range(ngen):
+        k = 2 * nf + g
+        f[gen_dof[g]] += profile_sum(tl, ch_start[k], ch_start[k + 1], kind, par, tab_t, tab_v)
+    nudd = np.linalg.solve(M, f)
+    Jp, Jv = _rjac(nu, nud, nudd, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
+    J = np.zeros((2 * n, 2 * n))
+    for i in range(n):
+        J[i, n + i] = 1.0
+    J[n:, :n] = -np.linalg.solve(M, Jp - JL)
+    J[n:, n:] = -np.linalg.solve(M, Jv)
+    return J
+
+
+@numba.njit(cache=True)
 def deriv(t, y, n, I, LD, t_hi):
     (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
     (nf, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
@@ -159,19 +216,7 @@ def deriv(t, y, n, I, LD, t_hi):
     M, f = _rhs(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
     tl = t if t < t_hi else t_hi  # loads: left limit at the end of a segment
     if nf > 0:
-        c = math.cos(nu[2])
-        s = math.sin(nu[2])
-        bx = np.empty(nf)
-        by = np.empty(nf)
-        for i in range(nf):
-            fx = profile_sum(tl, ch_start[2 * i], ch_start[2 * i + 1], kind, par, tab_t, tab_v)
-            fy = profile_sum(tl, ch_start[2 * i + 1], ch_start[2 * i + 2], kind, par, tab_t, tab_v)
-            if is_body[i]:
-                bx[i] = fx
-                by[i] = fy
-            else:
-                bx[i] = c * fx + s * fy
-                by[i] = -s * fx + c * fy
+        bx, by, dbx, dby = body_loads(tl, nu, LD)
         f = f + _load(nu, xP, psiP, phiP, CP, bx, by)
     for g in range(ngen):
         k = 2 * nf + g
@@ -183,7 +228,79 @@ def deriv(t, y, n, I, LD, t_hi):
 
 
 @numba.njit(cache=True)
-def run(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, I, LD, tipphi, ie, defl_div, defl_valid,
+def full_force(t, nu, nud, n, I, LD, t_hi):
+    """(M, f + F_ext) of the full model at (nu, nud)."""
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
+    (nf, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
+    M, f = _rhs(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
+    tl = t if t < t_hi else t_hi
+    if nf > 0:
+        bx, by, dbx, dby = body_loads(tl, nu, LD)
+        f = f + _load(nu, xP, psiP, phiP, CP, bx, by)
+    for g in range(ngen):
+        k = 2 * nf + g
+        f[gen_dof[g]] += profile_sum(tl, ch_start[k], ch_start[k + 1], kind, par, tab_t, tab_v)
+    return M, f
+
+
+@numba.njit(cache=True)
+def condense(t, yr, n, na, I, LD, t_hi):
+    """Quasi-static axial dofs: q from K44(θ̇) q = Q_q + F_q − M_qr ν̈_r with q̈ = q̇ = 0.
+
+    yr = (ν_r, ν̇_r) without the q dofs. Returns (nu, nud, nudd_r) of the full model; the
+    coupling of q back into M and f is resolved by fixed-point iteration (q is small).
+    """
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
+    nr = n - na
+    nu = np.zeros(n)
+    nud = np.zeros(n)
+    nu[:3] = yr[:3]
+    nu[3 + na:] = yr[3:nr]
+    nud[:3] = yr[nr:nr + 3]
+    nud[3 + na:] = yr[nr + 3:]
+    K = _stiff(nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
+    K44 = np.ascontiguousarray(K[3:3 + na, 3:3 + na])
+    r = np.empty(nr, dtype=np.int64)
+    r[:3] = np.arange(3)
+    r[3:] = np.arange(3 + na, n)
+    nudd_r = np.zeros(nr)
+    for it in range(3):
+        M, f = full_force(t, nu, nud, n, I, LD, t_hi)
+        Mrr = np.empty((nr, nr))
+        fr = np.empty(nr)
+        for i in range(nr):
+            fr[i] = f[r[i]]
+            for j in range(nr):
+                Mrr[i, j] = M[r[i], r[j]]
+        nudd_r = np.linalg.solve(Mrr, fr)
+        rhs_q = f[3:3 + na] + K44 @ nu[3:3 + na]
+        for i in range(na):
+            for j in range(nr):
+                rhs_q[i] -= M[3 + i, r[j]] * nudd_r[j]
+        nu[3:3 + na] = np.linalg.solve(K44, rhs_q)
+    return nu, nud, nudd_r
+
+
+@numba.njit(cache=True)
+def deriv_qs(t, y, n, na, I, LD, t_hi):
+    nr = n - na
+    nu, nud, nudd_r = condense(t, y, n, na, I, LD, t_hi)
+    out = np.empty(2 * nr)
+    out[:nr] = y[nr:]
+    out[nr:] = nudd_r
+    return out
+
+
+@numba.njit(cache=True)
+def deriv_dyn(t, y, n, na_qs, I, LD, t_hi):
+    return deriv(t, y, n, I, LD, t_hi)
+
+
+{RUNS}'''
+
+_RUN_TEMPLATE = r'''
+@numba.njit(cache=True)
+def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, tipphi, ie, defl_div, defl_valid,
         stop_valid, max_steps, A, B, C, E3, E5, D, AX, CX):
     """DOP853 from t to t_end (as scipy.integrate.DOP853). Returns
     (t, y, h_abs, k, status, nfev, nsteps, nrej, t_invalid): status 0 reached, 1 diverged
@@ -191,7 +308,7 @@ def run(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, I, LD, tipphi, i
     m = y.shape[0]
     K = np.empty((16, m))
     t_hi = np.nextafter(t_end, -np.inf)
-    f = deriv(t, y, n, I, LD, t_hi)
+    f = {DERIV}(t, y, n, na_qs, I, LD, t_hi)
     nfev = 1
     nsteps = 0
     nrej = 0
@@ -203,7 +320,7 @@ def run(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, I, LD, tipphi, i
         d1 = math.sqrt(np.sum((f / scale) ** 2) / m)
         h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
         h0 = min(h0, t_end - t)
-        f1 = deriv(t + h0, y + h0 * f, n, I, LD, t_hi)
+        f1 = {DERIV}(t + h0, y + h0 * f, n, na_qs, I, LD, t_hi)
         nfev += 1
         d2 = math.sqrt(np.sum(((f1 - f) / scale) ** 2) / m) / h0
         if d1 <= 1e-15 and d2 <= 1e-15:
@@ -236,12 +353,12 @@ def run(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, I, LD, tipphi, i
                 dy = np.zeros(m)
                 for j in range(s):
                     dy += A[s, j] * K[j]
-                K[s] = deriv(t + C[s] * h, y + h * dy, n, I, LD, t_hi)
+                K[s] = {DERIV}(t + C[s] * h, y + h * dy, n, na_qs, I, LD, t_hi)
             acc = np.zeros(m)
             for j in range(12):
                 acc += B[j] * K[j]
             y_new = y + h * acc
-            f_new = deriv(t + h, y_new, n, I, LD, t_hi)
+            f_new = {DERIV}(t + h, y_new, n, na_qs, I, LD, t_hi)
             K[12] = f_new
             nfev += 12
             scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
@@ -282,7 +399,7 @@ def run(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, I, LD, tipphi, i
                 dy = np.zeros(m)
                 for j in range(s):
                     dy += AX[s - 13, j] * K[j]
-                K[s] = deriv(t + CX[s - 13] * h, y + h * dy, n, I, LD, t_hi)
+                K[s] = {DERIV}(t + CX[s - 13] * h, y + h * dy, n, na_qs, I, LD, t_hi)
             nfev += 3
             F = np.empty((7, m))
             dlt = y_new - y
@@ -328,7 +445,8 @@ def run(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, I, LD, tipphi, i
                 break
     return t, y, h_abs, k, status, nfev, nsteps, nrej, t_invalid
 '''
-
+_TEMPLATE = _TEMPLATE.replace("{RUNS}", _RUN_TEMPLATE.replace("{RUN}", "run").replace("{DERIV}", "deriv_dyn")
+                              + "\n\n" + _RUN_TEMPLATE.replace("{RUN}", "run_qs").replace("{DERIV}", "deriv_qs"))
 _THASH = hashlib.sha256(_TEMPLATE.encode()).hexdigest()[:12]
 _DRIVERS = {}
 
@@ -373,7 +491,9 @@ def coefficients():
 
 
 def integral_tuple(I):
-    c = np.ascontiguousarray
+    def c(a):  # writable C-contiguous copies: one numba type signature for every run
+        return np.array(a, dtype=np.float64, order="C")
+
     return (float(I.Mb), float(I.J0), c(I.Sxpsi), c(I.Sxphi), c(I.Mpsipsi), c(I.Mpsiphi), c(I.Mphiphi),
             c(I.Rphiphi), c(I.G), c(I.Kpsi), c(I.Kphi))
 
@@ -383,24 +503,32 @@ def load_tuple(LD):
             LD["term_par"], LD["tab_t"], LD["tab_v"], LD["xP"], LD["psiP"], LD["phiP"], LD["CP"])
 
 
-def warm_up(model) -> float:
-    """Compile (or load from the cache) the driver of a model; returns the seconds it took."""
+def warm_up(model, scene, qs=0, dop853=True) -> float:
+    """Compile (or load from the cache) the driver of a model for this run's argument types.
+
+    Returns the seconds it took. Numba's performance hints (matmul on transposed views of the
+    modal matrices) are silenced: they are about speed, not correctness.
+    """
     import time
+    import warnings
 
     t0 = time.perf_counter()
-    drv = driver(model.module.__name__)
-    n = model.n
-    y = np.zeros(2 * n)
-    I = integral_tuple(model.integrals)
-    from .scenes import Scene  # noqa: F401  (type only)
-
-    LD = dict(n_forces=0, is_body=np.zeros(1, np.bool_), gen_dof=np.zeros(1, np.int64), n_gen=0,
-              ch_start=np.zeros(1, np.int64), term_kind=np.zeros(1, np.int64), term_par=np.zeros((1, 4)),
-              tab_t=np.zeros(1), tab_v=np.zeros(1), xP=np.zeros(1), psiP=np.zeros((1, model.n_axial)),
-              phiP=np.zeros((1, model.n_bending)), CP=np.zeros((1, model.n_bending, model.n_bending)))
-    ts = np.zeros(0)
-    Ys = np.zeros((0, 2 * n))
-    tip = np.zeros((3, model.n_bending))
-    drv.run(y, 0.0, 1e-3, 0.0, ts, 0, Ys, 1e-6, 1e-6, math.inf, n, I, load_tuple(LD), tip, 3 + model.n_axial,
-            1e9, 1e9, False, 10, *coefficients())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", numba.core.errors.NumbaPerformanceWarning)
+        drv = driver(model.module.__name__)
+        n = model.n
+        nr = n - qs
+        I = integral_tuple(model.integrals)
+        LD = load_tuple(compile_loads(scene, model))
+        y = np.zeros(2 * nr)
+        if dop853:
+            tip = np.ascontiguousarray(model.points([0.0]).phi)
+            (drv.run_qs if qs else drv.run)(y, 0.0, 1e-3, 0.0, np.zeros(1), 0, np.zeros((1, 2 * nr)), 1e-6, 1e-6,
+                                             math.inf, n, qs, I, LD, tip, 3, 1e9, 1e9, False, 0, *coefficients())
+        else:
+            (drv.deriv_qs if qs else drv.deriv_dyn)(0.0, y, n, qs, I, LD, 1.0)
+            if not qs:
+                drv.jacobian(0.0, y, n, I, LD, 1.0)
+        if qs:
+            drv.condense(0.0, y, n, qs, I, LD, 1e300)
     return time.perf_counter() - t0

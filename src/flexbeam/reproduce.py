@@ -127,6 +127,11 @@ def case1_metrics(res) -> dict:
     after = res.t >= t_off - 1e-9
     out["theta_rate_after_loads"] = float(np.polyfit(res.t[after], res.nu[after, 2], 1)[0])
     out["angular_momentum_after_loads"] = float(res.angular_momentum[after].mean())
+    pr = res.scene.params
+    mid = int(np.argmin(np.abs(res.t - 0.5 * pr["T_e"])))
+    out["angular_momentum_cruise"] = float(res.angular_momentum[mid])
+    out["angular_momentum_rigid_cruise"] = float(res.model.beam.J_s * pr["theta_m"] / pr["T_e"])
+    out["omega_cruise"] = float(res.nud[mid, 2])
     out["theta_offset_final"] = float(res.nu[-1, 2] - math.pi / 2)
     out["centroid_final"] = [float(res.nu[-1, 0]), float(res.nu[-1, 1])]
     out["left_final"] = [float(v) for v in res.points["l"][-1]]
@@ -171,12 +176,69 @@ def _case1_tables(metrics: list[dict]) -> str:
             f"{r['l']['elastic_x_range']:.2f} / {r['r']['elastic_x_range']:.2f} | "
             f"{r['max_end_deflection']:.2f} | {mt['theta_offset_final']:+.4f} | "
             f"{mt['theta_rate_after_loads']:+.1e} | {mt['wall_time']:.1f} |")
+    rows += ["", "Angular momentum about the centroid in the cruise (t = T_e/2; loads off) against "
+             "the rigid body's J_s θ_m/T_e, and after all loads:", ""]
+    for mt in metrics:
+        h, h0 = mt["angular_momentum_cruise"], mt["angular_momentum_rigid_cruise"]
+        rows.append(f"- {mt['model']}: H = {h:.1f} kg m²/s vs {h0:.1f} ({(h - h0) / h0:+.2%}); "
+                    f"θ̇ = {mt['omega_cruise']:.5e} rad/s; after the loads H = "
+                    f"{mt['angular_momentum_after_loads']:.1f} kg m²/s")
     rows += ["", "End points at 230 s (target (200, 100) and (200, 300)), centroid:", ""]
     for mt in metrics:
         lf, rf, cf = mt["left_final"], mt["right_final"], mt["centroid_final"]
         rows.append(f"- {mt['model']}: left ({lf[0]:.2f}, {lf[1]:.2f}), right ({rf[0]:.2f}, "
                     f"{rf[1]:.2f}), centroid ({cf[0]:.6f}, {cf[1]:.6f})")
     return "\n".join(rows)
+
+
+def parasitic_torque(model: str = "Sz", n_bending: int = 4, t_end: float = 10.0) -> dict:
+    """The start of the transport: ∫ (Q_θ of the loads − their moment on the undeformed arms) dt
+    against the angular-momentum deficit H(t_end) − J_s θ̇_d of the coupled model."""
+    import flexbeam
+    from flexbeam.scenes import builtin_scene
+
+    sc = builtin_scene("transport", t_end=t_end, dt_out=0.01)
+    r = flexbeam.simulate(sc, model, n_bending=n_bending)
+    m = r.model
+    pf = sc.point_forces
+    P = m.points([p.x for p in pf])
+    par = np.empty(len(r.t))
+    for k, (t, nu) in enumerate(zip(r.t, r.nu)):
+        fb = np.zeros((len(pf), 2))
+        fi = np.zeros((len(pf), 2))
+        for i, p in enumerate(pf):
+            (fb if p.frame == "body" else fi)[i] = (p.fx(t), p.fy(t))
+        c, s = math.cos(nu[2]), math.sin(nu[2])
+        rigid = 0.0
+        for i, p in enumerate(pf):
+            f = fi[i] + np.array([c * fb[i, 0] - s * fb[i, 1], s * fb[i, 0] + c * fb[i, 1]])
+            rigid += p.x * (c * f[1] - s * f[0])  # (A (x, 0)) × f
+        par[k] = m.load_projection(nu, P, fb, fi)[2] - rigid
+    integral = float(np.sum(0.5 * (par[1:] + par[:-1]) * np.diff(r.t)))
+    deficit = float(r.angular_momentum[-1] - m.beam.J_s * sc.params["theta_m"] / sc.params["T_e"])
+    return {"model": model, "t_end": t_end, "integral": integral, "deficit": deficit,
+            "peak": float(par[np.argmax(np.abs(par))])}
+
+
+def tau_sensitivity(taus=(2.5, 5.0, 10.0), n_bending: int = 4) -> list[dict]:
+    """Residual X range of the ends after the loads and frame-angle offset vs the smoothing τ
+    (Un without axial dofs -- they do not move X at θ = π/2 -- and Sz; both cheap)."""
+    import flexbeam
+    from flexbeam.scenes import builtin_scene
+
+    rows = []
+    for tau in taus:
+        sc = builtin_scene("transport", tau=tau)
+        for model, kw in (("Un", {"n_axial": 0}), ("Sz", {})):
+            r = flexbeam.simulate(sc, model, n_bending=n_bending, **kw)
+            w = r.t >= sc.params["T_e"] + tau - 1e-9
+            xl, xr = r.points["l"][w, 0], r.points["r"][w, 0]
+            rows.append({"tau": tau, "model": model, "status": r.status,
+                         "left": [float(xl.min()), float(xl.max())],
+                         "right": [float(xr.min()), float(xr.max())],
+                         "range": float(max(np.ptp(xl), np.ptp(xr))),
+                         "theta_offset": float(r.nu[w, 2].mean() - math.pi / 2)})
+    return rows
 
 
 # --------------------------------------------------------------------------------------------
@@ -375,6 +437,9 @@ def run_all(out: Path, st: Settings) -> dict:
               title="case 1, transport: X–Y paths of the ends and the midpoint")
     _theta_figure(results1, figs / "case1_transport_theta.png")
     m1 = [case1_metrics(results1[m]) for m in CASE1_MODELS]
+    par = [parasitic_torque(m, n_bending=st.n_bending) for m in ("Sz",)]
+    sens = tau_sensitivity(n_bending=st.n_bending)
+    _log("case 1 diagnostics done (parasitic torque, tau sensitivity)")
 
     # case 2 ------------------------------------------------------------------------------
     results2, m2, agree = {}, [], {}
@@ -402,13 +467,28 @@ def run_all(out: Path, st: Settings) -> dict:
             f" (n_bending = {st.n_bending}, n_axial = {st.n_axial} for the models with axial "
             f"dofs, rtol = {st.rtol or 1e-8:g}; {elapsed:.0f} s wall).\n")
     md = [head, "## Case 1: transport, ends near the target\n", _case1_tables(m1)]
+    md += ["", "Parasitic torque of the dead thruster forces on the deflected arms over the start "
+           "of the transport (0–10 s):", ""]
+    for p in par:
+        md.append(f"- {p['model']}: ∫ (Q_θ − moment on the undeformed arms) dt = "
+                  f"{p['integral']:.2f} N m s; H(10 s) − J_s θ_m/T_e = {p['deficit']:.2f} kg m²/s; "
+                  f"peak {p['peak']:.1f} N m")
+    md += ["", "Sensitivity to the smoothing time τ (not given by the paper): X of the ends after "
+           "the loads (t ≥ T_e + τ)", "",
+           "| τ [s] | model | left end X [m] | right end X [m] | range [m] | θ − π/2 [rad] |",
+           "|---|---|---|---|---|---|"]
+    for r in sens:
+        md.append(f"| {r['tau']:g} | {r['model']} | {r['left'][0]:.2f}–{r['left'][1]:.2f} | "
+                  f"{r['right'][0]:.2f}–{r['right'][1]:.2f} | {r['range']:.2f} | "
+                  f"{r['theta_offset']:+.4f} |")
     md += ["", "## Case 2: spin-up\n", _case2_table(m2, omega_c), "",
            "Largest distance between the positions (ends, midpoint) of Sz/Z and F in 20–60 s:", ""]
     for fac, a in agree.items():
         md.append(f"- fac = {fac:g}: " + ", ".join(f"{k}–F {v:.3g} m" for k, v in a.items()))
     md.append("")
     (data / "reproduce_summary.md").write_text("\n".join(md) + "\n", encoding="utf-8")
-    summary = {"settings": st.__dict__, "omega_c": omega_c, "case1": m1, "case2": m2,
+    summary = {"settings": st.__dict__, "omega_c": omega_c, "case1": m1,
+               "case1_parasitic_torque": par, "case1_tau_sensitivity": sens, "case2": m2,
                "case2_agreement": {f"{k:g}": v for k, v in agree.items()},
                "wall_time": elapsed}
     (data / "reproduce_summary.json").write_text(json.dumps(summary, indent=2) + "\n",

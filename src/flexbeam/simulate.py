@@ -13,6 +13,7 @@ Implicit methods (Radau, BDF) get the analytic Jacobian of the generated code:
 from __future__ import annotations
 
 import math
+import os
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -51,11 +52,20 @@ class Options:
     check_validity: bool = True
 
 
-def default_method(model: Model) -> tuple[str, str]:
-    """(method, reason): implicit with the analytic Jacobian where stiff axial dofs are present."""
-    if model.n_axial > 0:
+def default_method(model: Model, axial: str = "dynamic") -> tuple[str, str]:
+    """(method, reason): implicit Radau with the generated Jacobian where stiff axial dofs are
+    integrated, explicit DOP853 otherwise."""
+    if model.n_axial > 0 and axial != "quasistatic":
         w = model.frequencies["axial"][-1]
-        return "Radau", f"axial dofs present (stiff: highest axial frequency {w:.3g} rad/s): implicit Radau with the generated Jacobian"
+        wb = model.frequencies["bending"][-1] if model.n_bending else 0.0
+        return "Radau", (
+            f"axial dofs present (stiff: highest axial frequency {w:.4g} rad/s vs highest bending {wb:.4g} rad/s): "
+            "implicit Radau with the generated analytic Jacobian. When the axial vibration is excited and undamped "
+            "it must be resolved anyway, and the compiled explicit DOP853 (method='DOP853') is usually faster; "
+            "axial='quasistatic' removes the stiff modes"
+        )
+    if model.n_axial > 0:
+        return "DOP853", "axial dofs quasi-static (no stiff modes left): explicit DOP853 (8th order)"
     return "DOP853", "no axial dofs (non-stiff): explicit DOP853 (8th order)"
 
 
@@ -85,6 +95,7 @@ class Result:
     wall_time: float = 0.0
     warnings: list = field(default_factory=list)
     backend: str = "numpy"
+    compile_time: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -122,6 +133,7 @@ class Result:
             "method": self.method,
             "method_reason": self.method_reason,
             "backend": self.backend,
+            "compile_time": self.compile_time,
             "rtol": self.rtol,
             "atol": self.atol,
             "nfev": self.nfev,
@@ -259,6 +271,74 @@ class _RHS:
         return J
 
 
+class _QSRHS:
+    """Right-hand side with statically condensed (quasi-static) axial dofs, NumPy path.
+
+    The q rows with q̈ = q̇ = 0 give K44(θ̇) q = Q_q + F_q − M_qr ν̈_r; q enters M and f of the
+    other rows weakly, so a fixed-point iteration (3 passes) resolves the coupling.
+    """
+
+    def __init__(self, model: Model, loads: _Loads, na: int):
+        self.model, self.loads, self.na = model, loads, na
+        n = model.n
+        self.n, self.nr = n, n - na
+        self.r = np.array([i for i in range(n) if not 3 <= i < 3 + na])
+        self.nfev = 0
+        self.njev = 0
+        self.t_hi = math.inf
+
+    def condense(self, t, yr):
+        n, na, nr, r = self.n, self.na, self.nr, self.r
+        nu = np.zeros(n)
+        nud = np.zeros(n)
+        nu[r], nud[r] = yr[:nr], yr[nr:]
+        K44 = self.model.stiffness(nud)[3:3 + na, 3:3 + na]
+        tl = min(t, self.t_hi)
+        for _ in range(3):
+            M, f = self.model.rhs(nu, nud)
+            F = self.loads(tl, nu)
+            if F is not None:
+                f = f + F
+            nudd_r = np.linalg.solve(M[np.ix_(r, r)], f[r])
+            rhs_q = f[3:3 + na] + K44 @ nu[3:3 + na] - M[3:3 + na][:, r] @ nudd_r
+            nu[3:3 + na] = np.linalg.solve(K44, rhs_q)
+        return nu, nud, nudd_r
+
+    def condense_full(self, t, yr):
+        nu, nud, _ = self.condense(t, yr)
+        return nu, nud
+
+    def __call__(self, t, y):
+        self.nfev += 1
+        _, _, nudd_r = self.condense(t, y)
+        return np.concatenate([y[self.nr:], nudd_r])
+
+
+class _CompiledRHS:
+    """f(t, y) and its analytic Jacobian from the numba-compiled kernels (for SciPy's solvers)."""
+
+    def __init__(self, scene, model: Model, qs: int = 0):
+        from . import fast
+
+        self.drv = fast.driver(model.module.__name__)
+        self.n = model.n
+        self.I = fast.integral_tuple(model.integrals)
+        self.LD = fast.load_tuple(fast.compile_loads(scene, model))
+        self.qs = qs
+        self.nfev = 0
+        self.njev = 0
+        self.t_hi = math.inf
+
+    def __call__(self, t, y):
+        self.nfev += 1
+        f = self.drv.deriv_qs if self.qs else self.drv.deriv_dyn
+        return f(t, y, self.n, self.qs, self.I, self.LD, min(self.t_hi, 1e300))
+
+    def jac(self, t, y):
+        self.njev += 1
+        return self.drv.jacobian(t, y, self.n, self.I, self.LD, min(self.t_hi, 1e300))
+
+
 def _check_tolerance(name, v):
     if v is None:
         return None
@@ -283,6 +363,7 @@ def simulate(
     stop_on_invalid=False,
     t_end=None,
     backend="auto",
+    axial="dynamic",
 ) -> Result:
     """Integrate `model` on `scene` and return a :class:`Result` (never raises on divergence).
 
@@ -292,7 +373,9 @@ def simulate(
     default_method); rtol (default 1e-8), atol (default = rtol, absolute in SI units);
     progress: callable(t, t_end); stop_on_invalid: stop when the model leaves its range of
     validity (keeps the partial result, status 'invalid'); backend: 'auto' (compiled numba
-    DOP853 when available and the method is DOP853, else NumPy + SciPy), 'numpy' or 'numba'.
+    DOP853 when available and the method is DOP853, else NumPy + SciPy), 'numpy' or 'numba';
+    axial: 'dynamic' (default) or 'quasistatic' (the axial dofs statically condensed: no
+    axial inertia, so the stiff axial modes leave the integration).
     """
     if isinstance(scene, str):
         from .scenes import load_scene
@@ -310,8 +393,14 @@ def simulate(
     if mdl.beam != scene.beam:
         raise OptionError("the model was built for another beam than the scene's: build it with beam=scene.beam")
     model_warnings = [] if isinstance(model, Model) else model_warnings
+    if axial not in ("dynamic", "quasistatic", "dynamic-equilibrium"):
+        raise OptionError(
+            f"axial = {axial!r}: choose 'dynamic' (axial dofs integrated from the scene's initial state), "
+            "'dynamic-equilibrium' (integrated, starting from the quasi-static axial equilibrium) or "
+            "'quasistatic' (statically condensed)"
+        )
     if method is None:
-        method, reason = default_method(mdl)
+        method, reason = default_method(mdl, axial)
     else:
         if method not in METHODS:
             raise OptionError(f"unknown method {method!r}: choose one of {', '.join(METHODS)}")
@@ -327,16 +416,41 @@ def simulate(
     y0 = initial_state(scene, mdl)
     ts = np.asarray(scene.output_times(), float)
     ts = ts[ts <= t_final * (1 + 1e-12)]
-    run = _Run(scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid)
+    qs = mdl.n_axial if axial == "quasistatic" else 0
+    if axial != "dynamic" and mdl.n_axial == 0:
+        raise OptionError(f"axial={axial!r} needs axial dofs, but model {mdl.name} has n_axial = 0")
+    if axial != "dynamic" and scene.initial.axial:
+        raise OptionError("the scene gives an initial axial perturbation, which quasi-static axial dofs cannot carry: "
+                          "use axial='dynamic' or remove initial.axial")
+    if qs:
+        reason += "; axial dofs quasi-static (statically condensed: q from K44(θ̇) q = Q_q + F_q − M_qr ν̈_r)"
+    if axial == "dynamic-equilibrium":
+        # start the axial dofs at their quasi-static equilibrium (no artificial 'breathing')
+        na = mdl.n_axial
+        keep = [i for i in range(mdl.n) if not 3 <= i < 3 + na]
+        yr = np.concatenate([y0[:mdl.n][keep], y0[mdl.n:][keep]])
+        nu_eq, _, _ = _QSRHS(mdl, loads, na).condense(0.0, yr)
+        y0 = y0.copy()
+        y0[3:3 + na] = nu_eq[3:3 + na]
+    run = _Run(scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid, qs)
     for w in model_warnings:
         run.warn(0.0, w)
     backend_used = _choose_backend(backend, method, scene, mdl)
-    cpu0, wall0 = time.process_time(), time.perf_counter()
+    compile_time = 0.0
     if backend_used == "numba":
+        from . import fast
+
+        # compile (or load from the disk cache) with this run's argument types, outside the timing
+        compile_time = fast.warm_up(mdl, scene, qs, method == "DOP853")
+    cpu0, wall0 = time.process_time(), time.perf_counter()
+    if qs:
+        y0 = run.reduce(y0)
+    if backend_used == "numba" and method == "DOP853":
         run.integrate_numba(y0)
     else:
-        run.integrate_scipy(y0, jacobian)
+        run.integrate_scipy(y0, jacobian, compiled=backend_used == "numba")
     run.check_stiffness()
+    run.expand(compiled=backend_used == "numba")
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     if progress is not None:
         progress(t_final if run.status == "success" else run.t_reached, t_final)
@@ -359,21 +473,21 @@ def simulate(
         scene=scene, model=mdl, method=method + (" (numba)" if backend_used == "numba" else ""), method_reason=reason,
         rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points=points, energy=energy, angular_momentum=H,
         status=run.status, message=run.message, nfev=run.nfev, njev=run.njev, nlu=run.nlu, nsteps=run.nsteps,
-        cpu_time=cpu, wall_time=wall, warnings=sorted(run.warnings), backend=backend_used,
+        cpu_time=cpu, wall_time=wall, warnings=sorted(run.warnings), backend=backend_used, compile_time=compile_time,
     )
 
 
 def _choose_backend(backend, method, scene, mdl):
     from . import fast
 
+    if backend == "auto":
+        backend = os.environ.get("FLEXBEAM_BACKEND", "auto")
     if backend not in ("auto", "numpy", "numba"):
         raise OptionError(f"backend = {backend!r}: choose 'auto', 'numpy' or 'numba'")
     if backend == "numpy":
         return "numpy"
     reason = None
-    if method != "DOP853":
-        reason = f"the compiled backend implements DOP853 only (method {method})"
-    elif not fast.HAVE_NUMBA:
+    if not fast.HAVE_NUMBA:
         reason = "numba is not installed (pip install 'flexbeam[fast]')"
     else:
         try:
@@ -390,12 +504,15 @@ def _choose_backend(backend, method, scene, mdl):
 class _Run:
     """State of one integration: samples, counters, status, warnings (shared by both engines)."""
 
-    def __init__(self, scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid):
+    def __init__(self, scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid, qs=0):
         self.scene, self.mdl, self.loads, self.ts, self.t_final = scene, mdl, loads, ts, t_final
         self.method, self.rtol, self.atol, self.max_step = method, rtol, atol, max_step
         self.progress, self.stop_on_invalid = progress, stop_on_invalid
         n = mdl.n
-        self.Y = np.full((len(ts), 2 * n), np.nan)
+        self.qs = qs  # number of statically condensed (quasi-static) axial dofs, 0 = dynamic
+        self.nr = n - qs  # generalized coordinates in the integrated state
+        self.ie = 3 + mdl.n_axial - qs  # index of eta in the integrated state
+        self.Y = np.full((len(ts), 2 * self.nr), np.nan)
         self.k = 0
         self.status, self.message = "success", f"reached t = {t_final:g} s"
         self.nfev = self.njev = self.nlu = self.nsteps = 0
@@ -425,7 +542,7 @@ class _Run:
     def deflection_check(self, t, y):
         """False when the run must stop (diverged, or invalid with stop_on_invalid)."""
         mdl = self.mdl
-        defl = np.abs(self.tip.phi @ y[3 + mdl.n_axial:mdl.n])
+        defl = np.abs(self.tip.phi @ y[self.ie:self.nr])
         dmax = float(defl.max()) if defl.size else 0.0
         if dmax > DIVERGED_DEFLECTION * self.L:
             self.diverged(t, dmax)
@@ -461,7 +578,7 @@ class _Run:
         if n == 3 or self.k == 0:
             return
         for i in range(self.k):
-            thd = self.Y[i, n + 2]
+            thd = self.Y[i, self.nr + 2]
             K = mdl.effective_stiffness(thd)
             w = float(np.linalg.eigvalsh(0.5 * (K + K.T))[0])
             if w <= 0:
@@ -475,10 +592,39 @@ class _Run:
                     self.t_reached = t
                 break
 
-    # -- engine 1: SciPy's solvers step by step (any method; analytic Jacobian for implicit ones) -------
-    def integrate_scipy(self, y0, jacobian):
+    def reduce(self, y0):
+        """Drop the quasi-static axial dofs from a full state (ν, ν̇)."""
+        n, na = self.mdl.n, self.qs
+        keep = [i for i in range(n) if not 3 <= i < 3 + na]
+        return np.concatenate([y0[:n][keep], y0[n:][keep]])
+
+    def expand(self, compiled=False):
+        """Full samples (ν, ν̇) with the quasi-static q reconstructed (q̇ reported as 0)."""
+        if not self.qs:
+            return
         mdl, n = self.mdl, self.mdl.n
-        rhs = _RHS(mdl, self.loads)
+        Y = np.full((len(self.ts), 2 * n), np.nan)
+        if compiled:
+            from . import fast
+
+            drv = fast.driver(mdl.module.__name__)
+            I = fast.integral_tuple(mdl.integrals)
+            LD = fast.load_tuple(fast.compile_loads(self.scene, mdl))
+            cond = lambda t, yr: drv.condense(t, yr, n, self.qs, I, LD, 1e300)[:2]  # noqa: E731
+        else:
+            cond = _QSRHS(mdl, self.loads, self.qs).condense_full
+        for i in range(self.k):
+            nu, nud = cond(float(self.ts[i]), np.ascontiguousarray(self.Y[i]))
+            Y[i, :n], Y[i, n:] = nu, nud
+        self.Y = Y
+
+    # -- engine 1: SciPy's solvers step by step (any method; analytic Jacobian for implicit ones) -------
+    def integrate_scipy(self, y0, jacobian, compiled=False):
+        mdl, n = self.mdl, self.mdl.n
+        if compiled:
+            rhs = _CompiledRHS(self.scene, mdl, self.qs)
+        else:
+            rhs = _QSRHS(mdl, self.loads, self.qs) if self.qs else _RHS(mdl, self.loads)
         self.first_samples(y0)
         ts, y = self.ts, y0
         try:
@@ -488,7 +634,7 @@ class _Run:
                 rhs.t_hi = np.nextafter(b, -np.inf)
                 kw = dict(rtol=self.rtol, atol=self.atol, max_step=self.max_step)
                 if self.method in IMPLICIT:
-                    kw["jac"] = rhs.jac if jacobian == "analytic" else None
+                    kw["jac"] = rhs.jac if (jacobian == "analytic" and not self.qs) else None
                 solver = METHODS[self.method](rhs, a, y, b, **kw)
                 while solver.status == "running":
                     msg = solver.step()
@@ -540,16 +686,16 @@ class _Run:
                 te = min(b, t + chunk)
                 if b - te < 1e-9 * max(1.0, b):
                     te = b
-                t, y, h, self.k, st, nf, ns, nrej, tinv = drv.run(
-                    y, t, te, h, self.ts, self.k, self.Y, self.rtol, self.atol, self.max_step, n, I, LD, tipphi,
-                    3 + mdl.n_axial, DIVERGED_DEFLECTION * L, VALID_DEFLECTION * L, self.stop_on_invalid, 10**9, *coeffs)
+                t, y, h, self.k, st, nf, ns, nrej, tinv = (drv.run_qs if self.qs else drv.run)(
+                    y, t, te, h, self.ts, self.k, self.Y, self.rtol, self.atol, self.max_step, n, self.qs, I, LD, tipphi,
+                    self.ie, DIVERGED_DEFLECTION * L, VALID_DEFLECTION * L, self.stop_on_invalid, 10**9, *coeffs)
                 self.nfev += nf
                 self.nsteps += ns
                 self.t_reached = float(t)
                 if tinv >= 0:
                     self.invalid_deflection(tinv)
                 if st == 1:
-                    defl = np.abs(tipphi @ y[3 + mdl.n_axial:n])
+                    defl = np.abs(tipphi @ y[self.ie:self.nr])
                     self.diverged(t, float(defl.max()))
                 elif st == 2:
                     self.diverged(t)
