@@ -52,21 +52,35 @@ class Options:
     check_validity: bool = True
 
 
-def default_method(model: Model, axial: str = "dynamic") -> tuple[str, str]:
-    """(method, reason): implicit Radau with the generated Jacobian where stiff axial dofs are
-    integrated, explicit DOP853 otherwise."""
-    if model.n_axial > 0 and axial != "quasistatic":
-        w = model.frequencies["axial"][-1]
-        wb = model.frequencies["bending"][-1] if model.n_bending else 0.0
-        return "Radau", (
-            f"axial dofs present (stiff: highest axial frequency {w:.4g} rad/s vs highest bending {wb:.4g} rad/s): "
-            "implicit Radau with the generated analytic Jacobian. When the axial vibration is excited and undamped "
-            "it must be resolved anyway, and the compiled explicit DOP853 (method='DOP853') is usually faster; "
-            "axial='quasistatic' removes the stiff modes"
-        )
-    if model.n_axial > 0:
+def default_method(model: Model, axial: str = "dynamic", scene=None) -> tuple[str, str]:
+    """(method, reason) for a run.
+
+    Stiff means: fast modes present but not excited, so that an explicit method would be held to
+    tiny steps by stability alone. The axial modes are fast (122 rad/s and up for the paper's beam);
+    when they are integrated and start at rest relative to a non-spinning frame, the loads move them
+    quasi-statically and the problem is stiff: implicit Radau with the generated analytic Jacobian.
+    When the scene starts spinning with unstretched axial dofs (or with an axial perturbation), the
+    undamped axial vibration is excited and must be resolved for accuracy anyway: the explicit
+    DOP853 is then the cheaper choice. Without axial dofs (or with quasi-static ones): DOP853.
+    """
+    if model.n_axial == 0:
+        return "DOP853", "no axial dofs (non-stiff): explicit DOP853 (8th order)"
+    if axial == "quasistatic":
         return "DOP853", "axial dofs quasi-static (no stiff modes left): explicit DOP853 (8th order)"
-    return "DOP853", "no axial dofs (non-stiff): explicit DOP853 (8th order)"
+    w = model.frequencies["axial"][-1]
+    wb = model.frequencies["bending"][-1] if model.n_bending else model.frequencies["axial"][0] / 10
+    excited = scene is not None and axial == "dynamic" and (scene.initial.omega != 0.0 or bool(scene.initial.axial))
+    if excited:
+        return "DOP853", (
+            f"axial dofs present (highest axial frequency {w:.4g} rad/s vs bending {wb:.4g} rad/s) and excited by the "
+            "initial state (spin with unstretched axial dofs): their undamped vibration must be resolved, so the "
+            "explicit DOP853 is cheaper than an implicit method here (axial='dynamic-equilibrium' starts them at "
+            "equilibrium; axial='quasistatic' removes them)"
+        )
+    return "Radau", (
+        f"axial dofs present and stiff (highest axial frequency {w:.4g} rad/s vs bending {wb:.4g} rad/s, not excited "
+        "by the initial state): implicit Radau with the generated analytic Jacobian"
+    )
 
 
 @dataclass
@@ -400,7 +414,7 @@ def simulate(
             "'quasistatic' (statically condensed)"
         )
     if method is None:
-        method, reason = default_method(mdl, axial)
+        method, reason = default_method(mdl, axial, scene)
     else:
         if method not in METHODS:
             raise OptionError(f"unknown method {method!r}: choose one of {', '.join(METHODS)}")
