@@ -484,7 +484,7 @@ def simulate(
         energy[i] = mdl.energy(nus[i], nuds[i])
         H[i] = mdl.angular_momentum(nus[i], nuds[i])
     return Result(
-        scene=scene, model=mdl, method=method + (" (numba)" if backend_used == "numba" else ""), method_reason=reason,
+        scene=scene, model=mdl, method=method, method_reason=reason,
         rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points=points, energy=energy, angular_momentum=H,
         status=run.status, message=run.message, nfev=run.nfev, njev=run.njev, nlu=run.nlu, nsteps=run.nsteps,
         cpu_time=cpu, wall_time=wall, warnings=sorted(run.warnings), backend=backend_used, compile_time=compile_time,
