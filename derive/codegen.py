@@ -11,7 +11,6 @@ stay symbols of symbolic size, so the code works for any number of modes.
 
 from __future__ import annotations
 
-import textwrap
 from dataclasses import dataclass
 
 import sympy as sp
@@ -20,7 +19,7 @@ from sympy.matrices.expressions.matexpr import MatrixExpr
 from . import modal
 from .beam import RIGID
 from .printer import ONE, ModalPrinter, ops_count
-from .virtual_work import EFFECTS, Derivation, VirtualWork
+from .virtual_work import EFFECTS, Derivation
 
 LETTERS = {"axial": "a", "inertial": "i", "centrifugal": "c", "coriolis": "k", "foreshortening": "f", "rotary": "r"}
 PRESETS = {

@@ -16,7 +16,7 @@ sys.path.insert(0, str(ROOT))
 
 from derive import __main__ as derive_main  # noqa: E402
 from derive import codegen, modal  # noqa: E402
-from derive.beam import FloatingBeam, t, x, y  # noqa: E402
+from derive.beam import FloatingBeam, t, x  # noqa: E402
 from derive.virtual_work import VirtualWork  # noqa: E402
 
 

@@ -39,19 +39,6 @@ DIVERGED_DEFLECTION = 1.0
 VALID_DEFLECTION = 0.05
 
 
-@dataclass(frozen=True)
-class Options:
-    """Numerical options of a run (all optional; defaults chosen per model)."""
-
-    method: str | None = None
-    rtol: float | None = None
-    atol: float | None = None
-    max_step: float | None = None
-    jacobian: str = "analytic"  # or "fd" (finite differences, for comparison)
-    stop_on_invalid: bool = False
-    check_validity: bool = True
-
-
 def default_method(model: Model, axial: str = "dynamic", scene=None) -> tuple[str, str]:
     """(method, reason) for a run.
 
@@ -244,13 +231,11 @@ def initial_state(scene, model: Model) -> np.ndarray:
 class _RHS:
     """f(t, y) and its Jacobian, with counters."""
 
-    def __init__(self, model: Model, loads: _Loads, progress=None, t_end=1.0):
+    def __init__(self, model: Model, loads: _Loads):
         self.model, self.loads = model, loads
         self.n = model.n
         self.nfev = 0
         self.njev = 0
-        self.progress = progress
-        self.t_end = t_end
         self.t_hi = math.inf
 
     def __call__(self, t, y):
@@ -555,7 +540,6 @@ class _Run:
 
     def deflection_check(self, t, y):
         """False when the run must stop (diverged, or invalid with stop_on_invalid)."""
-        mdl = self.mdl
         defl = np.abs(self.tip.phi @ y[self.ie:self.nr])
         dmax = float(defl.max()) if defl.size else 0.0
         if dmax > DIVERGED_DEFLECTION * self.L:
@@ -634,7 +618,7 @@ class _Run:
 
     # -- engine 1: SciPy's solvers step by step (any method; analytic Jacobian for implicit ones) -------
     def integrate_scipy(self, y0, jacobian, compiled=False):
-        mdl, n = self.mdl, self.mdl.n
+        mdl = self.mdl
         if compiled:
             rhs = _CompiledRHS(self.scene, mdl, self.qs)
         else:
