@@ -25,8 +25,8 @@ bench:             ## full benchmark, writes bench/REPORT.md
 bench-quick:       ## CI-sized benchmark (a few minutes)
 	$(PYTHON) -m flexbeam.bench --quick
 
-notebooks:         ## execute the notebooks in place
-	$(PYTHON) -m flexbeam.notebooks
+notebooks:         ## execute the notebooks (copies with outputs in notebooks/executed/)
+	$(PYTHON) notebooks/execute.py
 
 demo:              ## the main job: the paper's case 1 (transport) with Un, Sz and F, CSVs and a figure in out/
 	flexbeam simulate transport --model Un --out out/transport_Un.csv
