@@ -160,12 +160,14 @@ def test_simulate_passes_options(tmp_path, capsys, fake_runtime):
     out = tmp_path / "sub" / "run.csv"
     rc = main(["simulate", "endpulse", "--model", "Sz", "--n-axial", "0", "--n-bending", "3",
                "--method", "BDF", "--rtol", "1e-7", "--atol", "1e-9", "--set", "t_end=2",
-               "--stop-on-invalid", "--no-progress", "--out", str(out)])
+               "--stop-on-invalid", "--no-progress", "--axial", "quasistatic", "--backend", "numpy",
+               "--out", str(out)])
     assert rc == 0
     scene, model, kw = calls[0]
     assert scene.name == "endpulse" and scene.t_end == 2.0 and model == "Sz"
     assert kw == {"n_axial": 0, "n_bending": 3, "effects": None, "method": "BDF",
-                  "rtol": 1e-7, "atol": 1e-9, "progress": None, "stop_on_invalid": True}
+                  "rtol": 1e-7, "atol": 1e-9, "progress": None, "stop_on_invalid": True,
+                  "axial": "quasistatic", "backend": "numpy"}
     assert _header(out) == STANDARD
     meta = json.loads((tmp_path / "sub" / "run.meta.json").read_text())
     assert meta["status"] == "success" and meta["rows"] == 11 and meta["partial"] is False

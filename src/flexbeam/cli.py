@@ -125,6 +125,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--n-bending", type=_count("--n-bending"), metavar="N",
                    help="number of bending modes (default: the model's)")
     s.add_argument("--method", metavar="NAME", help="integrator (default: the runtime's)")
+    s.add_argument("--axial", choices=("dynamic", "quasistatic", "dynamic-equilibrium"), default="dynamic",
+                   help="axial dofs: integrated (default), statically condensed (no stiff modes), or "
+                   "integrated from their quasi-static equilibrium")
+    s.add_argument("--backend", choices=("auto", "numpy", "numba"), default="auto",
+                   help="generated code as NumPy + SciPy, or compiled with numba (auto: numba if installed)")
     s.add_argument("--rtol", type=_positive_float("--rtol"), metavar="X",
                    help="relative tolerance")
     s.add_argument("--atol", type=_positive_float("--atol"), metavar="X",
@@ -246,7 +251,7 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
                           force=True if args.progress else None)
     kwargs = dict(n_axial=args.n_axial, n_bending=args.n_bending, effects=effects,
                   method=args.method, rtol=args.rtol, atol=args.atol, progress=bar,
-                  stop_on_invalid=args.stop_on_invalid)
+                  stop_on_invalid=args.stop_on_invalid, axial=args.axial, backend=args.backend)
     try:
         result = flexbeam.simulate(scene, model, **kwargs)
     except SolverError as exc:
