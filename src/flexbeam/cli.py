@@ -443,12 +443,12 @@ def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
     if not args.quiet:
         d = cc.distance["points"]
         worst = max(("l", "m", "r"), key=lambda p: d[p]["position"]["max"])
-        acc = (cc.convergence["points"][worst]["position"]["max"]
-               if cc.convergence is not None else float("nan"))
+        acc = (f"{cc.convergence['points'][worst]['position']['max']:.2g} m"
+               if cc.convergence is not None else "not estimated (--no-refine)")
         _note(err, f"crosscheck {scene.name}: model {cc.model.name} ({cc.model.status}) vs ANCF "
               f"{cc.ancf.elements} el ({cc.ancf.status}): max distance "
               f"{d[worst]['position']['max']:.3g} m at point {worst}, reference accuracy "
-              f"{acc:.2g} m; model CPU {cc.model.cpu_time:.3g} s, ANCF CPU "
+              f"{acc}; model CPU {cc.model.cpu_time:.3g} s, ANCF CPU "
               f"{cc.ancf.cpu_time:.3g} s -> {files['report']}")
     if not cc.ancf.ok:
         _err(err, f"the ANCF reference did not succeed ({cc.ancf.status}: {cc.ancf.message}); "

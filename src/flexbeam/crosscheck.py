@@ -65,6 +65,7 @@ __all__ = [
     "AncfResult",
     "simulate_ancf",
     "default_step",
+    "resolve_step",
     "compare_runs",
     "Crosscheck",
     "crosscheck",
@@ -301,8 +302,34 @@ def default_step(beam: Beam, elements: int, dt_out: float, safety: float = DEFAU
                  ) -> tuple[float, float]:
     """(step, RK4 stability limit): ``safety`` × 2√2/ω_max, shortened so that dt_out is a whole
     number of steps (breakpoints on the output grid then fall on step boundaries)."""
+    return resolve_step(beam, elements, dt_out, None, safety)
+
+
+def resolve_step(beam: Beam, elements: int, dt_out: float, step: float | None = None,
+                 safety: float = DEFAULT_SAFETY) -> tuple[float, float]:
+    """(step, stability limit) of an ANCF run: the default (see :func:`default_step`) or a
+    checked user step (positive, below the RK4 stability limit, a whole fraction of dt_out)."""
+    if isinstance(safety, bool) or not isinstance(safety, (int, float)) \
+            or not 0.0 < safety <= 1.0:
+        raise OptionError(f"safety = {safety!r} is not allowed: it must be in (0, 1]")
     limit = RK4_LIMIT / AncfMesh(beam, elements).max_frequency()
-    m = max(1, math.ceil(dt_out / (safety * limit) - 1e-9))
+    if step is None:
+        m = max(1, math.ceil(dt_out / (safety * limit) - 1e-9))
+        return dt_out / m, limit
+    if isinstance(step, bool) or not isinstance(step, (int, float)) \
+            or not math.isfinite(step) or step <= 0:
+        raise OptionError(f"step = {step!r} is not allowed: it must be a number > 0 s")
+    step = float(step)
+    if step > limit:
+        raise OptionError(f"step = {step:g} s is above the RK4 stability limit {limit:.4g} s "
+                          f"of {elements} elements: the explicit run would blow up; use "
+                          f"step <= {limit:.3g} s or fewer elements")
+    per_sample = dt_out / step
+    m = int(round(per_sample))
+    if m < 1 or abs(per_sample - m) > 1e-6 * per_sample:
+        raise OptionError(f"step = {step:g} s is not allowed: the output step dt_out = "
+                          f"{dt_out:g} s must be a whole number of steps (e.g. step = "
+                          f"{dt_out / math.ceil(per_sample):.6g} s)")
     return dt_out / m, limit
 
 
@@ -540,25 +567,9 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
     wall0, cpu0 = time.perf_counter(), time.process_time()
     mesh = AncfMesh(scene.beam, elements)
     N, nr = mesh.N, mesh.n_rows
-    limit = RK4_LIMIT / mesh.max_frequency()
     dt_out = float(scene.dt_out)
-    if step is None:
-        step, _ = default_step(scene.beam, N, dt_out, safety)
-    else:
-        if isinstance(step, bool) or not isinstance(step, (int, float)) \
-                or not math.isfinite(step) or step <= 0:
-            raise OptionError(f"step = {step!r} is not allowed: it must be a number > 0 s")
-        step = float(step)
-        if step > limit:
-            raise OptionError(f"step = {step:g} s is above the RK4 stability limit "
-                              f"{limit:.4g} s of {N} elements: the explicit run would blow up; "
-                              f"use step <= {limit:.3g} s or fewer elements")
-    per_sample = dt_out / step
-    m_out = int(round(per_sample))
-    if m_out < 1 or abs(per_sample - m_out) > 1e-6 * per_sample:
-        raise OptionError(f"step = {step:g} s: the output step dt_out = {dt_out:g} s must be a "
-                          f"whole number of steps (e.g. step = {dt_out / math.ceil(per_sample):g} s)")
-    step = dt_out / m_out
+    step, limit = resolve_step(scene.beam, N, dt_out, step, safety)
+    m_out = int(round(dt_out / step))
     t_final = float(scene.t_end if t_end is None else min(t_end, scene.t_end))
     ts = np.asarray(scene.output_times(), float)
     ts = ts[ts <= t_final * (1 + 1e-12)]
@@ -664,9 +675,20 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
                 last_prog[0] = time.monotonic()
         return True
 
+    def guarded(fn):
+        # an exception inside an Exudyn user function (including Ctrl-C, which Python delivers
+        # there) stops the run cleanly and is re-raised after SolveDynamic returns
+        def wrapper(mbs_, t):
+            try:
+                return fn(mbs_, t)
+            except BaseException as exc:  # noqa: BLE001 - re-raised below
+                st["exc"] = exc
+                return False
+        return wrapper
+
     if loads.active:
-        mbs.SetPreStepUserFunction(pre_step)
-    mbs.SetPostStepUserFunction(post_step)
+        mbs.SetPreStepUserFunction(guarded(pre_step))
+    mbs.SetPostStepUserFunction(guarded(post_step))
     mbs.Assemble()
     ltg = [list(sd.GetNodeLTGODE2(nd)) for nd in nodes]
     if ltg != [list(range(4 * i, 4 * i + 4)) for i in range(N + 1)]:  # pragma: no cover
@@ -691,9 +713,15 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
     if n_steps > 0:
         try:
             ok = exu.SolveDynamic(mbs, ss, solverType=exu.DynamicSolverType.RK44)
-        except (RuntimeError, ValueError) as exc:  # pragma: no cover - Exudyn errors
+        except Exception as exc:  # noqa: BLE001 - Exudyn's ModelError and friends
             ok, message = False, f"Exudyn failed: {exc}"
             status = "failed"
+        exc = st.get("exc")
+        if isinstance(exc, KeyboardInterrupt):
+            raise exc
+        if exc is not None:
+            raise SolverError(f"the ANCF run failed at t = {st['k'] * step:.6g} s: "
+                              f"{type(exc).__name__}: {exc}") from exc
         if st["status"] != "success":
             status, message = st["status"], st["message"]
         elif not ok and status == "success":
@@ -763,7 +791,9 @@ def _model_balance(result, scene) -> tuple[np.ndarray, np.ndarray]:
     Work: Σ f(t_mid)·Δr_j at the load points (exact for piecewise-constant dead forces; a body
     force turns with the frame angle at mid-interval) plus Σ g(t_mid) Δν for generalized loads.
     Angular impulse: Σ F_θ,ext(t_mid, ν_mid) Δt, the generalized θ-force of all loads -- the
-    rate of the model's angular momentum about the centroid.
+    rate of the model's angular momentum about the centroid.  Both sums are second order in
+    the sample step; they are Richardson-extrapolated from the samples and every other sample
+    (fourth order) at the even samples (the output times: see run_model).
     """
     mdl = result.model
     t, nu = result.t, result.nu
@@ -773,33 +803,43 @@ def _model_balance(result, scene) -> tuple[np.ndarray, np.ndarray]:
     if n < 2 or (not pfs and not gen):
         return W, I
     P = mdl.points([p.x for p in pfs]) if pfs else None
-    if P is not None:
-        R = np.array([mdl.point_positions(nu[i], P) for i in range(n)])  # (n, np, 2)
-    for i in range(n - 1):
-        tm = 0.5 * (t[i] + t[i + 1])
-        num = 0.5 * (nu[i] + nu[i + 1])
+    R = np.array([mdl.point_positions(nu[i], P) for i in range(n)]) if pfs else None
+
+    def increment(i: int, j: int) -> tuple[float, float]:
+        tm = 0.5 * (t[i] + t[j])
+        num = 0.5 * (nu[i] + nu[j])
         dW = 0.0
         Fth = 0.0
         if pfs:
             fb = np.zeros((len(pfs), 2))
             fi = np.zeros((len(pfs), 2))
-            for j, p in enumerate(pfs):
+            for k, p in enumerate(pfs):
                 v = (p.fx(tm), p.fy(tm))
                 if p.frame == "body":
-                    fb[j] = v
+                    fb[k] = v
                 else:
-                    fi[j] = v
-            A = _rot(float(num[2]))
-            f_in = fb @ A.T + fi
-            dW += float(np.sum(f_in * (R[i + 1] - R[i])))
+                    fi[k] = v
+            f_in = fb @ _rot(float(num[2])).T + fi
+            dW += float(np.sum(f_in * (R[j] - R[i])))
             Fth += float(mdl.load_projection(num, P, fb, fi)[2])
         for k, prof in gen:
             g = prof(tm)
-            dW += g * float(nu[i + 1, k] - nu[i, k])
+            dW += g * float(nu[j, k] - nu[i, k])
             if k == 2:
                 Fth += g
+        return dW, Fth * (t[j] - t[i])
+
+    for i in range(n - 1):
+        dW, dI = increment(i, i + 1)
         W[i + 1] = W[i] + dW
-        I[i + 1] = I[i] + Fth * (t[i + 1] - t[i])
+        I[i + 1] = I[i] + dI
+    Wc, Ic = 0.0, 0.0
+    for i in range(0, n - 2, 2):
+        dW, dI = increment(i, i + 2)
+        Wc += dW
+        Ic += dI
+        j = i + 2
+        W[j], I[j] = W[j] + (W[j] - Wc) / 3.0, I[j] + (I[j] - Ic) / 3.0
     return W, I
 
 
@@ -849,7 +889,7 @@ def run_model(scene, model="F", *, n_axial=None, n_bending=None, effects=None, m
     from flexbeam.simulate import simulate
 
     has_loads = bool(scene.point_forces or scene.generalized)
-    k = max(1, math.ceil(scene.dt_out / BALANCE_STEP - 1e-9)) if has_loads else 1
+    k = 2 * max(1, math.ceil(scene.dt_out / (2 * BALANCE_STEP) - 1e-9)) if has_loads else 1
     fine = dataclasses.replace(scene, dt_out=scene.dt_out / k) if k > 1 else scene
     res = simulate(fine, model, n_axial=n_axial, n_bending=n_bending, effects=effects,
                    method=method, rtol=rtol, atol=atol, progress=progress)
@@ -976,8 +1016,7 @@ def crosscheck(scene, model="F", *, n_axial=None, n_bending=None, effects=None, 
         scene = load_scene(scene)
     _exudyn()  # fail before the model run when Exudyn is missing
     elements = DEFAULT_ELEMENTS if elements is None else elements
-    mesh = AncfMesh(scene.beam, elements)  # validates elements
-    del mesh
+    resolve_step(scene.beam, elements, scene.dt_out, step, safety)  # bad options: fail early
 
     def stage(name):
         return None if progress is None else (lambda t, te: progress(name, t, te))
@@ -1029,6 +1068,19 @@ def _resolution(cc: Crosscheck, p: str, what: str = "position") -> float:
     return cc.convergence["points"][p][what]["max"]
 
 
+def _mean_wc(run: _ModelRun) -> float | None:
+    """max |∫γ w_c dV| / M_b = max |½ ηᵀ Cmean η| / M_b along a run with foreshortening."""
+    r = run.result
+    m = r.model
+    if "foreshortening" not in m.effects or m.n_bending == 0 or len(r.t) == 0:
+        return None
+    eta = r.nu[:, 3 + m.n_axial:]
+    C = np.asarray(m.integrals.Cmean, float)
+    vals = 0.5 * np.einsum("ti,ij,tj->t", eta, C, eta) / float(m.integrals.Mb)
+    vals = vals[np.isfinite(vals)]
+    return float(np.max(np.abs(vals))) if vals.size else None
+
+
 def _report(cc: Crosscheck) -> str:
     sc, mr, an, rf = cc.scene, cc.model, cc.ancf, cc.refined
     mname = mr.name
@@ -1040,8 +1092,20 @@ def _report(cc: Crosscheck) -> str:
     add(sc.describe().replace("\n", "  \n"))
     add("")
     params = dict(getattr(sc, "params", {}))
-    if params:
-        add("Parameters: " + ", ".join(f"`{k} = {v}`" for k, v in params.items()))
+    if params and "source" not in params:  # a built-in: show what differs from its defaults
+        try:
+            from flexbeam.scenes import builtin_defaults
+
+            defaults = builtin_defaults(sc.name)
+        except Exception:  # noqa: BLE001 - a scene built by hand
+            defaults = {}
+        changed = {k: v for k, v in params.items() if defaults.get(k) != v}
+        add("Parameters: " + (", ".join(f"`{k} = {v:g}`" if isinstance(v, float) else
+                                        f"`{k} = {v}`" for k, v in changed.items())
+                              or "the defaults") + ".")
+        add("")
+    elif params:
+        add(f"Scene file: `{params['source']}`.")
         add("")
     add("## Runs")
     add("")
@@ -1116,6 +1180,12 @@ def _report(cc: Crosscheck) -> str:
         else:
             add(f"The largest distance is {dist:.3g} m at the {label} (reference accuracy not "
                 "estimated: run without `--no-refine`).")
+        add("")
+    wc = _mean_wc(mr)
+    if wc is not None:
+        add(f"Diagnostic: model {mname} leaves the mean of the foreshortening w_c uncompensated "
+            f"(SPEC §1); it shifts all the model's points along its axis with respect to the "
+            f"true centroid by up to {wc:.3g} m.")
         add("")
     add("## Convergence of the ANCF reference")
     add("")

@@ -1,0 +1,347 @@
+"""The Exudyn ANCF cross-check (flexbeam.crosscheck, `flexbeam crosscheck`).
+
+The discrete-beam algebra (mass, centroid, mean axis, strain energy, initial state) is NumPy and
+always tested.  Everything that runs Exudyn is skipped cleanly when it is missing (install the
+extra: pip install 'flexbeam[crosscheck]'; CI does).  Tolerances are justified in
+docs/crosscheck.md ("Convergence study and tolerances"):
+
+* the reference error (change when mesh and step are refined once, measured) is ≤ 1.2e-5 m for
+  freespin (32 elements, 20 s) and ≤ 4.7e-5 m for endpulse (64 elements vs 128, 10 s); the
+  tolerance for "F agrees with ANCF" must sit well above it (here ≥ 200×) so that the test checks
+  the model, not the reference;
+* F's own measured distance from the reference (0.7–5 mm: truncation to 4 bending modes and the
+  neglected mean of the foreshortening w_c) must sit below it with margin;
+* TOL = 1 cm = 5e-5 L satisfies both on every scene below; Sz at fac 1.2 is 160 m off.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flexbeam.crosscheck import (AncfMesh, compare_runs, default_step, exudyn_available,
+                                 initial_rows)
+from flexbeam.modes import Beam, bending_modes, first_bending_frequency
+from flexbeam.scenes import builtin_scene
+
+needs_exudyn = pytest.mark.skipif(not exudyn_available(),
+                                  reason="Exudyn missing: pip install 'flexbeam[crosscheck]'")
+
+#: F vs ANCF, position of the ends and the midpoint, and their deflection relative to the mean
+#: axis [m] (see the module docstring)
+TOL_F = 0.01
+BEAM = Beam.paper()
+
+
+def _rows_of_straight(mesh: AncfMesh, angle: float = 0.0, stretch: float = 1.0,
+                      centre=(0.0, 0.0)) -> np.ndarray:
+    A = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+    Q = np.zeros((mesh.n_rows, 2))
+    Q[0::2, 0] = stretch * mesh.s
+    Q[1::2, 0] = stretch
+    return Q @ A.T + np.outer(mesh.t, centre)
+
+
+# ============================================================================================
+# the discrete beam (no Exudyn needed)
+# ============================================================================================
+@pytest.mark.parametrize("n", [4, 7, 32])
+def test_mesh_mass_centroid_inertia_exact(n):
+    mesh = AncfMesh(BEAM, n)
+    assert mesh.mass == pytest.approx(BEAM.mass, rel=1e-13)
+    Q = _rows_of_straight(mesh, 0.3, centre=(5.0, -2.0))
+    assert mesh.centroid(Q) == pytest.approx([5.0, -2.0], abs=1e-10)
+    S = mesh.second_moment(Q)
+    assert np.trace(S) == pytest.approx(BEAM.J_s, rel=1e-12)
+    assert mesh.mean_axis(Q, 0.0) == pytest.approx(0.3, abs=1e-13)
+    # the best-fit line is defined modulo pi: the branch nearest the reference is returned
+    assert mesh.mean_axis(Q, 2 * math.pi) == pytest.approx(0.3 + 2 * math.pi, abs=1e-12)
+    assert mesh.mean_axis(Q, 0.3 + math.pi) == pytest.approx(0.3 + math.pi, abs=1e-12)
+
+
+def test_mesh_rigid_motion_energy_and_momentum():
+    mesh = AncfMesh(BEAM, 16)
+    Q = _rows_of_straight(mesh, 0.7, centre=(1.0, 2.0))
+    assert mesh.strain_energy(Q) == pytest.approx(0.0, abs=1e-9)
+    w, v = 0.9, np.array([0.3, -0.2])
+    R = mesh.relative(Q, mesh.centroid(Q))
+    E = np.array([[0.0, -1.0], [1.0, 0.0]])
+    V = np.outer(mesh.t, v) + w * R @ E.T
+    assert mesh.kinetic_energy(V) == pytest.approx(
+        0.5 * BEAM.mass * v @ v + 0.5 * BEAM.J_s * w**2, rel=1e-12)
+    assert mesh.angular_momentum(Q, V) == pytest.approx(BEAM.J_s * w, rel=1e-12)
+    assert mesh.centroid(V) == pytest.approx(v, abs=1e-12)
+
+
+def test_mesh_strain_energy_stretch_and_arc():
+    mesh = AncfMesh(BEAM, 32)
+    lam = 1.001
+    Q = _rows_of_straight(mesh, 0.2, stretch=lam)
+    assert mesh.strain_energy(Q) == pytest.approx(0.5 * BEAM.EA * (lam - 1) ** 2 * BEAM.length,
+                                                  rel=1e-10)
+    # an inextensible circular arc of radius R: U = EI L / (2 R^2) (cubic interpolation error)
+    Rad = 400.0
+    phi = mesh.s / Rad
+    Q = np.zeros((mesh.n_rows, 2))
+    Q[0::2] = np.column_stack([Rad * np.sin(phi), Rad * (1 - np.cos(phi))])
+    Q[1::2] = np.column_stack([np.cos(phi), np.sin(phi)])
+    assert mesh.strain_energy(Q) == pytest.approx(BEAM.EI * BEAM.length / (2 * Rad**2),
+                                                  rel=1e-6)
+
+
+def test_point_interpolation_and_stability_limit():
+    mesh = AncfMesh(BEAM, 5)  # x = 0 inside an element
+    Q = _rows_of_straight(mesh, 0.0)
+    xs = [-100.0, -37.0, 0.0, 12.5, 100.0]
+    assert (mesh.point_matrix(xs) @ Q)[:, 0] == pytest.approx(xs, abs=1e-12)
+    # measured here: RK4 limit 2.38e-4 s for 32 elements (axial-dominated), the default step
+    # just under it and a whole fraction of dt_out
+    step, limit = default_step(BEAM, 32, 0.1)
+    assert limit == pytest.approx(2.379e-4, rel=1e-3)
+    assert 0.8 * limit < step < limit
+    assert 0.1 / step == pytest.approx(round(0.1 / step), abs=1e-9)
+    step64, limit64 = default_step(BEAM, 64, 0.1)
+    assert limit64 == pytest.approx(limit / 2, rel=1e-2)
+
+
+@pytest.mark.parametrize("n", [16, 33])
+def test_initial_state_matches_the_scene(n):
+    scene = builtin_scene("freespin", fac=1.2)
+    mesh = AncfMesh(scene.beam, n)
+    Q, V, info = initial_rows(scene, mesh)
+    rc = mesh.centroid(Q)
+    assert rc == pytest.approx([0.0, 0.0], abs=1e-12)
+    assert mesh.mean_axis(Q, 0.0) == pytest.approx(0.0, abs=1e-14)
+    # the end deflection is the scene's 0.1 m (the shape is the mass-normalised mode 1)
+    ends = mesh.point_matrix([-100.0, 100.0]) @ Q
+    assert ends[1, 1] == pytest.approx(0.1, rel=1e-6)
+    assert ends[0, 1] == pytest.approx(0.1, rel=1e-6)  # mode 1 is symmetric
+    # inextensible start: strain energy only from bending, axial part negligible
+    nb = bending_modes(scene.beam, 1, [100.0])[0, 0]
+    eta = 0.1 / nb
+    omega1 = first_bending_frequency(scene.beam)
+    U_bend = 0.5 * omega1**2 * eta**2  # mass-normalised mode: U = ω²η²/2
+    assert mesh.strain_energy(Q) == pytest.approx(U_bend, rel=1e-3)
+    # rigid rotation field about the centroid
+    omega = scene.initial.omega
+    assert mesh.angular_momentum(Q, V) / np.trace(mesh.second_moment(Q)) == pytest.approx(
+        omega, rel=1e-12)
+    assert mesh.centroid(V) == pytest.approx([0.0, 0.0], abs=1e-12)
+
+
+def test_compare_runs_definitions():
+    t = np.linspace(0, 1, 11)
+    a = {"t": t, "xc": 0 * t, "yc": 0 * t, "theta": 0 * t}
+    b = {"t": t, "xc": 0 * t, "yc": 0 * t, "theta": 0 * t + 1e-3}
+    for p, x in (("l", -100.0), ("m", 0.0), ("r", 100.0)):
+        a["x" + p], a["y" + p] = x + 0 * t, 0 * t
+        b["x" + p], b["y" + p] = x + 0 * t, 0.01 + 0 * t
+    d = compare_runs(a, b, ("l", "m", "r", "c"))
+    assert d["points"]["r"]["position"]["max"] == pytest.approx(0.01)
+    # deflection relative to each run's own mean axis: b's axis is turned by 1e-3 rad
+    assert d["points"]["r"]["deflection"]["max"] == pytest.approx(abs(0.01 - 0.1), rel=1e-3)
+    assert d["points"]["m"]["deflection"]["max"] == pytest.approx(0.01, rel=1e-6)
+    assert d["theta"]["max"] == pytest.approx(1e-3)
+    assert "deflection" not in d["points"]["c"]
+
+
+def test_cli_without_exudyn(monkeypatch, tmp_path, capsys):
+    import flexbeam.crosscheck as xc
+    from flexbeam.cli import main
+
+    monkeypatch.setattr(xc, "exudyn_available", lambda: False)
+    rc = main(["crosscheck", "freespin", "--out", str(tmp_path / "xc")])
+    assert rc == 2
+    assert "pip install 'flexbeam[crosscheck]'" in capsys.readouterr().err
+    assert not (tmp_path / "xc").exists()
+
+
+# ============================================================================================
+# against Exudyn
+# ============================================================================================
+def _crosscheck(scene, model, elements, refine=False):
+    from flexbeam.crosscheck import crosscheck
+
+    return crosscheck(scene, model, method="DOP853", elements=elements, refine=refine)
+
+
+@pytest.fixture(scope="module")
+def freespin_runs():
+    """freespin (fac 0.8 and 1.2, 20 s): F vs ANCF (32 elements), and the Sz model."""
+    from flexbeam.crosscheck import run_model
+
+    out = {}
+    for fac in (0.8, 1.2):
+        scene = builtin_scene("freespin", fac=fac, t_end=20.0)
+        cc = _crosscheck(scene, "F", 32)
+        sz = run_model(scene, "Sz", method="DOP853")
+        out[fac] = (cc, compare_runs(sz.columns(), cc.ancf.columns()), sz)
+    return out
+
+
+@pytest.fixture(scope="module")
+def endpulse_run():
+    scene = builtin_scene("endpulse", t_end=10.0)
+    return _crosscheck(scene, "F", 64)
+
+
+def _worst(distance, what="position"):
+    return max(distance["points"][p][what]["max"] for p in ("l", "m", "r"))
+
+
+@needs_exudyn
+@pytest.mark.parametrize("fac", [0.8, 1.2])
+def test_freespin_F_agrees_with_ancf(freespin_runs, fac):
+    cc, _, _ = freespin_runs[fac]
+    assert cc.ancf.ok and cc.model.status == "success"
+    assert _worst(cc.distance) < TOL_F
+    assert _worst(cc.distance, "deflection") < TOL_F
+    # the centroids agree to round-off (no loads: both at rest)
+    assert cc.distance["points"]["c"]["position"]["max"] < 1e-9
+    assert cc.distance["theta"]["max"] < 1e-4
+
+
+@needs_exudyn
+def test_freespin_Sz_supercritical_does_not_agree(freespin_runs):
+    _, d_sz, sz = freespin_runs[1.2]
+    assert _worst(d_sz) > 1000 * TOL_F  # Sz diverges above the critical rate, ANCF does not
+    cc = freespin_runs[1.2][0]
+    assert _worst(cc.distance) < TOL_F
+    # below the critical rate Sz stays bounded (a few decimetres, no divergence)
+    _, d_sz08, sz08 = freespin_runs[0.8]
+    assert sz08.status == "success" and _worst(d_sz08) < 1.0
+
+
+@needs_exudyn
+@pytest.mark.parametrize("fac", [0.8, 1.2])
+def test_freespin_ancf_conserves_energy_and_angular_momentum(freespin_runs, fac):
+    cc, _, _ = freespin_runs[fac]
+    b = cc.balances["ancf"]
+    # no loads: the residuals are the drifts.  RK4 at 0.85 of its stability limit: measured
+    # 3e-10 (energy) and 2e-14 (angular momentum, exactly conserved by the method up to
+    # round-off) relative over 20 s
+    assert b["energy"]["input"] == 0.0 and b["angmom"]["input"] == 0.0
+    assert b["energy"]["relative"] < 1e-8
+    assert b["angmom"]["relative"] < 1e-11
+    # the ANCF beam starts with the model's energy and angular momentum (same initial state,
+    # up to the model's rotary inertia and its uncentred foreshortening)
+    m = cc.balances["model"]
+    assert b["energy"]["initial"] == pytest.approx(m["energy"]["initial"], rel=1e-7)
+    assert b["angmom"]["initial"] == pytest.approx(m["angmom"]["initial"], rel=1e-7)
+
+
+@needs_exudyn
+def test_endpulse_F_agrees_with_ancf_and_balances(endpulse_run):
+    cc = endpulse_run
+    assert cc.ancf.ok and cc.model.status == "success"
+    assert _worst(cc.distance) < TOL_F
+    assert _worst(cc.distance, "deflection") < TOL_F
+    # the dead force does the same work on both (to the models' accuracy) and the ANCF
+    # energy balances it: W = ∫ f·dr
+    ba, bm = cc.balances["ancf"], cc.balances["model"]
+    assert ba["energy"]["input"] > 100.0
+    # (the work differs by 0.1 %: with 4 bending modes the end responds slightly stiffer)
+    assert ba["energy"]["input"] == pytest.approx(bm["energy"]["input"], rel=5e-3)
+    assert ba["energy"]["relative"] < 1e-5
+    assert ba["angmom"]["relative"] < 1e-8
+    assert bm["energy"]["relative"] < 1e-4
+    # with 8 bending modes F's deflection error drops from ~5 mm (truncation of the end force
+    # to 4 modes) to below 1 mm, towards F's own (second-order) modelling error
+    from flexbeam.crosscheck import run_model
+
+    f8 = run_model(cc.scene, "F", n_bending=8, method="DOP853")
+    d8 = compare_runs(f8.columns(), cc.ancf.columns())
+    assert _worst(d8, "deflection") < 1e-3 < _worst(cc.distance, "deflection")
+    # the centroid obeys M r_c'' = F exactly in both
+    assert cc.distance["points"]["c"]["position"]["max"] < 1e-9
+    yc = cc.ancf.centroid[-1, 1]
+    assert yc == pytest.approx(50.0 * 4.0 / 600.0 * (10.0 - 2.0), rel=1e-9)
+
+
+@needs_exudyn
+def test_every_load_kind_balances():
+    """The example user scene (body force, couple, table force, modal doublet) and a scene with
+    a torque, a generalized x force and an axial modal force: the ANCF run balances its energy
+    and angular momentum with the work and angular impulse of its loads; generalized loads give
+    the model's impulse and work."""
+    import dataclasses
+
+    from flexbeam.crosscheck import crosscheck
+    from flexbeam.profiles import CosineTorque, Pulse
+    from flexbeam.scenes import EXAMPLE_SCENE, GeneralizedLoad, load_scene
+
+    scene = load_scene(str(EXAMPLE_SCENE), {"t_end": "6"})
+    gen = dataclasses.replace(scene, point_forces=(), generalized=(
+        GeneralizedLoad("theta", CosineTorque(2e4, 4.0)), GeneralizedLoad("x", Pulse(30.0, 0, 2)),
+        GeneralizedLoad("q1", Pulse(5.0, 1.0, 2.0))))
+    for sc in (scene, gen):
+        cc = crosscheck(sc, "F", method="DOP853", elements=16, refine=False)
+        ba, bm = cc.balances["ancf"], cc.balances["model"]
+        assert ba["energy"]["input"] > 1e3 and ba["angmom"]["input"] > 1e4
+        assert ba["energy"]["relative"] < 1e-7 and ba["angmom"]["relative"] < 1e-8
+        assert bm["energy"]["relative"] < 1e-5 and bm["angmom"]["relative"] < 1e-5
+        assert ba["energy"]["input"] == pytest.approx(bm["energy"]["input"], rel=1e-3)
+        assert ba["angmom"]["input"] == pytest.approx(bm["angmom"]["input"], rel=1e-5)
+        assert cc.distance["points"]["c"]["position"]["max"] < 1e-6
+        assert "q1" in cc.points  # the scene's extra output point is tracked
+    assert cc.balances["ancf"]["angmom"]["input"] == pytest.approx(8e4, rel=1e-6)
+
+
+@needs_exudyn
+def test_cli_writes_the_files(tmp_path, capsys):
+    from flexbeam.cli import main
+
+    out = tmp_path / "xc"
+    rc = main(["crosscheck", "spinup", "--set", "t_end=2", "--model", "Sz",
+               "--method", "DOP853", "--elements", "8", "--out", str(out), "--no-progress"])
+    assert rc == 0, capsys.readouterr().err
+    for name in ("model.csv", "ancf.csv", "ancf_refined.csv", "report.md", "overlay.png",
+                 "model.meta.json", "ancf.meta.json"):
+        assert (out / name).is_file(), name
+    head = (out / "ancf.csv").read_text().splitlines()[0].split(",")
+    assert head[:10] == ["t", "xl", "yl", "xm", "ym", "xr", "yr", "xc", "yc", "theta"]
+    report = (out / "report.md").read_text()
+    for section in ("## Runs", "## Distance model Sz − ANCF", "## Convergence of the ANCF",
+                    "## Energy and angular-momentum balance", "wall time", "CPU time",
+                    "8 ANCF cable elements", "16 ANCF cable elements"):
+        assert section in report, section
+    from flexbeam.io import read_csv
+
+    a, m = read_csv(out / "ancf.csv"), read_csv(out / "model.csv")
+    assert len(a["t"]) == len(m["t"]) == 21
+    # the end couple spins both up: same angular impulse (within the couple's chord effect)
+    assert a["ang_impulse"][-1] == pytest.approx(m["ang_impulse"][-1], rel=1e-4)
+    assert a["angmom"][-1] - a["angmom"][0] == pytest.approx(a["ang_impulse"][-1], rel=1e-8)
+    assert "elements" in a.meta and a.meta["elements"] == 8
+
+
+@needs_exudyn
+@pytest.mark.parametrize("args,message", [
+    (["--step", "0.01"], "above the RK4 stability limit"),
+    (["--step", "0.00003", "--elements", "4"], "whole number of steps"),
+    (["--elements", "1"], "at least 2 elements"),
+])
+def test_cli_rejects_bad_reference_options_before_running(tmp_path, capsys, args, message):
+    from flexbeam.cli import main
+
+    rc = main(["crosscheck", "freespin", "--out", str(tmp_path / "xc"), *args])
+    assert rc == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "xc").exists()
+
+
+@needs_exudyn
+@pytest.mark.slow
+@pytest.mark.parametrize("name,params,elements,bound", [
+    ("freespin", {"fac": 1.2, "t_end": 20.0}, 32, 2e-5),  # measured 1.2e-5 m
+    ("endpulse", {"t_end": 10.0}, 32, 3e-4),  # measured 2.2e-4 m (64 → 128: 4.7e-5 m)
+])
+def test_reference_converges(name, params, elements, bound):
+    """The convergence study of docs/crosscheck.md: refining mesh and step once changes the
+    reference by less than the stated accuracy (≥ 30× below TOL_F)."""
+    scene = builtin_scene(name, **params)
+    cc = _crosscheck(scene, "F", elements, refine=True)
+    assert cc.refined.ok
+    assert _worst(cc.convergence) < bound <= TOL_F / 30
