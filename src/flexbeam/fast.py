@@ -208,26 +208,6 @@ def jacobian(t, y, n, I, LD, t_hi):
 
 
 @numba.njit(cache=True)
-def deriv(t, y, n, I, LD, t_hi):
-    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
-    (nf, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
-    nu = y[:n]
-    nud = y[n:]
-    M, f = _rhs(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
-    tl = t if t < t_hi else t_hi  # loads: left limit at the end of a segment
-    if nf > 0:
-        bx, by, dbx, dby = body_loads(tl, nu, LD)
-        f = f + _load(nu, xP, psiP, phiP, CP, bx, by)
-    for g in range(ngen):
-        k = 2 * nf + g
-        f[gen_dof[g]] += profile_sum(tl, ch_start[k], ch_start[k + 1], kind, par, tab_t, tab_v)
-    out = np.empty(2 * n)
-    out[:n] = nud
-    out[n:] = np.linalg.solve(M, f)
-    return out
-
-
-@numba.njit(cache=True)
 def full_force(t, nu, nud, n, I, LD, t_hi):
     """(M, f + F_ext) of the full model at (nu, nud)."""
     (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
@@ -241,6 +221,17 @@ def full_force(t, nu, nud, n, I, LD, t_hi):
         k = 2 * nf + g
         f[gen_dof[g]] += profile_sum(tl, ch_start[k], ch_start[k + 1], kind, par, tab_t, tab_v)
     return M, f
+
+
+@numba.njit(cache=True)
+def deriv(t, y, n, I, LD, t_hi):
+    """(ν̇, ν̈) with M ν̈ = f + F_ext."""
+    nud = y[n:]
+    M, f = full_force(t, y[:n], nud, n, I, LD, t_hi)
+    out = np.empty(2 * n)
+    out[:n] = nud
+    out[n:] = np.linalg.solve(M, f)
+    return out
 
 
 @numba.njit(cache=True)
