@@ -87,9 +87,13 @@ def compile_loads(scene, model):
     for prof, _, _ in channels:
         _flatten(prof, 1.0, terms, tab_t, tab_v)
         start.append(len(terms))
-    P = model.points([f.x for f in pf]) if pf else model.points([0.0])
+    # forces at the same material point are summed before the projection (one point each)
+    xs = sorted({f.x for f in pf})
+    P = model.points(xs) if pf else model.points([0.0])
     return dict(
         n_forces=len(pf),
+        point_of=np.array([xs.index(f.x) for f in pf] or [0], dtype=np.int64),
+        n_points=len(xs),
         is_body=np.array([f.frame == "body" for f in pf] or [False], dtype=np.bool_),
         gen_dof=np.array(gen_dof or [0], dtype=np.int64),
         n_gen=len(gen_dof),
@@ -156,26 +160,50 @@ def profile_sum(t, a, b, kind, par, tab_t, tab_v):
 
 
 @numba.njit(cache=True)
-def body_loads(tl, nu, LD):
-    """Body components (bx, by) of the point forces and d(bx, by)/dtheta of their dead parts."""
-    (nf, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
+def body_components(tl, nu, LD):
+    """Body components (bx, by) of the point forces, summed per material point."""
+    (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
     c = math.cos(nu[2])
     s = math.sin(nu[2])
-    bx = np.empty(nf)
-    by = np.empty(nf)
-    dbx = np.zeros(nf)
-    dby = np.zeros(nf)
+    bx = np.zeros(npts)
+    by = np.zeros(npts)
     for i in range(nf):
         fx = profile_sum(tl, ch_start[2 * i], ch_start[2 * i + 1], kind, par, tab_t, tab_v)
         fy = profile_sum(tl, ch_start[2 * i + 1], ch_start[2 * i + 2], kind, par, tab_t, tab_v)
+        j = point_of[i]
         if is_body[i]:
-            bx[i] = fx
-            by[i] = fy
+            bx[j] += fx
+            by[j] += fy
         else:
-            bx[i] = c * fx + s * fy
-            by[i] = -s * fx + c * fy
-            dbx[i] = by[i]
-            dby[i] = -bx[i]
+            bx[j] += c * fx + s * fy
+            by[j] += -s * fx + c * fy
+    return bx, by
+
+
+@numba.njit(cache=True)
+def body_loads(tl, nu, LD):
+    """Body components (bx, by) of the point forces and d(bx, by)/dtheta of their dead parts."""
+    (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
+    c = math.cos(nu[2])
+    s = math.sin(nu[2])
+    bx = np.zeros(npts)
+    by = np.zeros(npts)
+    dbx = np.zeros(npts)
+    dby = np.zeros(npts)
+    for i in range(nf):
+        fx = profile_sum(tl, ch_start[2 * i], ch_start[2 * i + 1], kind, par, tab_t, tab_v)
+        fy = profile_sum(tl, ch_start[2 * i + 1], ch_start[2 * i + 2], kind, par, tab_t, tab_v)
+        j = point_of[i]
+        if is_body[i]:
+            bx[j] += fx
+            by[j] += fy
+        else:
+            ux = c * fx + s * fy
+            uy = -s * fx + c * fy
+            bx[j] += ux
+            by[j] += uy
+            dbx[j] += uy
+            dby[j] -= ux
     return bx, by, dbx, dby
 
 
@@ -183,7 +211,7 @@ def body_loads(tl, nu, LD):
 def jacobian(t, y, n, I, LD, t_hi):
     """Analytic Jacobian of the first-order system from the generated residual and load Jacobians."""
     (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
-    (nf, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
+    (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
     nu = y[:n]
     nud = y[n:]
     M, f = _rhs(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
@@ -208,15 +236,56 @@ def jacobian(t, y, n, I, LD, t_hi):
 
 
 @numba.njit(cache=True)
+def solve(M, f):
+    """M x = f for the small dense mass matrix: Gaussian elimination with partial pivoting in place
+    (no LAPACK call overhead for n <= 24; LAPACK beyond)."""
+    n = f.shape[0]
+    if n > 24:
+        return np.linalg.solve(M, f)
+    for c in range(n):
+        p = c
+        big = abs(M[c, c])
+        for r in range(c + 1, n):
+            if abs(M[r, c]) > big:
+                big = abs(M[r, c])
+                p = r
+        if big == 0.0:
+            raise np.linalg.LinAlgError("singular mass matrix")
+        if p != c:
+            for j in range(c, n):
+                tmp = M[c, j]
+                M[c, j] = M[p, j]
+                M[p, j] = tmp
+            tmp = f[c]
+            f[c] = f[p]
+            f[p] = tmp
+        for r in range(c + 1, n):
+            w = M[r, c] / M[c, c]
+            if w != 0.0:
+                for j in range(c + 1, n):
+                    M[r, j] -= w * M[c, j]
+                f[r] -= w * f[c]
+    x = np.empty(n)
+    for r in range(n - 1, -1, -1):
+        acc = f[r]
+        for j in range(r + 1, n):
+            acc -= M[r, j] * x[j]
+        x[r] = acc / M[r, r]
+    return x
+
+
+@numba.njit(cache=True)
 def full_force(t, nu, nud, n, I, LD, t_hi):
     """(M, f + F_ext) of the full model at (nu, nud)."""
     (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
-    (nf, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
+    (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
     M, f = _rhs(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
     tl = t if t < t_hi else t_hi
     if nf > 0:
-        bx, by, dbx, dby = body_loads(tl, nu, LD)
-        f = f + _load(nu, xP, psiP, phiP, CP, bx, by)
+        bx, by = body_components(tl, nu, LD)
+        F = _load(nu, xP, psiP, phiP, CP, bx, by)
+        for i in range(n):
+            f[i] += F[i]
     for g in range(ngen):
         k = 2 * nf + g
         f[gen_dof[g]] += profile_sum(tl, ch_start[k], ch_start[k + 1], kind, par, tab_t, tab_v)
@@ -230,7 +299,7 @@ def deriv(t, y, n, I, LD, t_hi):
     M, f = full_force(t, y[:n], nud, n, I, LD, t_hi)
     out = np.empty(2 * n)
     out[:n] = nud
-    out[n:] = np.linalg.solve(M, f)
+    out[n:] = solve(M, f)
     return out
 
 
@@ -298,6 +367,7 @@ def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, 
     (deflection), 2 non-finite, 3 step too small, 4 invalid (stop_valid), 5 max_steps."""
     m = y.shape[0]
     K = np.empty((16, m))
+    ytmp = np.empty(m)
     t_hi = np.nextafter(t_end, -np.inf)
     f = {DERIV}(t, y, n, na_qs, I, LD, t_hi)
     nfev = 1
@@ -340,28 +410,35 @@ def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, 
             h = t_new - t
             h_abs = abs(h)
             K[0] = f
-            for s in range(1, 12):
-                dy = np.zeros(m)
-                for j in range(s):
-                    dy += A[s, j] * K[j]
-                K[s] = {DERIV}(t + C[s] * h, y + h * dy, n, na_qs, I, LD, t_hi)
-            acc = np.zeros(m)
-            for j in range(12):
-                acc += B[j] * K[j]
-            y_new = y + h * acc
+            for s in range(1, 12):  # stages, without temporaries
+                for i in range(m):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += A[s, j] * K[j, i]
+                    ytmp[i] = y[i] + h * acc
+                K[s] = {DERIV}(t + C[s] * h, ytmp, n, na_qs, I, LD, t_hi)
+            y_new = np.empty(m)
+            for i in range(m):
+                acc = 0.0
+                for j in range(12):
+                    acc += B[j] * K[j, i]
+                y_new[i] = y[i] + h * acc
             f_new = {DERIV}(t + h, y_new, n, na_qs, I, LD, t_hi)
             K[12] = f_new
             nfev += 12
-            scale = atol + np.maximum(np.abs(y), np.abs(y_new)) * rtol
-            e5 = np.zeros(m)
-            e3 = np.zeros(m)
-            for j in range(13):
-                e5 += E5[j] * K[j]
-                e3 += E3[j] * K[j]
-            e5 = e5 / scale
-            e3 = e3 / scale
-            n5 = np.sum(e5 * e5)
-            n3 = np.sum(e3 * e3)
+            n5 = 0.0
+            n3 = 0.0
+            for i in range(m):
+                sc = atol + max(abs(y[i]), abs(y_new[i])) * rtol
+                a5 = 0.0
+                a3 = 0.0
+                for j in range(13):
+                    a5 += E5[j] * K[j, i]
+                    a3 += E3[j] * K[j, i]
+                a5 /= sc
+                a3 /= sc
+                n5 += a5 * a5
+                n3 += a3 * a3
             if n5 == 0.0 and n3 == 0.0:
                 err = 0.0
             else:
@@ -387,10 +464,12 @@ def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, 
         # samples in (t, t_new] from the 7th-order dense output
         if k < ts.shape[0] and ts[k] <= t_new:
             for s in range(13, 16):
-                dy = np.zeros(m)
-                for j in range(s):
-                    dy += AX[s - 13, j] * K[j]
-                K[s] = {DERIV}(t + CX[s - 13] * h, y + h * dy, n, na_qs, I, LD, t_hi)
+                for i in range(m):
+                    acc = 0.0
+                    for j in range(s):
+                        acc += AX[s - 13, j] * K[j, i]
+                    ytmp[i] = y[i] + h * acc
+                K[s] = {DERIV}(t + CX[s - 13] * h, ytmp, n, na_qs, I, LD, t_hi)
             nfev += 3
             F = np.empty((7, m))
             dlt = y_new - y
@@ -490,7 +569,7 @@ def integral_tuple(I):
 
 
 def load_tuple(LD):
-    return (LD["n_forces"], LD["is_body"], LD["gen_dof"], LD["n_gen"], LD["ch_start"], LD["term_kind"],
+    return (LD["n_forces"], LD["point_of"], LD["n_points"], LD["is_body"], LD["gen_dof"], LD["n_gen"], LD["ch_start"], LD["term_kind"],
             LD["term_par"], LD["tab_t"], LD["tab_v"], LD["xP"], LD["psiP"], LD["phiP"], LD["CP"])
 
 

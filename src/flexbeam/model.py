@@ -18,6 +18,7 @@ ever calls the module of its own subset, so the code of an effect it leaves out 
 from __future__ import annotations
 
 import importlib
+import math
 import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -167,6 +168,21 @@ class Model:
         nud = np.zeros(self.n)
         nud[2] = theta_dot
         return self.stiffness(nud)[3:, 3:]
+
+    @cached_property
+    def critical_spin_rate(self) -> float:
+        """Spin rate θ̇ at which the effective stiffness K(θ̇) of the deformation dofs stops being
+        positive definite (inf if never). K(θ̇) = K0 + θ̇² K2 by the structure of the derived terms
+        (checked here numerically on the generated code), so the critical θ̇² is 1/max eig(−K0⁻¹K2)."""
+        if self.n == 3:
+            return math.inf
+        K0 = self.effective_stiffness(0.0)
+        K2 = self.effective_stiffness(1.0) - K0
+        if not np.allclose(self.effective_stiffness(2.0), K0 + 4.0 * K2, rtol=1e-10, atol=1e-12 * np.abs(K0).max()):
+            raise RuntimeError("generated stiffness is not affine in theta_dot^2")
+        mu = np.linalg.eigvals(np.linalg.solve(K0, -K2)).real
+        top = float(mu.max())
+        return math.sqrt(1.0 / top) if top > 0 else math.inf
 
     def describe(self) -> str:
         eff = ", ".join(e for e in EFFECTS if e in self.effects) or "none"

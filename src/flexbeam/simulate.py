@@ -572,23 +572,22 @@ class _Run:
 
     def check_stiffness(self):
         """Effective stiffness K(θ̇) of the deformation dofs along the samples (first loss of definiteness)."""
-        mdl, n = self.mdl, self.mdl.n
-        if n == 3 or self.k == 0:
+        mdl = self.mdl
+        if mdl.n == 3 or self.k == 0:
             return
-        for i in range(self.k):
-            thd = self.Y[i, self.nr + 2]
-            K = mdl.effective_stiffness(thd)
-            w = float(np.linalg.eigvalsh(0.5 * (K + K.T))[0])
-            if w <= 0:
-                t = float(self.ts[i])
-                self.warn(t, f"effective stiffness K(theta_dot) not positive definite at theta_dot = {thd:.4g} rad/s "
-                             f"(lowest eigenvalue {w:.3g}): the model softens to instability here")
-                earlier = self.status == "success" or (self.status in ("invalid", "diverged") and t < self.t_reached)
-                if self.stop_on_invalid and earlier:
-                    self.status, self.message = "invalid", f"stopped at t = {t:.4g} s: {self.warnings[-1][1]}"
-                    self.k = i + 1
-                    self.t_reached = t
-                break
+        w_crit = mdl.critical_spin_rate
+        bad = np.nonzero(np.abs(self.Y[:self.k, self.nr + 2]) >= w_crit)[0]
+        if bad.size:
+            i = int(bad[0])
+            thd = float(self.Y[i, self.nr + 2])
+            t = float(self.ts[i])
+            self.warn(t, f"effective stiffness K(theta_dot) not positive definite at theta_dot = {thd:.4g} rad/s "
+                         f"(the model's critical spin rate is {w_crit:.6g} rad/s): the model softens to instability here")
+            earlier = self.status == "success" or (self.status in ("invalid", "diverged") and t < self.t_reached)
+            if self.stop_on_invalid and earlier:
+                self.status, self.message = "invalid", f"stopped at t = {t:.4g} s: {self.warnings[-1][1]}"
+                self.k = i + 1
+                self.t_reached = t
 
     def reduce(self, y0):
         """Drop the quasi-static axial dofs from a full state (ν, ν̇)."""
