@@ -1,0 +1,114 @@
+"""``python -m flexbeam.bench --quick | --full [--out DIR] [--sections ...] [--report-only]``.
+
+Writes ``DIR/REPORT.md`` (default ``bench/``), ``DIR/figures/*.png`` and ``DIR/data/*.csv`` (plus
+``DIR/data/results.json``, everything the report is made from); progress lines on stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+import time
+from pathlib import Path
+
+from .common import Log, config, machine_info, read_json, write_json
+from .context import Context
+
+SECTIONS = ("wp", "percall", "derive", "baselines")
+
+
+def _config_dict(cfg) -> dict:
+    d = dataclasses.asdict(cfg)
+    d["scenes"] = [dict(key=s.key, name=s.name, params=dict(s.params), label=s.label) for s in cfg.scenes]
+    d["models"] = [m.label for m in cfg.models]
+    return d
+
+
+def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrides=None) -> dict:
+    """Run the benchmark sections of `mode` and write the outputs into `out`; returns the results."""
+    from . import baselines, derivation, percall, report, workprecision
+
+    log = log or Log()
+    cfg = config(mode)
+    for k, v in (overrides or {}).items():
+        setattr(cfg, k, v)
+    ctx = Context(cfg, log)
+    out = Path(out)
+    results = {"config": _config_dict(cfg), "machine": machine_info()}
+    notes = results["config"].setdefault("notes", [])
+    if cfg.backend == "numba":
+        from flexbeam import fast
+
+        if not fast.HAVE_NUMBA:
+            notes.append("numba is not installed: the sweeps run on the NumPy backend")
+            cfg.backend = "numpy"
+    t0 = time.perf_counter()
+    data = out / "data"
+
+    def save():
+        results["elapsed_s"] = time.perf_counter() - t0
+        try:
+            results["loadavg_end"] = os.getloadavg()
+        except OSError:  # pragma: no cover
+            pass
+        write_json(data / "results.json", results)
+        report.write_all(out, results)
+
+    log("bench", f"mode {mode}, sections {', '.join(sections)}, output {out}")
+    if "wp" in sections:
+        results["workprecision"] = workprecision.run(ctx)
+        save()
+    if "percall" in sections:
+        results["percall"] = percall.run(ctx)
+        save()
+    if "derive" in sections:
+        results["derivation"] = derivation.run(ctx)
+        save()
+    if "baselines" in sections:
+        dv = results.get("derivation") or {}
+        results["baselines"] = baselines.run(ctx, dv.get("wall_median_s"))
+        save()
+    save()
+    log("bench", f"done in {time.perf_counter() - t0:.0f} s: {out / 'REPORT.md'}")
+    return results
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m flexbeam.bench", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--quick", action="store_true", help="CI-sized subset (a few minutes)")
+    g.add_argument("--full", action="store_true", help="the whole grid (make bench)")
+    g.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--out", type=Path, default=Path("bench"), help="output folder (default: bench/)")
+    ap.add_argument("--sections", default=",".join(SECTIONS),
+                    help=f"comma-separated subset of {', '.join(SECTIONS)} (default: all)")
+    ap.add_argument("--repeats", type=int, help="timing repeats of the work-precision runs")
+    ap.add_argument("--no-naive", action="store_true", help="skip baseline (a), the naive SymPy route")
+    ap.add_argument("--report-only", action="store_true", help="rewrite figures and REPORT.md from OUT/data/results.json")
+    args = ap.parse_args(argv)
+    mode = "full" if args.full else "tiny" if args.tiny else "quick"
+    if args.report_only:
+        from . import report
+
+        results = read_json(args.out / "data" / "results.json")
+        for p in report.write_all(args.out, results):
+            print(p, file=sys.stderr)
+        return 0
+    sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
+    unknown = set(sections) - set(SECTIONS)
+    if unknown:
+        ap.error(f"unknown section(s) {', '.join(sorted(unknown))}: choose from {', '.join(SECTIONS)}")
+    overrides = {}
+    if args.repeats:
+        overrides["repeats"] = args.repeats
+    if args.no_naive:
+        overrides["naive_nbs"] = []
+    run(mode, args.out, sections, overrides=overrides)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

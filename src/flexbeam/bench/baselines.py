@@ -1,0 +1,211 @@
+"""Baselines and targets, measured in the same run as ratios (interleaved runs, medians).
+
+(a) the naive SymPy route (:mod:`flexbeam.bench.naive_sympy`, child process with a timeout);
+(b) a hand-written NumPy implementation of (25)–(26) with solve_ivp (:mod:`.handwritten`);
+(c) flexbeam's own Radau with a finite-difference Jacobian on the NumPy backend.
+
+Targets (issue 5):
+1. ``transport``, Sz, n_b = 4, rtol 1e-8: ≥ 30× faster than (b) and < 1 s of CPU;
+2. ``freespin`` (60 s), F, n_a = 3, n_b = 4, rtol 1e-8: ≥ 30× faster than (c) at equal or
+   better accuracy (both against the converged reference).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+from .common import ModelSpec, SceneSpec, end_error, ends, median, run_sim
+from .context import Context
+from .handwritten import simulate_handwritten
+
+SZ = ModelSpec("Sz", "Sz", False)
+F = ModelSpec("F", "F", True)
+
+
+def _same_as_wp(ctx, spec):
+    return any(s.name == spec.name and s.params == spec.params for s in ctx.cfg.scenes)
+
+
+# ---------------------------------------------------------------------------------------------
+def target_transport(ctx: Context) -> dict:
+    cfg, log = ctx.cfg, ctx.log
+    spec = SceneSpec("transport", "transport", tuple(cfg.transport_target),
+                     "transport" + (" (shortened)" if cfg.transport_target else " (230 s)"))
+    for s in cfg.scenes:  # reuse the WP scene object when identical
+        if s.name == spec.name and s.params == spec.params:
+            spec = s
+    scene = ctx.scene(spec)
+    ours, hand = [], []
+    ours_res = hand_res = None
+    n = max(1, cfg.baseline_b_repeats)
+    for i in range(n):  # interleaved: ours, (b), ours, (b), ...
+        r = run_sim(scene, SZ, 4, 0, rtol=1e-8, backend=cfg.backend)
+        ours.append(r.cpu_time)
+        ours_res = ours_res or r
+        h = simulate_handwritten(scene, 4, 0, False, rtol=1e-8)
+        hand.append(h["cpu_s"])
+        hand_res = hand_res or h
+        log("baselines", f"target 1 ({i + 1}/{n}): ours Sz DOP853 {ours_res.backend} {r.cpu_time:.3f} s, "
+                         f"(b) hand-written NumPy + solve_ivp {h['cpu_s']:.2f} s")
+    r_np = run_sim(scene, SZ, 4, 0, rtol=1e-8, backend="numpy")
+    log("baselines", f"target 1: ours on the NumPy backend {r_np.cpu_time:.2f} s")
+    out = dict(scene=spec.key, scene_label=spec.label, ours_cpu_s=median(ours), ours_runs=ours,
+               ours_backend=ours_res.backend, ours_method=ours_res.method, ours_nfev=ours_res.nfev,
+               ours_compile_s=ours_res.compile_time, ours_wall_s=ours_res.wall_time,
+               hand_cpu_s=median(hand), hand_runs=hand, hand_nfev=hand_res["nfev"], hand_status=hand_res["status"],
+               ours_numpy_cpu_s=r_np.cpu_time, ours_numpy_nfev=r_np.nfev,
+               hand_vs_ours_m=end_error(hand_res, ends(ours_res))[0])
+    out["ratio"] = out["hand_cpu_s"] / out["ours_cpu_s"]
+    if _same_as_wp(ctx, spec) or cfg.mode == "tiny":
+        ref = ctx.reference(spec)
+        out["ours_error_m"] = end_error(ends(ours_res), ref)[0]
+        out["hand_error_m"] = end_error(hand_res, ref)[0]
+    out["pass_ratio"] = out["ratio"] >= 30.0
+    out["pass_time"] = out["ours_cpu_s"] < 1.0
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+def target_freespin(ctx: Context) -> dict:
+    cfg, log = ctx.cfg, ctx.log
+    wp = next((s for s in cfg.scenes if s.name == "freespin"), None)
+    params = {"fac": 0.8, "t_end": float(cfg.freespin_target_t_end)}
+    if wp is not None and "dt_out" in dict(wp.params):
+        params["dt_out"] = dict(wp.params)["dt_out"]
+    if wp is not None and dict(wp.params) == params:
+        spec = wp  # the work-precision scene: its reference is reused
+    else:
+        spec = SceneSpec("freespin_target", "freespin", tuple(params.items()),
+                         f"freespin fac 0.8 ({cfg.freespin_target_t_end:g} s)")
+    scene = ctx.scene(spec)
+    ref = ctx.reference(spec)
+    # same-model tight run: isolates the integration error from the truncation error of F(3, 4)
+    tight = run_sim(scene, F, 4, 3, rtol=1e-12, backend=cfg.backend)
+    same = ends(tight)
+    ours = []
+    ours_res = None
+
+    def one_ours():
+        nonlocal ours_res
+        r = run_sim(scene, F, 4, 3, rtol=1e-8, backend=cfg.backend)
+        ours.append(r.cpu_time)
+        ours_res = ours_res or r
+        log("baselines", f"target 2: ours F(n_a=3, n_b=4) {r.method}: {r.cpu_time:.2f} s")
+
+    one_ours()
+    cs = []
+    c_res = None
+    for i in range(max(1, cfg.baseline_c_repeats)):
+        log("baselines", f"target 2: (c) Radau + finite-difference Jacobian, NumPy backend ({i + 1}/{cfg.baseline_c_repeats}) ...")
+        r = run_sim(scene, F, 4, 3, rtol=1e-8, method="Radau", backend="numpy", jacobian="fd")
+        cs.append(r.cpu_time)
+        c_res = c_res or r
+        log("baselines", f"target 2: (c) {r.cpu_time:.1f} s, nfev {r.nfev}, njev {r.njev}, steps {r.nsteps}")
+        one_ours()
+    while len(ours) < 3:
+        one_ours()
+    # the runtime's default for F (Radau with the generated Jacobian), for information
+    d = run_sim(scene, F, 4, 3, rtol=1e-8, method=None, backend="auto")
+    log("baselines", f"target 2: default method {d.method}: {d.cpu_time:.2f} s")
+    e_ours = end_error(ends(ours_res), ref)[0]
+    e_c = end_error(ends(c_res), ref)[0]
+    out = dict(scene=spec.key, scene_label=spec.label, ours_cpu_s=median(ours), ours_runs=ours,
+               ours_method=ours_res.method, ours_nfev=ours_res.nfev, ours_nsteps=ours_res.nsteps,
+               c_cpu_s=median(cs), c_runs=cs, c_nfev=c_res.nfev, c_njev=c_res.njev, c_nlu=c_res.nlu,
+               c_nsteps=c_res.nsteps, c_status=c_res.status,
+               ours_error_m=e_ours, c_error_m=e_c,
+               ours_integration_error_m=end_error(ends(ours_res), same)[0],
+               c_integration_error_m=end_error(ends(c_res), same)[0],
+               default_method=d.method, default_cpu_s=d.cpu_time, default_nfev=d.nfev, default_njev=d.njev,
+               default_nsteps=d.nsteps, default_error_m=end_error(ends(d), ref)[0],
+               default_integration_error_m=end_error(ends(d), same)[0], tight_cpu_s=tight.cpu_time)
+    out["ratio"] = out["c_cpu_s"] / out["ours_cpu_s"]
+    out["pass_ratio"] = out["ratio"] >= 30.0
+    # equal or better accuracy against the reference; "equal" within 1 % (both carry the same
+    # truncation error of F(3, 4), which dominates the difference to the reference)
+    out["pass_accuracy"] = e_ours <= e_c * 1.01 + 1e-12
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+def naive(ctx: Context, derive_s=None) -> dict:
+    """Baseline (a): one child process per n_b (stops after the first that does not finish)."""
+    cfg, log = ctx.cfg, ctx.log
+    from .percall import _timeit
+
+    rows = []
+    t_end = cfg.naive_t_end
+    spec = SceneSpec("freespin_naive", "freespin", (("fac", 0.8), ("t_end", float(t_end))),
+                     f"freespin fac 0.8 ({t_end:g} s)")
+    scene = ctx.scene(spec)
+    for nb in cfg.naive_nbs:
+        with tempfile.TemporaryDirectory(prefix="flexbeam-naive-") as tmp:
+            path = os.path.join(tmp, "naive.json")
+            cmd = [sys.executable, "-m", "flexbeam.bench.naive_sympy", "--nb", str(nb), "--t-end", str(t_end),
+                   "--dt-out", str(scene.dt_out), "--out", path]
+            log("baselines", f"(a) naive SymPy route, Sz n_b={nb}: derivation + lambdify + simulation "
+                             f"(timeout {cfg.naive_timeout:g} s) ...")
+            t0 = time.perf_counter()
+            timed_out = False
+            try:
+                p = subprocess.run(cmd, capture_output=True, text=True, timeout=cfg.naive_timeout)
+                rc = p.returncode
+                err = p.stderr[-600:]
+            except subprocess.TimeoutExpired:
+                timed_out, rc, err = True, None, ""
+            wall = time.perf_counter() - t0
+            data = {}
+            if os.path.exists(path):
+                with open(path) as fh:
+                    data = json.load(fh)
+        row = dict(n_b=nb, wall_s=wall, timed_out=timed_out, returncode=rc, phase=data.get("phase"),
+                   phases=data.get("phases", {}), derive_s=data.get("derive_s"), derive_cpu_s=data.get("derive_cpu_s"),
+                   ops=data.get("ops"), rhs_us=data.get("rhs_us"), sim_cpu_s=data.get("sim_cpu_s"),
+                   sim_nfev=data.get("sim_nfev"), stderr=err if rc else "")
+        # ours on the same scene and model
+        r = run_sim(scene, SZ, nb, 0, rtol=1e-8, backend=cfg.backend)
+        rn = run_sim(scene, SZ, nb, 0, rtol=1e-8, backend="numpy")
+        row.update(ours_sim_cpu_s=r.cpu_time, ours_sim_nfev=r.nfev, ours_numpy_sim_cpu_s=rn.cpu_time)
+        from flexbeam.model import load_model
+
+        m = load_model("Sz", n_bending=nb)
+        nu = np.zeros(m.n)
+        nud = np.zeros(m.n)
+        nud[2] = 1.0
+        nu[3:] = 0.01
+
+        def ode_rhs():
+            M, f = m.rhs(nu, nud)
+            return np.linalg.solve(M, f)
+
+        row["ours_rhs_us"] = _timeit(ode_rhs, cfg.percall_budget)[0] * 1e6
+        if data.get("done"):
+            nv = {"t": np.asarray(data["t"]), "l": np.asarray(data["ends"]["l"]), "r": np.asarray(data["ends"]["r"])}
+            row["naive_vs_ours_m"] = end_error(nv, ends(r))[0]
+        if derive_s:
+            row["ours_derive_s"] = derive_s
+        rows.append(row)
+        state = ("did not finish in %g s (in phase %r)" % (cfg.naive_timeout, row["phase"]) if timed_out else
+                 f"derivation {row['derive_s']:.1f} s, rhs {row['rhs_us']:.0f} µs/call, simulation {row['sim_cpu_s']:.3f} s"
+                 if data.get("done") else f"failed (rc {rc}, phase {row['phase']})")
+        log("baselines", f"(a) n_b={nb}: {state}; ours: rhs {row['ours_rhs_us']:.0f} µs (NumPy), "
+                         f"simulation {r.cpu_time:.3f} s")
+        if not data.get("done"):
+            break
+    return {"rows": rows, "scene": spec.label, "timeout_s": cfg.naive_timeout}
+
+
+def run(ctx: Context, derive_s=None) -> dict:
+    out = {}
+    out["target_transport"] = target_transport(ctx)
+    out["target_freespin"] = target_freespin(ctx)
+    if ctx.cfg.naive_nbs:
+        out["naive"] = naive(ctx, derive_s)
+    return out

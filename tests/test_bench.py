@@ -1,0 +1,90 @@
+"""Smoke test of the benchmark machinery (flexbeam.bench) on a tiny grid: no timing assertions.
+
+The tiny configuration runs every section except baseline (a) (the naive SymPy route, minutes)
+and the derivation timing, on the NumPy backend (no numba compile), in a few seconds.
+"""
+
+import math
+import subprocess
+import sys
+
+import pytest
+
+from flexbeam.bench.__main__ import main, run
+from flexbeam.bench.common import Log, end_error
+
+
+@pytest.fixture(scope="module")
+def bench_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    results = run("tiny", out, log=Log(quiet=True))
+    return out, results
+
+
+def test_outputs_written(bench_out):
+    out, _ = bench_out
+    report = (out / "REPORT.md").read_text()
+    for heading in ("## Targets", "## Work-precision", "## Per-call costs", "## Derivation cost", "## Baselines"):
+        assert heading in report
+    assert "PASS" in report or "FAIL" in report
+    figs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert {"wp_freespin08.png", "percall.png", "derivation.png", "baselines.png"} <= set(figs)
+    for p in (out / "figures").glob("*.png"):
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name in ("workprecision.csv", "references.csv", "percall.csv", "ops.csv", "targets.csv", "results.json"):
+        assert (out / "data" / name).stat().st_size > 0
+    header = (out / "data" / "workprecision.csv").read_text().splitlines()[0].split(",")
+    assert {"scene", "sweep", "model", "n_b", "n_a", "rtol", "error_m", "cpu_s", "nfev"} <= set(header)
+    # atomic writes leave no temporary files behind
+    assert not [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+
+
+def test_results_consistent(bench_out):
+    _, results = bench_out
+    wp = results["workprecision"]
+    rows = wp["rows"]
+    assert {r["sweep"] for r in rows} == {"nb", "rtol"}
+    assert {r["model"] for r in rows} == {"Sz", "F-ax"}
+    for r in rows:
+        assert r["status"] == "success"
+        assert math.isfinite(r["error_m"]) and r["error_m"] >= 0
+        assert r["cpu_s"] >= 0 and r["nfev"] > 0
+    ref = wp["references"][0]
+    assert ref["ref_vs_ref2_m"] < 1e-2
+    # foreshortening matters in a free spin: F without axial dofs is closer to F than Sz
+    err = {r["model"]: r["error_m"] for r in rows if r["sweep"] == "nb" and r["n_b"] == 2}
+    assert err["F-ax"] < err["Sz"]
+    bl = results["baselines"]
+    t1, t2 = bl["target_transport"], bl["target_freespin"]
+    # the hand-written baseline integrates the same Sz equations as the generated model
+    assert t1["hand_vs_ours_m"] < 1e-4
+    assert t2["ours_integration_error_m"] < 1e-5 and t2["c_integration_error_m"] < 1e-5
+    assert set(results["percall"]["rows"][0]) >= {"numpy_rhs_us", "numpy_ode_rhs_us", "numpy_load_projection_us"}
+    ops = results["derivation"]["ops"]
+    assert len(ops) == 64 and all(r["ops_rhs"] is not None for r in ops)
+
+
+def test_report_only(bench_out, tmp_path):
+    out, _ = bench_out
+    before = (out / "REPORT.md").read_text()
+    assert main(["--report-only", "--out", str(out)]) == 0
+    after = (out / "REPORT.md").read_text()
+    assert after.split("\n", 3)[3] == before.split("\n", 3)[3]  # same body (the header line may differ)
+
+
+def test_end_error_metric():
+    import numpy as np
+
+    t = np.arange(3.0)
+    a = {"t": t, "l": np.zeros((3, 2)), "r": np.zeros((3, 2))}
+    b = {"t": t, "l": np.zeros((3, 2)), "r": np.array([[0, 0], [3.0, 4.0], [0, 1.0]])}
+    assert end_error(a, b) == (5.0, 3)
+    b["l"][2, 0] = np.nan
+    assert end_error(a, b)[0] == math.inf
+
+
+def test_bench_does_not_import_sympy():
+    code = ("import sys; import flexbeam.bench.__main__, flexbeam.bench.baselines, flexbeam.bench.workprecision, "
+            "flexbeam.bench.percall, flexbeam.bench.derivation, flexbeam.bench.report, flexbeam.bench.handwritten; "
+            "assert 'sympy' not in sys.modules, 'sympy imported'")
+    subprocess.run([sys.executable, "-c", code], check=True)
