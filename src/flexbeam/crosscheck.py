@@ -773,15 +773,7 @@ BALANCE_STEP = 0.01
 
 def _model_loads(scene, model):
     """[(kind, ...)] of the scene's loads for the model's balance (see _model_balance)."""
-    names = model.coordinate_names()
-    alias = {"x": "x_b", "y": "y_b", "theta": "theta"}
-    gen = []
-    for g in scene.generalized:
-        nm = alias.get(g.dof, g.dof)
-        if nm not in names:
-            raise OptionError(f"generalized load on {g.dof!r} but model {model.name} has the "
-                              f"coordinates {', '.join(names)}")
-        gen.append((names.index(nm), g.profile))
+    gen = [(model.dof_index(g.dof), g.profile) for g in scene.generalized]
     return list(scene.point_forces), gen
 
 

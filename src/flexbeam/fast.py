@@ -72,16 +72,13 @@ def _flatten(p, coef, terms, tab_t, tab_v):
 def compile_loads(scene, model):
     """Arrays describing the scene's loads for the compiled right-hand side."""
     pf = list(scene.point_forces)
-    names = model.coordinate_names()
-    alias = {"x": "x_b", "y": "y_b", "theta": "theta"}
     channels = []  # (profile, kind, index): kind 0 body fx/fy, 1 inertial, 2 generalized dof
     for i, f in enumerate(pf):
         channels.append((f.fx, i, 0))
         channels.append((f.fy, i, 1))
     gen_dof = []
     for g in scene.generalized:
-        nm = alias.get(g.dof, g.dof)
-        gen_dof.append(names.index(nm))
+        gen_dof.append(model.dof_index(g.dof))
         channels.append((g.profile, len(gen_dof) - 1, 2))
     terms, tab_t, tab_v, start = [], [], [], [0]
     for prof, _, _ in channels:

@@ -107,6 +107,17 @@ class Model:
     def coordinate_names(self) -> list[str]:
         return ["x_b", "y_b", "theta"] + [f"q{i + 1}" for i in range(self.n_axial)] + [f"eta{i + 1}" for i in range(self.n_bending)]
 
+    def dof_index(self, dof: str) -> int:
+        """Index in ν of a generalized-load coordinate ('x', 'y', 'theta', 'q<k>', 'eta<k>')."""
+        names = self.coordinate_names()
+        nm = {"x": "x_b", "y": "y_b"}.get(dof, dof)
+        if nm not in names:
+            raise OptionError(
+                f"generalized load on {dof!r} but model {self.name} with n_axial={self.n_axial}, "
+                f"n_bending={self.n_bending} has the coordinates {', '.join(names)}"
+            )
+        return names.index(nm)
+
     # -- the generated functions, bound to the integrals -------------------------------------
     def mass_matrix(self, nu):
         return self.module.mass_matrix(np.asarray(nu, float), self.integrals)

@@ -160,17 +160,7 @@ class _Loads:
         self.inertial = [i for i, p in enumerate(pf) if p.frame != "body"]
         self.forces = pf
         self.np = len(pf)
-        self.gen = []
-        names = model.coordinate_names()
-        dof_alias = {"x": "x_b", "y": "y_b", "theta": "theta"}
-        for g in scene.generalized:
-            nm = dof_alias.get(g.dof, g.dof)
-            if nm not in names:
-                raise OptionError(
-                    f"generalized load on {g.dof!r} but model {model.name} with n_axial={model.n_axial}, "
-                    f"n_bending={model.n_bending} has the coordinates {', '.join(names)}"
-                )
-            self.gen.append((names.index(nm), g.profile))
+        self.gen = [(model.dof_index(g.dof), g.profile) for g in scene.generalized]
 
     def evaluate(self, t):
         """(fb, fi, generalized vector) at time t."""
@@ -238,19 +228,8 @@ class _RHS:
         self.njev = 0
         self.t_hi = math.inf
 
-    def __call__(self, t, y):
-        self.nfev += 1
-        n = self.n
-        nu, nud = y[:n], y[n:]
-        M, f = self.model.rhs(nu, nud)
-        F = self.loads(min(t, self.t_hi), nu)  # loads: left limit at the end of a segment
-        if F is not None:
-            f = f + F
-        nudd = np.linalg.solve(M, f)
-        return np.concatenate([nud, nudd])
-
-    def jac(self, t, y):
-        self.njev += 1
+    def _accelerations(self, t, y):
+        """(nu, nud, M, nudd, t_loads): the loads use the left limit at the end of a segment."""
         n = self.n
         nu, nud = y[:n], y[n:]
         M, f = self.model.rhs(nu, nud)
@@ -258,7 +237,17 @@ class _RHS:
         F = self.loads(tl, nu)
         if F is not None:
             f = f + F
-        nudd = np.linalg.solve(M, f)
+        return nu, nud, M, np.linalg.solve(M, f), tl
+
+    def __call__(self, t, y):
+        self.nfev += 1
+        _, nud, _, nudd, _ = self._accelerations(t, y)
+        return np.concatenate([nud, nudd])
+
+    def jac(self, t, y):
+        self.njev += 1
+        n = self.n
+        nu, nud, M, nudd, tl = self._accelerations(t, y)
         Jp, Jv = self.model.residual_jacobians(nu, nud, nudd)
         JL = self.loads.jacobian(tl, nu)
         if JL is not None:
