@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.matrices.expressions.matexpr import MatrixExpr
 
-from . import modal
+from . import loops, modal
 from .beam import RIGID
 from .printer import ONE, ModalPrinter, ops_count
 from .virtual_work import EFFECTS, Derivation
@@ -336,6 +336,9 @@ SYMPY_VERSION = "{sp.__version__}"
         outs, lambda t, c: f"{t} = {c}", "M, f", axial,
     )
     parts.append(src)
+    blocks = [("M", r, c, e) for (r, c), e in sorted(B.M.items(), key=lambda kv: (ROWS.index(kv[0][0]), ROWS.index(kv[0][1])))]
+    blocks += [("f", r, None, e) for r, e in f_rows.items() if not _is_zero(e)]
+    parts.append(loops.loop_kernel("rhs", ["nu", "nud", *INTEGRAL_ARGS], "I", "M and f of M nu'' = f.", blocks, ["M", "f"]))
 
     # -- residual Jacobians --------------------------------------------------------------------------
     pos = {"x": sp.Symbol("x_b", real=True), "y": sp.Symbol("y_b", real=True), "theta": sp.Symbol("theta", real=True), "q": modal.q, "eta": modal.eta}
@@ -398,6 +401,9 @@ SYMPY_VERSION = "{sp.__version__}"
         lambda ex: load_pre(ex) + ["F = np.zeros(n)"], outs, lambda t, c: f"{t} = {c}", "F", axial, "P", load_extra,
     )
     parts.append(src)
+    blocks = [("F", r, None, Lrows[r]) for r in rows if r in Lrows]
+    parts.append(loops.loop_kernel("load_projection_body", ["nu", *POINT_ARGS, "bx", "by"], "P",
+                                   "generalized forces of point forces with body components (bx, by).", blocks, ["F"]))
     outs = []
     for r in rows:
         if r not in Lrows:

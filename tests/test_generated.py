@@ -115,6 +115,34 @@ def test_every_effect_set_equals_handwritten(effects):
     assert rel(mod.load_projection_body(nu, P, b), hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, effects)) < 1e-12
 
 
+def _integral_args(I):
+    return (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi)
+
+
+@pytest.mark.parametrize("effects", ALL_SETS, ids=lambda s: gen.MODULES[s])
+def test_loop_kernels_equal_handwritten(effects):
+    """The allocation-free loop kernels of the compiled backend (_rhs_into,
+    _load_projection_body_into), run as plain Python, equal the hand-written terms; the output
+    arrays are overwritten completely (pre-filled with NaN), at several mode counts."""
+    rng = np.random.default_rng(11)
+    mod = module(effects)
+    for n_modes, npts in ((1, 1), (3, 4), (5, 2)):
+        na, nb = sizes(effects, n_modes)
+        n = 3 + na + nb
+        I = random_integrals(rng, na, nb)
+        nu, nud = rng.standard_normal(n), rng.standard_normal(n)
+        M, f = np.full((n, n), np.nan), np.full(n, np.nan)
+        assert mod._rhs_into(nu, nud, *_integral_args(I), M, f) is None
+        assert rel(M, hw.mass_matrix(nu, I, effects)) < 1e-12
+        f_ref = -hw.residual(nu, nud, np.zeros(n), I, effects)  # f = Q - K nu
+        assert np.max(np.abs(f - f_ref)) <= 1e-12 * max(1.0, np.max(np.abs(f_ref)))
+        P = random_points(rng, na, nb, npts)
+        b = rng.standard_normal((npts, 2))
+        F = np.full(n, np.nan)
+        mod._load_projection_body_into(nu, P.x, P.psi, P.phi, P.C, b[:, 0].copy(), b[:, 1].copy(), F)
+        assert rel(F, hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, effects)) < 1e-12
+
+
 def test_mass_matrix_symmetric_and_kinetic_energy_from_velocity_field():
     """M from virtual work is symmetric (m43 = m34ᵀ, m53 = m35ᵀ were derived separately) and
     ½ν̇ᵀMν̇ equals the kinetic energy derived directly from ½∫γ v·v dV."""

@@ -115,15 +115,18 @@ import numba
 from flexbeam_generated.{module} import _rhs as _rhs_py, _load_projection_body as _load_py
 from flexbeam_generated.{module} import _residual_jacobians as _rjac_py, _load_jacobian_body as _ljac_py
 from flexbeam_generated.{module} import _stiffness as _stiff_py
+from flexbeam_generated.{module} import _rhs_into as _rhs_into_py, _load_projection_body_into as _load_into_py
 
 _rhs = numba.njit(cache=True)(_rhs_py)
 _load = numba.njit(cache=True)(_load_py)
 _rjac = numba.njit(cache=True)(_rjac_py)
 _ljac = numba.njit(cache=True)(_ljac_py)
 _stiff = numba.njit(cache=True)(_stiff_py)
+_rhs_into = numba.njit(cache=True, inline="always")(_rhs_into_py)
+_load_into = numba.njit(cache=True, inline="always")(_load_into_py)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def profile_sum(t, a, b, kind, par, tab_t, tab_v):
     v = 0.0
     for k in range(a, b):
@@ -159,11 +162,22 @@ def profile_sum(t, a, b, kind, par, tab_t, tab_v):
 @numba.njit(cache=True)
 def body_components(tl, nu, LD):
     """Body components (bx, by) of the point forces, summed per material point."""
+    npts = LD[2]
+    bx = np.zeros(npts)
+    by = np.zeros(npts)
+    body_components_into(tl, nu, LD, bx, by)
+    return bx, by
+
+
+@numba.njit(cache=True, inline="always")
+def body_components_into(tl, nu, LD, bx, by):
+    """body_components written into bx, by (no allocation)."""
     (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
     c = math.cos(nu[2])
     s = math.sin(nu[2])
-    bx = np.zeros(npts)
-    by = np.zeros(npts)
+    for j in range(npts):
+        bx[j] = 0.0
+        by[j] = 0.0
     for i in range(nf):
         fx = profile_sum(tl, ch_start[2 * i], ch_start[2 * i + 1], kind, par, tab_t, tab_v)
         fy = profile_sum(tl, ch_start[2 * i + 1], ch_start[2 * i + 2], kind, par, tab_t, tab_v)
@@ -174,7 +188,6 @@ def body_components(tl, nu, LD):
         else:
             bx[j] += c * fx + s * fy
             by[j] += -s * fx + c * fy
-    return bx, by
 
 
 @numba.njit(cache=True)
@@ -234,11 +247,20 @@ def jacobian(t, y, n, I, LD, t_hi):
 
 @numba.njit(cache=True)
 def solve(M, f):
-    """M x = f for the small dense mass matrix: Gaussian elimination with partial pivoting in place
-    (no LAPACK call overhead for n <= 24; LAPACK beyond)."""
+    """M x = f for the small dense mass matrix (M and f are overwritten)."""
+    x = np.empty(f.shape[0])
+    solve_into(M, f, x)
+    return x
+
+
+@numba.njit(cache=True, inline="always")
+def solve_into(M, f, x):
+    """M x = f into x: Gaussian elimination with partial pivoting in place (M and f are
+    overwritten; no LAPACK call overhead for n <= 24; LAPACK beyond)."""
     n = f.shape[0]
     if n > 24:
-        return np.linalg.solve(M, f)
+        x[:] = np.linalg.solve(M, f)
+        return
     for c in range(n):
         p = c
         big = abs(M[c, c])
@@ -262,41 +284,60 @@ def solve(M, f):
                 for j in range(c + 1, n):
                     M[r, j] -= w * M[c, j]
                 f[r] -= w * f[c]
-    x = np.empty(n)
     for r in range(n - 1, -1, -1):
         acc = f[r]
         for j in range(r + 1, n):
             acc -= M[r, j] * x[j]
         x[r] = acc / M[r, r]
-    return x
 
 
 @numba.njit(cache=True)
-def full_force(t, nu, nud, n, I, LD, t_hi):
-    """(M, f + F_ext) of the full model at (nu, nud)."""
+def workspace(n, npts):
+    """Work arrays of full_force_into: (M, f, F, bx, by)."""
+    return np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(max(npts, 1)), np.zeros(max(npts, 1))
+
+
+@numba.njit(cache=True, inline="always")
+def full_force_into(t, nu, nud, n, I, LD, t_hi, W):
+    """(M, f + F_ext) of the full model at (nu, nud), written into the work arrays W (the
+    generated loop kernels: no allocation)."""
     (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
     (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
-    M, f = _rhs(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
+    M, f, F, bx, by = W
+    _rhs_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, M, f)
     tl = t if t < t_hi else t_hi
     if nf > 0:
-        bx, by = body_components(tl, nu, LD)
-        F = _load(nu, xP, psiP, phiP, CP, bx, by)
+        body_components_into(tl, nu, LD, bx, by)
+        _load_into(nu, xP, psiP, phiP, CP, bx, by, F)
         for i in range(n):
             f[i] += F[i]
     for g in range(ngen):
         k = 2 * nf + g
         f[gen_dof[g]] += profile_sum(tl, ch_start[k], ch_start[k + 1], kind, par, tab_t, tab_v)
-    return M, f
+
+
+@numba.njit(cache=True)
+def full_force(t, nu, nud, n, I, LD, t_hi):
+    """(M, f + F_ext) of the full model at (nu, nud), in new arrays."""
+    W = workspace(n, LD[2])
+    full_force_into(t, nu, nud, n, I, LD, t_hi, W)
+    return W[0], W[1]
+
+
+@numba.njit(cache=True, inline="always")
+def deriv_into(t, y, out, n, I, LD, t_hi, W):
+    """(ν̇, ν̈) with M ν̈ = f + F_ext, written into out (no allocation)."""
+    full_force_into(t, y[:n], y[n:], n, I, LD, t_hi, W)
+    for i in range(n):
+        out[i] = y[n + i]
+    solve_into(W[0], W[1], out[n:])
 
 
 @numba.njit(cache=True)
 def deriv(t, y, n, I, LD, t_hi):
     """(ν̇, ν̈) with M ν̈ = f + F_ext."""
-    nud = y[n:]
-    M, f = full_force(t, y[:n], nud, n, I, LD, t_hi)
     out = np.empty(2 * n)
-    out[:n] = nud
-    out[n:] = solve(M, f)
+    deriv_into(t, y, out, n, I, LD, t_hi, workspace(n, LD[2]))
     return out
 
 
@@ -353,20 +394,36 @@ def deriv_dyn(t, y, n, na_qs, I, LD, t_hi):
     return deriv(t, y, n, I, LD, t_hi)
 
 
+@numba.njit(cache=True)
+def deriv_dyn_into(t, y, out, n, na_qs, I, LD, t_hi, W):
+    deriv_into(t, y, out, n, I, LD, t_hi, W)
+
+
+@numba.njit(cache=True)
+def deriv_qs_into(t, y, out, n, na, I, LD, t_hi, W):
+    out[:] = deriv_qs(t, y, n, na, I, LD, t_hi)
+
+
 {RUNS}'''
 
 _RUN_TEMPLATE = r'''
 @numba.njit(cache=True)
-def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, tipphi, ie, defl_div, defl_valid,
+def {RUN}(y0, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, tipphi, ie, defl_div, defl_valid,
         stop_valid, max_steps, A, B, C, E3, E5, D, AX, CX):
     """DOP853 from t to t_end (as scipy.integrate.DOP853). Returns
     (t, y, h_abs, k, status, nfev, nsteps, nrej, t_invalid): status 0 reached, 1 diverged
-    (deflection), 2 non-finite, 3 step too small, 4 invalid (stop_valid), 5 max_steps."""
-    m = y.shape[0]
+    (deflection), 2 non-finite, 3 step too small, 4 invalid (stop_valid), 5 max_steps.
+    All work arrays are allocated once here; the step loop allocates nothing."""
+    m = y0.shape[0]
     K = np.empty((16, m))
     ytmp = np.empty(m)
+    y = y0.copy()
+    y_new = np.empty(m)
+    f = np.empty(m)
+    Fd = np.empty((7, m))
+    W = workspace(n, LD[2])
     t_hi = np.nextafter(t_end, -np.inf)
-    f = {DERIV}(t, y, n, na_qs, I, LD, t_hi)
+    {DERIV}(t, y, f, n, na_qs, I, LD, t_hi, W)
     nfev = 1
     nsteps = 0
     nrej = 0
@@ -378,7 +435,8 @@ def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, 
         d1 = math.sqrt(np.sum((f / scale) ** 2) / m)
         h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
         h0 = min(h0, t_end - t)
-        f1 = {DERIV}(t + h0, y + h0 * f, n, na_qs, I, LD, t_hi)
+        f1 = np.empty(m)
+        {DERIV}(t + h0, y + h0 * f, f1, n, na_qs, I, LD, t_hi, W)
         nfev += 1
         d2 = math.sqrt(np.sum(((f1 - f) / scale) ** 2) / m) / h0
         if d1 <= 1e-15 and d2 <= 1e-15:
@@ -406,22 +464,21 @@ def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, 
                 t_new = t_end
             h = t_new - t
             h_abs = abs(h)
-            K[0] = f
+            for i in range(m):
+                K[0, i] = f[i]
             for s in range(1, 12):  # stages, without temporaries
                 for i in range(m):
                     acc = 0.0
                     for j in range(s):
                         acc += A[s, j] * K[j, i]
                     ytmp[i] = y[i] + h * acc
-                K[s] = {DERIV}(t + C[s] * h, ytmp, n, na_qs, I, LD, t_hi)
-            y_new = np.empty(m)
+                {DERIV}(t + C[s] * h, ytmp, K[s], n, na_qs, I, LD, t_hi, W)
             for i in range(m):
                 acc = 0.0
                 for j in range(12):
                     acc += B[j] * K[j, i]
                 y_new[i] = y[i] + h * acc
-            f_new = {DERIV}(t + h, y_new, n, na_qs, I, LD, t_hi)
-            K[12] = f_new
+            {DERIV}(t + h, y_new, K[12], n, na_qs, I, LD, t_hi, W)
             nfev += 12
             n5 = 0.0
             n3 = 0.0
@@ -455,7 +512,11 @@ def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, 
         if status != 0:
             break
         nsteps += 1
-        if not np.all(np.isfinite(y_new)):
+        finite = True
+        for i in range(m):
+            if not math.isfinite(y_new[i]):
+                finite = False
+        if not finite:
             status = 2
             break
         # samples in (t, t_new] from the 7th-order dense output
@@ -466,35 +527,38 @@ def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, 
                     for j in range(s):
                         acc += AX[s - 13, j] * K[j, i]
                     ytmp[i] = y[i] + h * acc
-                K[s] = {DERIV}(t + CX[s - 13] * h, ytmp, n, na_qs, I, LD, t_hi)
+                {DERIV}(t + CX[s - 13] * h, ytmp, K[s], n, na_qs, I, LD, t_hi, W)
             nfev += 3
-            F = np.empty((7, m))
-            dlt = y_new - y
-            F[0] = dlt
-            F[1] = h * f - dlt
-            F[2] = 2 * dlt - h * (f_new + f)
-            for r in range(4):
-                acc = np.zeros(m)
-                for j in range(16):
-                    acc += D[r, j] * K[j]
-                F[3 + r] = h * acc
+            for i in range(m):
+                dlt = y_new[i] - y[i]
+                Fd[0, i] = dlt
+                Fd[1, i] = h * f[i] - dlt
+                Fd[2, i] = 2 * dlt - h * (K[12, i] + f[i])
+                for r in range(4):
+                    acc = 0.0
+                    for j in range(16):
+                        acc += D[r, j] * K[j, i]
+                    Fd[3 + r, i] = h * acc
             while k < ts.shape[0] and ts[k] <= t_new:
                 if ts[k] >= t_new:
-                    Ys[k] = y_new
+                    for i in range(m):
+                        Ys[k, i] = y_new[i]
                 else:
                     x = (ts[k] - t) / h
-                    yy = np.zeros(m)
-                    for i in range(7):
-                        yy += F[6 - i]
-                        if i % 2 == 0:
-                            yy *= x
-                        else:
-                            yy *= 1.0 - x
-                    Ys[k] = yy + y
+                    for i in range(m):
+                        yy = 0.0
+                        for r in range(7):
+                            yy += Fd[6 - r, i]
+                            if r % 2 == 0:
+                                yy *= x
+                            else:
+                                yy *= 1.0 - x
+                        Ys[k, i] = yy + y[i]
                 k += 1
         t = t_new
-        y = y_new
-        f = f_new
+        for i in range(m):
+            y[i] = y_new[i]
+            f[i] = K[12, i]
         # deflection of the tracked points relative to the frame
         dmax = 0.0
         for p in range(tipphi.shape[0]):
@@ -512,8 +576,8 @@ def {RUN}(y, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD, 
                 break
     return t, y, h_abs, k, status, nfev, nsteps, nrej, t_invalid
 '''
-_TEMPLATE = _TEMPLATE.replace("{RUNS}", _RUN_TEMPLATE.replace("{RUN}", "run").replace("{DERIV}", "deriv_dyn")
-                              + "\n\n" + _RUN_TEMPLATE.replace("{RUN}", "run_qs").replace("{DERIV}", "deriv_qs"))
+_TEMPLATE = _TEMPLATE.replace("{RUNS}", _RUN_TEMPLATE.replace("{RUN}", "run").replace("{DERIV}", "deriv_dyn_into")
+                              + "\n\n" + _RUN_TEMPLATE.replace("{RUN}", "run_qs").replace("{DERIV}", "deriv_qs_into"))
 _THASH = hashlib.sha256(_TEMPLATE.encode()).hexdigest()[:12]
 _DRIVERS = {}
 

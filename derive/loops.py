@@ -1,0 +1,311 @@
+"""Lowering of the modal matrix expressions to explicit scalar loops (allocation-free kernels).
+
+The NumPy kernels of :mod:`derive.codegen` evaluate ``eta @ Mphiphi @ eta`` and friends with
+array operations: right for the NumPy backend, but every operation allocates a temporary, and for
+the small systems of this project (n ≈ 5–30) the allocations, not the arithmetic, set the cost of
+one call in compiled code. This module prints the same expressions as loops that write into
+caller-owned arrays, for the compiled backend:
+
+    M[2, 2] = J0 + eta @ Mphiphi @ eta + ...     →   acc = J0
+                                                      for a in range(nb):
+                                                          for b in range(nb):
+                                                              acc += nu[oe + a]*Mphiphi[a, b]*nu[oe + b]
+                                                      M[2, 2] = acc
+
+Each output expression is expanded into a sum of terms ``c · F1 F2 ... Fk`` (c a scalar, Fi a
+modal matrix symbol or its transpose); element (i, j) of a term is the sum over its inner indices
+of the product of factor elements. Terms with the same loop structure are fused into one loop
+nest. Scalar coefficients share one common-subexpression elimination. Nothing here changes what
+is computed: the generated tests compare every loop kernel with its NumPy twin.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+from sympy.matrices.expressions.matexpr import MatrixExpr
+
+from . import modal
+from .printer import ONE, ModalPrinter
+
+#: symbolic dimension → loop bound in the kernels
+DIM = {modal.n_a: "na", modal.n_b: "nb", modal.n_p: "npt"}
+#: state vectors → (array, offset variable)
+STATE = {
+    "q": ("nu", "3"), "eta": ("nu", "oe"),
+    "qd": ("nud", "3"), "etad": ("nud", "oe"),
+    "qdd": ("nudd", "3"), "etadd": ("nudd", "oe"),
+}
+#: per-point contractions Σ_p b_p C(x_p) of the point-set kernels
+CONTRACTED = {"Cbx": "bx", "Cby": "by"}
+
+_printer = ModalPrinter()
+
+
+def _dim(d):
+    if d == 1:
+        return None
+    if d not in DIM:
+        raise ValueError(f"no loop bound for dimension {d}")
+    return DIM[d]
+
+
+def expand(e):
+    """e as a list of (scalar coefficient, [factors]) with factors MatrixSymbols or their transposes."""
+    if not isinstance(e, MatrixExpr):
+        return [] if e == 0 else [(e, [])]
+    if isinstance(e, sp.ZeroMatrix) or e.is_ZeroMatrix:
+        return []
+    if isinstance(e, sp.MatrixSymbol):
+        return [(sp.Integer(1), [] if e == ONE else [e])]
+    if isinstance(e, sp.MatAdd):
+        return [t for a in e.args for t in expand(a)]
+    if isinstance(e, sp.MatMul):
+        out = [(sp.Integer(1), [])]
+        for a in e.args:
+            sub = expand(a)
+            out = [(c1 * c2, f1 + f2) for c1, f1 in out for c2, f2 in sub]
+        return out
+    if isinstance(e, sp.Transpose):
+        arg = e.arg
+        if isinstance(arg, sp.MatrixSymbol):
+            return [(sp.Integer(1), [] if arg == ONE else [e])]
+        return [(c, [_transpose(f) for f in reversed(fs)]) for c, fs in expand(arg)]
+    raise ValueError(f"cannot lower {type(e).__name__}: {e}")
+
+
+def _transpose(f):
+    return f.arg if isinstance(f, sp.Transpose) else sp.Transpose(f)
+
+
+def _shape(f):
+    return f.shape
+
+
+class _Names:
+    def __init__(self):
+        self.k = 0
+
+    def new(self):
+        self.k += 1
+        return f"k{self.k}"
+
+
+def _element(f, a, b):
+    """(code, extra loops) of element (a, b) of factor f; a, b are index codes or None (unit dim)."""
+    if isinstance(f, sp.Transpose):
+        return _element(f.arg, b, a)
+    name = f.name
+    r, c = f.shape
+    if name == "onesP":
+        return "", []
+    if name in CONTRACTED:
+        return None, [name]  # handled by the caller (needs its own loop over the points)
+    idx = [x for x, d in ((a, r), (b, c)) if d != 1]
+    if name in STATE:
+        arr, off = STATE[name]
+        (i,) = idx
+        return f"{arr}[{off} + {i}]", []
+    if len(idx) == 0:
+        return name, []
+    return f"{name}[{', '.join(idx)}]", []
+
+
+def term_code(factors, i, j, names):
+    """(loops, product code) of element (i, j) of a chain of factors.
+
+    loops: list of (index variable, bound) of the inner sums, outermost first.
+    """
+    dims = [factors[0].shape[0]] + [f.shape[1] for f in factors]
+    idx = [i] + [None] * (len(factors) - 1) + [j]
+    loops = []
+    for m in range(1, len(factors)):
+        d = _dim(dims[m])
+        if d is not None:
+            v = names.new()
+            idx[m] = v
+            loops.append((v, d))
+    parts = []
+    for m, f in enumerate(factors):
+        code, extra = _element(f, idx[m], idx[m + 1])
+        if extra:  # Σ_p b_p C[p, a, b]
+            p = names.new()
+            loops.append((p, "npt"))
+            aa, bb = (idx[m], idx[m + 1]) if not isinstance(f, sp.Transpose) else (idx[m + 1], idx[m])
+            code = f"C[{p}, {aa}, {bb}]*{CONTRACTED[extra[0]]}[{p}]"
+        if code:
+            parts.append(code)
+    return loops, "*".join(parts) if parts else "1.0"
+
+
+def scalar_cse(outputs):
+    """Joint CSE of the scalar coefficients of all terms: (lines, [(target, [(coef code, factors)])])."""
+    expanded = [(t, expand(e)) for t, e in outputs]
+    coefs = [c for _, ts in expanded for c, _ in ts]
+    repl, reduced = sp.cse(coefs, symbols=sp.numbered_symbols("c"), order="canonical") if coefs else ([], [])
+    lines = [f"{_printer.doprint(s)} = {_printer.doprint(e)}" for s, e in repl]
+    out, k = [], 0
+    for t, ts in expanded:
+        row = []
+        for _, fs in ts:
+            row.append((reduced[k], fs))
+            k += 1
+        out.append((t, row))
+    return lines, out
+
+
+def _num(c):
+    """A rational as a float literal (no operator-precedence surprises in products)."""
+    return repr(float(c)) if not c.is_Integer else str(int(c))
+
+
+def _coef_prefix(c):
+    """(sign, code) so that a term is written `acc += code*product` or `acc -= ...`."""
+    if c == 1:
+        return "+", ""
+    if c == -1:
+        return "-", ""
+    if isinstance(c, sp.Mul) and c.args[0] == -1:
+        return "-", _printer.parenthesize(-c, 50) + "*"
+    if c.is_Number and c < 0:
+        return "-", _num(-c) + "*"
+    if c.is_Number:
+        return "+", _num(c) + "*"
+    return "+", _printer.parenthesize(c, 50) + "*"
+
+
+def block_lines(array, row, col, rdim, cdim, terms, names):
+    """Loops computing one output block: array[row..., col...] = Σ terms.
+
+    row/col: (offset code, dim) with dim a loop bound or None for a single index.
+    terms: [(coefficient, factors)] whose chains have shape (rdim, cdim).
+    """
+    lines = []
+    ind = ""
+    i = j = None
+    if rdim is not None:
+        i = "i"
+        lines.append(f"for i in range({rdim}):")
+        ind += "    "
+    if cdim is not None:
+        j = "j"
+        lines.append(ind + f"for j in range({cdim}):")
+        ind += "    "
+    # group by loop structure (fused loop nests)
+    groups = {}
+    order = []
+    for c, fs in terms:
+        if not fs:
+            loops, prod = [], "1.0"
+        else:
+            loops, prod = term_code(fs, i, j, names)
+        key = tuple(d for _, d in loops)
+        if key not in groups:
+            groups[key] = (loops, [])
+            order.append(key)
+        # rename this term's loop variables to the group's
+        gl = groups[key][0]
+        for (v, _), (gv, _) in zip(loops, gl):
+            if v != gv:
+                prod = _rename(prod, v, gv)
+        groups[key][1].append((c, prod))
+    target = f"{array}[" + ", ".join(_index(off, v) for off, v in ((row[0], i), (col[0], j)) if off is not None) + "]"
+    init = _sum_code(groups[()][1]) if () in groups else "0.0"
+    if order == [()]:  # no inner sums: one assignment
+        return lines + [ind + f"{target} = {init}"]
+    body = [ind + f"acc = {init}"]
+    for key in order:
+        if key == ():
+            continue
+        loops, tl = groups[key]
+        li = ind
+        for v, d in loops:
+            body.append(li + f"for {v} in range({d}):")
+            li += "    "
+        for c, prod in tl:
+            sign, cc = _coef_prefix(c)
+            p = "" if (prod == "1.0" and cc) else prod
+            code = (cc[:-1] if not p else cc + p) if cc else prod
+            body.append(li + f"acc {sign}= {code}")
+    lines += body
+    lines.append(ind + f"{target} = acc")
+    return lines
+
+
+def _sum_code(tl):
+    """Code of Σ c·prod for terms without inner sums."""
+    out = ""
+    for c, prod in tl:
+        sign, cc = _coef_prefix(c)
+        code = (cc[:-1] if prod == "1.0" else cc + prod) if cc else prod
+        out += (f" {sign} " if out else ("-" if sign == "-" else "")) + code
+    return out
+
+
+def _index(off, v):
+    if v is None:
+        return off
+    return v if off == "0" else f"{off} + {v}"
+
+
+def _rename(code, old, new):
+    import re
+
+    return re.sub(rf"\b{old}\b", new, code)
+
+
+#: row/column name of an equation block → (offset code, loop bound or None)
+POS = {"x": ("0", None), "y": ("1", None), "theta": ("2", None), "q": ("3", "na"), "eta": ("oe", "nb")}
+SCALAR_STATE = {
+    "theta": "th = nu[2]", "theta_t": "thd = nud[2]", "theta_tt": "thdd = nudd[2]",
+    "x_b": "xb = nu[0]", "x_b_t": "xbd = nud[0]", "x_b_tt": "xbdd = nudd[0]",
+    "y_b": "yb = nu[1]", "y_b_t": "ybd = nud[1]", "y_b_tt": "ybdd = nudd[1]",
+}
+
+
+def loop_kernel(name, args, kind, doc, blocks, arrays):
+    """Source of an allocation-free loop kernel ``_{name}_into(args..., arrays...)``.
+
+    blocks: list of (array, row, col, expr) with row/col keys of POS (col None for vectors);
+    arrays: the output arrays (zeroed first, then every nonzero block written).
+    """
+    outputs = [((a, r, c), e) for a, r, c, e in blocks]
+    cse, terms = scalar_cse(outputs)
+    used = set()
+    for _, ts in terms:
+        for c, _ in ts:
+            used |= {s.name for s in getattr(c, "free_symbols", ())}
+    for ln in cse:
+        used |= set(ln.replace("(", " ").replace(")", " ").replace("*", " ").split())
+    syms = set()
+    for _, e in outputs:
+        if hasattr(e, "free_symbols"):
+            syms |= {s.name for s in e.free_symbols if isinstance(s, sp.Symbol)}
+    body = ["na, nb = Mpsipsi.shape[0], Mphiphi.shape[0]" if kind == "I" else "na, nb = psiP.shape[1], phiP.shape[1]"]
+    if kind == "P":
+        body.append("npt = xP.shape[0]")
+    body.append("oe = 3 + na")
+    body += [ln for s, ln in SCALAR_STATE.items() if s in syms]
+    body += cse
+    for a in arrays:
+        body.append(f"{a}[:] = 0.0" if a in ("f", "F", "Q") else f"{a}[:, :] = 0.0")
+    names = _Names()
+    ops = 0
+    for (array, r, c), ts in terms:
+        if not ts:
+            continue
+        e = dict(outputs)[(array, r, c)]
+        shape = e.shape if isinstance(e, MatrixExpr) else (1, 1)
+        rdim, cdim = _dim(shape[0]), _dim(shape[1])
+        row = POS[r]
+        col = POS[c] if c is not None else (None, None)
+        if (row[1], col[1]) != (rdim, cdim):
+            raise ValueError(f"block {array}[{r}, {c}] has shape {shape}, expected ({row[1]}, {col[1]})")
+        for cf, fs in ts:
+            if not fs and (rdim or cdim):
+                raise ValueError(f"scalar term {cf} in the non-scalar block {array}[{r}, {c}]")
+        body += block_lines(array, row, col, rdim, cdim, ts, names)
+        ops += len(ts)
+    head = [f"def _{name}_into({', '.join(list(args) + list(arrays))}):",
+            f'    """Loop kernel of `{name}`: {doc} Writes {", ".join(arrays)} in place, allocates nothing '
+            f'(compiled backend). {ops} terms."""']
+    return "\n".join(head + ["    " + ln for ln in body] + ["    return None"]) + "\n"
