@@ -113,7 +113,8 @@ class Config:
     percall_presets: list = field(default_factory=lambda: ["Un", "Z", "Sz", "F"])
     percall_nb: list = field(default_factory=lambda: [2, 4, 8, 16])
     percall_numba: bool = True
-    percall_inloop: tuple = ("mass_matrix", "rhs", "residual_jacobians", "load_projection", "ode_rhs", "solve")
+    percall_inloop: tuple = ("mass_matrix", "rhs", "rhs_array", "residual_jacobians", "load_projection",
+                             "load_projection_array", "ode_rhs", "solve")
     percall_budget: float = 0.2  # s per timeit repeat
     derive_runs: int = 3
     naive_nbs: list = field(default_factory=lambda: [1, 2, 3, 4, 5, 6])

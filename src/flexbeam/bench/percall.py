@@ -8,9 +8,15 @@ For each preset and n_b in ``cfg.percall_nb`` (n_a = 2 for axial models), at a r
 * numba, called from Python: the compiled kernels of :func:`flexbeam.fast.driver`
   (``_rhs``, ``_rjac``, ``_load``, ``deriv``; ``_mass_matrix`` is compiled here) -- this includes
   numba's dispatch overhead (boxing of ~12 array arguments, a few µs);
-* numba, inside compiled code: the same kernels called N times from a compiled loop -- the
-  cost the compiled integrator actually pays per call;
-* ``solve``: ``np.linalg.solve(M, f)`` alone (the linear solve inside every ODE right-hand side).
+* numba, inside compiled code: the kernels called N times from a compiled loop -- the cost the
+  compiled integrator actually pays per call. For ``rhs``, ``load_projection`` and ``ode_rhs``
+  these are the generated *loop* kernels (``_rhs_into``, ``_load_projection_body_into``) writing
+  into work arrays, as in the compiled DOP853 loop; the array-form kernels (``_rhs``, ``_load``:
+  every NumPy operation allocates) are timed too (``*_array``) to show what the lowering to loops
+  buys;
+* ``solve``: the linear solve inside every ODE right-hand side (NumPy: ``np.linalg.solve``;
+  compiled: the in-place elimination of :func:`flexbeam.fast.solve_into`, including the copy of
+  M and f it overwrites).
 """
 
 from __future__ import annotations
@@ -25,7 +31,8 @@ import numpy as np
 
 from .context import Context
 
-FUNCS = ("mass_matrix", "rhs", "residual_jacobians", "load_projection", "ode_rhs", "solve")
+FUNCS = ("mass_matrix", "rhs", "rhs_array", "residual_jacobians", "load_projection", "load_projection_array", "ode_rhs",
+         "solve")
 
 
 def _timeit(fn, budget):
@@ -102,14 +109,46 @@ def _loops():
         return acc
 
     @numba.njit
-    def loop_solve(M, f, N):
+    def loop_rhs_into(f, nu, nud, I, M, g, N):
         acc = 0.0
         for _ in range(N):
-            x = np.linalg.solve(M, f)
+            f(nu, nud, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8], I[9], I[10], M, g)
+            acc += M[2, 2] + g[2]
+        return acc
+
+    @numba.njit
+    def loop_load_into(f, nu, xP, psiP, phiP, CP, bx, by, F, N):
+        acc = 0.0
+        for _ in range(N):
+            f(nu, xP, psiP, phiP, CP, bx, by, F)
+            acc += F[2]
+        return acc
+
+    @numba.njit
+    def loop_deriv_into(f, work, y, n, I, LD, N):
+        acc = 0.0
+        W = work(n, LD[2])
+        out = np.empty(2 * n)
+        for k in range(N):
+            f(1.0, y, out, n, I, LD, 1e300, W)
+            acc += out[-1]
+        return acc
+
+    @numba.njit
+    def loop_solve(solve, M, f, N):
+        acc = 0.0
+        A = np.empty_like(M)
+        b = np.empty_like(f)
+        x = np.empty_like(f)
+        for _ in range(N):
+            A[:, :] = M
+            b[:] = f
+            solve(A, b, x)
             acc += x[2]
         return acc
 
-    _LOOPS.update(mass=loop_mass, rhs=loop_rhs, rjac=loop_rjac, load=loop_load, deriv=loop_deriv, solve=loop_solve)
+    _LOOPS.update(mass=loop_mass, rhs=loop_rhs, rjac=loop_rjac, load=loop_load, deriv=loop_deriv, solve=loop_solve,
+                  rhs_into=loop_rhs_into, load_into=loop_load_into, deriv_into=loop_deriv_into)
     return _LOOPS
 
 
@@ -203,13 +242,16 @@ def run(ctx: Context) -> dict:
                         fn()  # compile / load
                         row[f"numba_py_{name}_us"] = _timeit(fn, budget)[0] * 1e6
                     L = _loops()
+                    Mw, fw, Fw = np.zeros((n, n)), np.zeros(n), np.zeros(n)
                     inloop = {
                         "mass_matrix": lambda N: L["mass"](mk, nu, I, N),
-                        "rhs": lambda N: L["rhs"](drv._rhs, nu, nud, I, N),
+                        "rhs": lambda N: L["rhs_into"](drv._rhs_into, nu, nud, I, Mw, fw, N),
+                        "rhs_array": lambda N: L["rhs"](drv._rhs, nu, nud, I, N),
                         "residual_jacobians": lambda N: L["rjac"](rjac, nu, nud, nudd, I, N),
-                        "load_projection": lambda N: L["load"](drv._load, nu, xP, psiP, phiP, CP, bx, by, N),
-                        "ode_rhs": lambda N: L["deriv"](drv.deriv, y, n, I, LD, N),
-                        "solve": lambda N: L["solve"](M, f, N),
+                        "load_projection": lambda N: L["load_into"](drv._load_into, nu, xP, psiP, phiP, CP, bx, by, Fw, N),
+                        "load_projection_array": lambda N: L["load"](drv._load, nu, xP, psiP, phiP, CP, bx, by, N),
+                        "ode_rhs": lambda N: L["deriv_into"](drv.deriv_into, drv.workspace, y, n, I, LD, N),
+                        "solve": lambda N: L["solve"](drv.solve_into, M, f, N),
                     }
                     for name, fn in inloop.items():
                         if name not in cfg.percall_inloop:

@@ -446,20 +446,30 @@ def render(results: dict) -> str:
         a("## Per-call costs (µs, median of many calls)\n")
         a("NumPy: the model methods as the NumPy engine calls them (shape-checking wrapper + kernel). numba: the "
           "compiled kernels called N times from compiled code (what the compiled integrator pays); in brackets "
-          "the same kernel called from Python (includes numba's argument boxing). `ODE rhs` is the whole "
-          "right-hand side (M, f, two end-point loads, solve); `solve` is `np.linalg.solve(M, f)` alone.\n")
+          "the same kernel called from Python (includes numba's argument boxing). For `rhs`, `load projection` "
+          "and `ODE rhs` the compiled integrator uses the generated loop kernels (`_rhs_into`, "
+          "`_load_projection_body_into`: explicit loops writing into work arrays allocated once per run); the "
+          "`array form` columns are the NumPy-form kernels compiled as they are (every operation allocates a "
+          "temporary). `ODE rhs` is the whole right-hand side (M, f, two end-point loads, solve); `solve` is the "
+          "linear solve alone (NumPy: `np.linalg.solve`; compiled: in-place elimination, with the copy of M, f).\n")
         hdr = ["model", "n_b", "n_a", "n"]
-        funcs = [("mass_matrix", "M"), ("rhs", "rhs (M, f)"), ("residual_jacobians", "residual Jacobian"),
-                 ("load_projection", "load projection"), ("ode_rhs", "ODE rhs"), ("solve", "solve")]
-        for _, nm in funcs:
-            hdr.append(f"{nm} NumPy")
+        funcs = [("mass_matrix", "M"), ("rhs", "rhs (M, f)"), ("rhs_array", "rhs array form"),
+                 ("residual_jacobians", "residual Jacobian"), ("load_projection", "load projection"),
+                 ("load_projection_array", "load projection array form"), ("ode_rhs", "ODE rhs"), ("solve", "solve")]
+        numba_only = {"rhs_array", "load_projection_array"}
+        if not pc.get("numba"):
+            funcs = [x for x in funcs if x[0] not in numba_only]
+        for fn, nm in funcs:
+            if fn not in numba_only:
+                hdr.append(f"{nm} NumPy")
             if pc.get("numba"):
                 hdr.append(f"{nm} numba")
         rows = []
         for r in pc["rows"]:
             line = [r["model"], r["n_b"], r["n_a"], r["n"]]
             for fn, _ in funcs:
-                line.append(_f(r.get(f"numpy_{fn}_us"), ".1f"))
+                if fn not in numba_only:
+                    line.append(_f(r.get(f"numpy_{fn}_us"), ".1f"))
                 if pc.get("numba"):
                     v, vp = r.get(f"numba_{fn}_us"), r.get(f"numba_py_{fn}_us")
                     line.append(_f(v, ".2f") + (f" ({vp:.1f})" if vp is not None else ""))
@@ -586,33 +596,33 @@ def _target_notes(bl, pc):
         pairs = [h / o for h, o in zip(t1["hand_runs"], t1["ours_runs"]) if o > 0]
         if pairs:
             s += " Ratio of each interleaved pair: " + ", ".join(f"{x:.1f}x" for x in pairs) + "."
+        row = next((r for r in (pc or {}).get("rows", []) if r["model"] == "Sz" and r["n_b"] == 4), None)
         if not t1["pass_ratio"]:
-            row = next((r for r in (pc or {}).get("rows", []) if r["model"] == "Sz" and r["n_b"] == 4), None)
             s += (f" **Missed by a factor {30 / t1['ratio']:.2g}**: 30x would need ≤ {per_b / 30:.2f} µs per evaluation "
                   f"for everything (right-hand side, DOP853 stages, step control, dense output, checks).")
-            if row and "numba_ode_rhs_us" in row:
-                parts = {"generated (M, f)": row.get("numba_rhs_us"), "load projection": row.get("numba_load_projection_us"),
-                         "np.linalg.solve": row.get("numba_solve_us")}
-                known = sum(v for v in parts.values() if v is not None and math.isfinite(v))
-                rest = row["numba_ode_rhs_us"] - known
-                gen = sum(v for k, v in parts.items() if k != "np.linalg.solve" and v is not None and math.isfinite(v))
-                s += (f" Where the time goes (per-call table, Sz n_b = 4, compiled): one ODE right-hand side costs "
-                      f"{row['numba_ode_rhs_us']:.2f} µs = " + " + ".join(f"{k} {v:.2f}" for k, v in parts.items() if v is not None)
-                      + f" + {rest:.2f} µs of load-profile evaluation, allocations (numba allocates M, f and every "
-                      f"temporary on each call) and copies. " + (
-                          f"The remaining {per_o - row['numba_ode_rhs_us']:.2f} µs per evaluation in the run are the "
-                          "DOP853 stage sums (a fresh 2n-vector per stage), error norm, dense output and the per-step "
-                          "deflection check." if per_o - row["numba_ode_rhs_us"] > 0.1 * per_o else
-                          f"That is about the whole cost per evaluation measured in the run ({per_o:.2f} µs; the two are "
-                          "measured at different times on a shared machine): the compiled DOP853 loop adds little.")
-                      + " The generated model code (M, f and the load projection) is "
-                      f"{gen:.2f} µs of the {per_o:.2f} µs per evaluation ({100 * gen / per_o:.0f} %); the "
-                      "gain would have to come from an allocation-free right-hand side and stage loop and a "
-                      "structure-aware solve (M11 = M22 = M_b, a constant deformation block, one coupled θ row), not "
-                      "from the generated terms.")
-            per_np = t1["ours_numpy_cpu_s"] / max(t1["ours_numpy_nfev"], 1) * 1e6
-            s += (f" (b) is not a straw man: per evaluation it costs {per_b:.0f} µs against {per_np:.0f} µs for the "
-                  "runtime's own NumPy backend on the same run (table under Baselines).")
+        else:
+            s += (f" 30x needs ≤ {per_b / 30:.2f} µs per evaluation for everything (right-hand side, DOP853 stages, "
+                  f"step control, dense output, checks); ours is {per_o:.2f} µs.")
+        if row and row.get("numba_ode_rhs_us") is not None:
+            parts = {"generated (M, f)": row.get("numba_rhs_us"), "load projection": row.get("numba_load_projection_us"),
+                     "solve": row.get("numba_solve_us")}
+            known = sum(v for v in parts.values() if v is not None and math.isfinite(v))
+            rest = row["numba_ode_rhs_us"] - known
+            s += (f" Where the time goes (per-call table, Sz n_b = 4, compiled): one ODE right-hand side costs "
+                  f"{row['numba_ode_rhs_us']:.2f} µs = " + " + ".join(f"{k} {v:.2f}" for k, v in parts.items() if v is not None)
+                  + f" + {max(rest, 0.0):.2f} µs for the load profiles, their rotation "
+                  "into the body frame and the copies; the rest of the "
+                  f"{per_o:.2f} µs per evaluation in the run is the DOP853 stage sums, error norm, dense output and "
+                  "the per-step deflection check.")
+            ra, la = row.get("numba_rhs_array_us"), row.get("numba_load_projection_array_us")
+            if ra is not None and la is not None and row.get("numba_rhs_us") and row.get("numba_load_projection_us"):
+                s += (f" The generated loop kernels are what makes the difference: compiled as NumPy array code "
+                      f"(each operation allocating a temporary) the same (M, f) costs {ra:.2f} µs instead of "
+                      f"{row['numba_rhs_us']:.2f} µs ({ra / row['numba_rhs_us']:.1f}x) and the load projection "
+                      f"{la:.2f} µs instead of {row['numba_load_projection_us']:.2f} µs.")
+        per_np = t1["ours_numpy_cpu_s"] / max(t1["ours_numpy_nfev"], 1) * 1e6
+        s += (f" (b) is not a straw man: per evaluation it costs {per_b:.0f} µs against {per_np:.0f} µs for the "
+              "runtime's own NumPy backend on the same run (table under Baselines).")
         out.append(s)
     if t2:
         s = (f"Target 2: (c) needs {t2['c_nsteps']} Radau steps and {t2['c_nfev']} evaluations ({t2['c_njev']} "
