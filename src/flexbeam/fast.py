@@ -2,11 +2,14 @@
 
 The pure NumPy path (:mod:`flexbeam.simulate` with SciPy's solvers) is always available; this
 backend is used when numba is installed and the run uses the explicit DOP853 method. It
-integrates exactly the same generated equations (the kernels ``_rhs`` and
-``_load_projection_body`` of the generated module, compiled as they are) with the same DOP853
-tableau, error norm and step-size control as SciPy's ``DOP853``, including its 7th-order dense
-output for the samples; the whole step loop runs in compiled code, which removes the Python
-overhead per right-hand-side call (tens of µs) that dominates these small systems.
+integrates exactly the same generated equations -- the loop kernels ``_rhs_into`` and
+``_load_projection_body_into`` of the generated module (the NumPy kernels' expressions lowered
+to scalar loops by ``derive/loops.py``), compiled as they are -- with the same DOP853 tableau,
+error norm and step-size control as SciPy's ``DOP853``, including its 7th-order dense output for
+the samples. The whole step loop runs in compiled code and allocates nothing (work arrays are
+made once per run), which removes the Python overhead per right-hand-side call (tens of µs) and
+the per-operation allocations that dominate these small systems. The Jacobian for SciPy's
+implicit methods uses the array-form kernels (``_residual_jacobians``, ``_load_jacobian_body``).
 
 For each generated module a small driver module is written from a template into the cache
 folder (``$FLEXBEAM_CACHE`` or ``~/.cache/flexbeam``) so that numba can cache the compiled

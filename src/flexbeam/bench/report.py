@@ -490,7 +490,7 @@ def render(results: dict) -> str:
         else:
             a("Derivation timing skipped in this mode.\n")
         a("The derivation works on the modal matrices as symbols (Mφφ, G, Kφ, …) and the generated code is "
-          "matrix–vector NumPy over them, so **neither the derivation time nor the generated code depends on "
+          "matrix–vector NumPy over them (and, for the compiled backend, loops bounded by n_a, n_b), so **neither the derivation time nor the generated code depends on "
           "n_a or n_b**: one derivation serves every mode count. The size of the code grows with the number of "
           "derived terms, i.e. with the effect set (table and figure below); the per-call time grows with n through "
           "the matrix–vector products only (per-call table above).\n")
@@ -676,8 +676,8 @@ def _percall_notes(pc):
     s.append(f"For {r['model']} with n_b = {r['n_b']}: the NumPy ODE right-hand side costs "
              f"{r['numpy_ode_rhs_us']:.0f} µs per call, mostly Python and NumPy call overhead on tiny arrays "
              "(the generated code is a few dozen small matrix–vector products)" +
-             (f"; the compiled one {r['numba_ode_rhs_us']:.1f} µs, of which `np.linalg.solve` is "
-              f"{r.get('numba_solve_us', math.nan):.1f} µs" if pc.get("numba") else "") + ".")
+             (f"; the compiled one {r['numba_ode_rhs_us']:.1f} µs (generated loop kernels, no allocation), of which "
+              f"the linear solve is {r.get('numba_solve_us', math.nan):.1f} µs" if pc.get("numba") else "") + ".")
     return " ".join(s) + "\n"
 
 
