@@ -111,7 +111,7 @@ def compile_loads(scene, model):
 
 # -- the compiled driver, one per generated module ----------------------------------------------------
 _TEMPLATE = r'''
-# Written by flexbeam.fast for flexbeam_generated.{module} (template hash {thash}). Do not edit.
+# Written by flexbeam.fast for flexbeam_generated.{module} (template + module hash {thash}). Do not edit.
 import math
 import numpy as np
 import numba
@@ -590,6 +590,12 @@ def cache_dir() -> Path:
     return Path(base) / "numba"
 
 
+def driver_source(short: str, module_text: bytes) -> tuple[str, str]:
+    """(file name, text) of the driver of generated module `short` whose source is module_text."""
+    h = hashlib.sha256(_TEMPLATE.encode() + module_text).hexdigest()[:12]
+    return f"fast_{short}_{h}.py", _TEMPLATE.format(module=short, thash=h)
+
+
 def driver(module_name: str):
     """The compiled driver module for a generated module (written and imported on first use)."""
     if not HAVE_NUMBA:
@@ -599,10 +605,16 @@ def driver(module_name: str):
         return _DRIVERS[short]
     d = cache_dir()
     d.mkdir(parents=True, exist_ok=True)
-    path = d / f"fast_{short}_{_THASH}.py"
-    text = _TEMPLATE.format(module=short, thash=_THASH)
+    # numba's disk cache checks only the driver file's own time stamp, but the compiled driver
+    # contains the generated kernels (compiled into it): the file name carries a hash of the
+    # generated module's text too, so a regenerated model (make derive) is never run stale.
+    spec = importlib.util.find_spec(f"flexbeam_generated.{short}")
+    if spec is None or spec.origin is None:
+        raise NotCompilable(f"no generated module flexbeam_generated.{short}")
+    name, text = driver_source(short, Path(spec.origin).read_bytes())
+    path = d / name
     if not path.exists() or path.read_text() != text:
-        tmp = path.with_suffix(".tmp")
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(text)
         os.replace(tmp, path)
     spec = importlib.util.spec_from_file_location(f"flexbeam_fast_{short}", path)
