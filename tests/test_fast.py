@@ -92,3 +92,15 @@ def test_driver_cache_follows_the_generated_code():
     changed, _ = fast.driver_source("eom_ickr", text.replace(b"acc += ", b"acc += 1.0*", 1))
     assert changed != name
     assert fast.driver("flexbeam_generated.eom_ickr").__file__.endswith(name)
+
+
+def test_default_method_follows_the_backend():
+    """F on transport (axial dofs at rest, moved by the loads): Radau on the NumPy backend, the
+    compiled DOP853 on the numba backend -- and the two agree (both resolve the same equations)."""
+    sc = builtin_scene("transport", t_end=20.0)
+    a = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, backend="numpy")
+    b = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, backend="numba")
+    assert (a.method, a.backend) == ("Radau", "numpy") and "stiff" in a.method_reason
+    assert (b.method, b.backend) == ("DOP853", "numba") and "compiled explicit" in b.method_reason
+    for p in a.points:
+        assert np.max(np.abs(a.points[p] - b.points[p])) < 1e-5  # metres, at rtol 1e-8

@@ -221,6 +221,14 @@ def test_default_methods_are_chosen_and_reported():
     assert default_method(f, "dynamic", move)[0] == "Radau"  # stiff axial modes, not excited
     assert default_method(f, "dynamic", spin)[0] == "DOP853"  # excited by the spin: resolved anyway
     assert default_method(f, "quasistatic", move)[0] == "DOP853"
+    # compiled backend: explicit DOP853 within the stability-cost bound, Radau beyond it
+    m, why = default_method(f, "dynamic", move, compiled=True)
+    assert m == "DOP853" and "compiled explicit" in why
+    f_many = flexbeam.load_model("F", n_axial=20)  # 2445 rad/s: 218x the highest bending frequency
+    assert f_many.frequencies["axial"][-1] > 100 * f_many.frequencies["bending"][-1]
+    m, why = default_method(f_many, "dynamic", move, compiled=True)
+    assert m == "Radau" and "more than 100x" in why
+    assert default_method(f_many, "dynamic", spin, compiled=True)[0] == "DOP853"  # excited: resolved anyway
     res = flexbeam.simulate(builtin_scene("endpulse", t_end=1.0), "Sz", n_bending=2)
     assert res.method.startswith("DOP853") and "non-stiff" in res.method_reason
     res = flexbeam.simulate(builtin_scene("endpulse", t_end=1.0), "Sz", n_bending=2, method="RK45")

@@ -39,16 +39,27 @@ DIVERGED_DEFLECTION = 1.0
 VALID_DEFLECTION = 0.05
 
 
-def default_method(model: Model, axial: str = "dynamic", scene=None) -> tuple[str, str]:
-    """(method, reason) for a run.
+#: on the compiled backend, explicit DOP853 is kept for integrated axial dofs up to this ratio of the
+#: highest axial to the highest bending frequency (its stability-bound step count grows with the
+#: ratio; the compiled explicit step is ~8x cheaper than SciPy's Radau step, bench/REPORT.md)
+COMPILED_EXPLICIT_RATIO = 100.0
+
+
+def default_method(model: Model, axial: str = "dynamic", scene=None, compiled: bool = False) -> tuple[str, str]:
+    """(method, reason) for a run; `compiled`: the compiled (numba) DOP853 is available for it.
 
     Stiff means: fast modes present but not excited, so that an explicit method would be held to
     tiny steps by stability alone. The axial modes are fast (122 rad/s and up for the paper's beam);
     when they are integrated and start at rest relative to a non-spinning frame, the loads move them
-    quasi-statically and the problem is stiff: implicit Radau with the generated analytic Jacobian.
-    When the scene starts spinning with unstretched axial dofs (or with an axial perturbation), the
-    undamped axial vibration is excited and must be resolved for accuracy anyway: the explicit
-    DOP853 is then the cheaper choice. Without axial dofs (or with quasi-static ones): DOP853.
+    quasi-statically and the problem is stiff: on the NumPy backend, implicit Radau with the
+    generated analytic Jacobian. When the scene starts spinning with unstretched axial dofs (or with
+    an axial perturbation), the undamped axial vibration is excited and must be resolved for
+    accuracy anyway: the explicit DOP853 is then the cheaper choice. On the compiled backend an
+    explicit step costs so little (no Python per step, no Newton iteration, no LU) that DOP853 held
+    to the stability bound of the axial modes is still 10-18x faster than Radau on the standard
+    scenes at the same error (bench/REPORT.md); it is chosen unless the highest axial frequency
+    exceeds COMPILED_EXPLICIT_RATIO times the highest bending frequency. Without axial dofs (or with
+    quasi-static ones): DOP853.
     """
     if model.n_axial == 0:
         return "DOP853", "no axial dofs (non-stiff): explicit DOP853 (8th order)"
@@ -64,9 +75,16 @@ def default_method(model: Model, axial: str = "dynamic", scene=None) -> tuple[st
             "explicit DOP853 is cheaper than an implicit method here (axial='dynamic-equilibrium' starts them at "
             "equilibrium; axial='quasistatic' removes them)"
         )
+    if compiled and w <= COMPILED_EXPLICIT_RATIO * wb:
+        return "DOP853", (
+            f"axial dofs present (highest axial frequency {w:.4g} rad/s, {w / wb:.0f}x the highest bending frequency "
+            f"{wb:.4g} rad/s, at most {COMPILED_EXPLICIT_RATIO:g}x): the compiled explicit DOP853, held to their "
+            "stability bound, is cheaper than implicit Radau (method='Radau' to override)"
+        )
     return "Radau", (
         f"axial dofs present and stiff (highest axial frequency {w:.4g} rad/s vs bending {wb:.4g} rad/s, not excited "
-        "by the initial state): implicit Radau with the generated analytic Jacobian"
+        "by the initial state" + (f", more than {COMPILED_EXPLICIT_RATIO:g}x the bending frequency" if compiled else "")
+        + "): implicit Radau with the generated analytic Jacobian"
     )
 
 
@@ -388,7 +406,8 @@ def simulate(
             "'quasistatic' (statically condensed)"
         )
     if method is None:
-        method, reason = default_method(mdl, axial, scene)
+        compiled = _choose_backend(backend, "DOP853", scene, mdl) == "numba"
+        method, reason = default_method(mdl, axial, scene, compiled=compiled)
     else:
         if method not in METHODS:
             raise OptionError(f"unknown method {method!r}: choose one of {', '.join(METHODS)}")
