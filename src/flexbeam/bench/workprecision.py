@@ -69,7 +69,7 @@ def run(ctx: Context) -> dict:
                                       + (f" (compile {res.compile_time:.1f} s)" if res.compile_time > 1 else ""))
             rows.append(dict(scene=sspec.key, sweep=sweep, **cache[key]))
         if cfg.default_method_run:
-            # one run of the runtime's default method (Radau + generated Jacobian for axial models)
+            # one run of the runtime's default method (simulate.default_method), plus Radau if that is not it
             fspec = ModelSpec("F", "F", True)
             res = run_sim(scene, fspec, cfg.nb_fixed, cfg.na_fixed, rtol=1e-8, method=None, backend="auto")
             err, k = end_error(ends(res), ref)
