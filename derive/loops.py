@@ -21,6 +21,8 @@ is computed: the generated tests compare every loop kernel with its NumPy twin.
 
 from __future__ import annotations
 
+import re
+
 import sympy as sp
 from sympy.matrices.expressions.matexpr import MatrixExpr
 
@@ -75,10 +77,6 @@ def expand(e):
 
 def _transpose(f):
     return f.arg if isinstance(f, sp.Transpose) else sp.Transpose(f)
-
-
-def _shape(f):
-    return f.shape
 
 
 class _Names:
@@ -222,21 +220,24 @@ def block_lines(array, row, col, rdim, cdim, terms, names):
             body.append(li + f"for {v} in range({d}):")
             li += "    "
         for c, prod in tl:
-            sign, cc = _coef_prefix(c)
-            p = "" if (prod == "1.0" and cc) else prod
-            code = (cc[:-1] if not p else cc + p) if cc else prod
+            sign, code = _term(c, prod)
             body.append(li + f"acc {sign}= {code}")
     lines += body
     lines.append(ind + f"{target} = acc")
     return lines
 
 
+def _term(c, prod):
+    """(sign, code) of the term c·prod, written `acc += code` or `acc -= code`."""
+    sign, cc = _coef_prefix(c)
+    return sign, (cc[:-1] if prod == "1.0" and cc else cc + prod)
+
+
 def _sum_code(tl):
     """Code of Σ c·prod for terms without inner sums."""
     out = ""
     for c, prod in tl:
-        sign, cc = _coef_prefix(c)
-        code = (cc[:-1] if prod == "1.0" else cc + prod) if cc else prod
+        sign, code = _term(c, prod)
         out += (f" {sign} " if out else ("-" if sign == "-" else "")) + code
     return out
 
@@ -248,8 +249,6 @@ def _index(off, v):
 
 
 def _rename(code, old, new):
-    import re
-
     return re.sub(rf"\b{old}\b", new, code)
 
 
@@ -270,12 +269,6 @@ def loop_kernel(name, args, kind, doc, blocks, arrays):
     """
     outputs = [((a, r, c), e) for a, r, c, e in blocks]
     cse, terms = scalar_cse(outputs)
-    used = set()
-    for _, ts in terms:
-        for c, _ in ts:
-            used |= {s.name for s in getattr(c, "free_symbols", ())}
-    for ln in cse:
-        used |= set(ln.replace("(", " ").replace(")", " ").replace("*", " ").split())
     syms = set()
     for _, e in outputs:
         if hasattr(e, "free_symbols"):
