@@ -104,3 +104,31 @@ def test_default_method_follows_the_backend():
     assert (b.method, b.backend) == ("DOP853", "numba") and "compiled explicit" in b.method_reason
     for p in a.points:
         assert np.max(np.abs(a.points[p] - b.points[p])) < 1e-5  # metres, at rtol 1e-8
+
+
+def test_compiled_jacobian_matches_finite_differences_with_loads():
+    """The compiled Jacobian (generated residual and load Jacobians, plus the rotation of the dead
+    forces into the body frame) equals central differences of the compiled right-hand side, at a
+    time when the transport thrusters act (dead and follower forces)."""
+    from flexbeam.model import load_model
+
+    sc = builtin_scene("transport")
+    m = load_model("F", n_axial=2)
+    drv = fast.driver(m.module.__name__)
+    I = fast.integral_tuple(m.integrals)
+    LD = fast.load_tuple(fast.compile_loads(sc, m))
+    rng = np.random.default_rng(5)
+    y = rng.normal(size=2 * m.n) * 0.1
+    y[2] = 0.7
+    assert np.max(np.abs(drv.deriv(3.0, y, m.n, I, LD, 1e300)[:3] - y[m.n:m.n + 3])) == 0.0
+    J = drv.jacobian(3.0, y, m.n, I, LD, 1e300)
+    h = 1e-6
+    Jfd = np.empty_like(J)
+    for k in range(2 * m.n):
+        e = np.zeros(2 * m.n)
+        e[k] = h
+        Jfd[:, k] = (drv.deriv(3.0, y + e, m.n, I, LD, 1e300) - drv.deriv(3.0, y - e, m.n, I, LD, 1e300)) / (2 * h)
+    assert np.max(np.abs(J - Jfd)) < 1e-8 * np.max(np.abs(J))
+    # the loads matter at this state: without them the Jacobian differs
+    LD0 = fast.load_tuple(fast.compile_loads(builtin_scene("freespin"), m))
+    assert np.max(np.abs(J - drv.jacobian(3.0, y, m.n, I, LD0, 1e300))) > 1e-6 * np.max(np.abs(J))

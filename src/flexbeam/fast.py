@@ -162,47 +162,20 @@ def profile_sum(t, a, b, kind, par, tab_t, tab_v):
     return v
 
 
-@numba.njit(cache=True)
-def body_components(tl, nu, LD):
-    """Body components (bx, by) of the point forces, summed per material point."""
-    npts = LD[2]
-    bx = np.zeros(npts)
-    by = np.zeros(npts)
-    body_components_into(tl, nu, LD, bx, by)
-    return bx, by
-
-
 @numba.njit(cache=True, inline="always")
-def body_components_into(tl, nu, LD, bx, by):
-    """body_components written into bx, by (no allocation)."""
+def body_components_into(tl, nu, LD, bx, by, dbx, dby, with_d):
+    """Body components (bx, by) of the point forces, summed per material point, written in place
+    (no allocation); with_d: also d(bx, by)/dtheta of their dead (inertial) parts into dbx, dby
+    (not touched otherwise)."""
     (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
     c = math.cos(nu[2])
     s = math.sin(nu[2])
     for j in range(npts):
         bx[j] = 0.0
         by[j] = 0.0
-    for i in range(nf):
-        fx = profile_sum(tl, ch_start[2 * i], ch_start[2 * i + 1], kind, par, tab_t, tab_v)
-        fy = profile_sum(tl, ch_start[2 * i + 1], ch_start[2 * i + 2], kind, par, tab_t, tab_v)
-        j = point_of[i]
-        if is_body[i]:
-            bx[j] += fx
-            by[j] += fy
-        else:
-            bx[j] += c * fx + s * fy
-            by[j] += -s * fx + c * fy
-
-
-@numba.njit(cache=True)
-def body_loads(tl, nu, LD):
-    """Body components (bx, by) of the point forces and d(bx, by)/dtheta of their dead parts."""
-    (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
-    c = math.cos(nu[2])
-    s = math.sin(nu[2])
-    bx = np.zeros(npts)
-    by = np.zeros(npts)
-    dbx = np.zeros(npts)
-    dby = np.zeros(npts)
+        if with_d:
+            dbx[j] = 0.0
+            dby[j] = 0.0
     for i in range(nf):
         fx = profile_sum(tl, ch_start[2 * i], ch_start[2 * i + 1], kind, par, tab_t, tab_v)
         fy = profile_sum(tl, ch_start[2 * i + 1], ch_start[2 * i + 2], kind, par, tab_t, tab_v)
@@ -215,8 +188,17 @@ def body_loads(tl, nu, LD):
             uy = -s * fx + c * fy
             bx[j] += ux
             by[j] += uy
-            dbx[j] += uy
-            dby[j] -= ux
+            if with_d:
+                dbx[j] += uy
+                dby[j] -= ux
+
+
+@numba.njit(cache=True)
+def body_loads(tl, nu, LD):
+    """Body components (bx, by) of the point forces and d(bx, by)/dtheta of their dead parts."""
+    npts = LD[2]
+    bx, by, dbx, dby = np.zeros(npts), np.zeros(npts), np.zeros(npts), np.zeros(npts)
+    body_components_into(tl, nu, LD, bx, by, dbx, dby, True)
     return bx, by, dbx, dby
 
 
@@ -310,7 +292,7 @@ def full_force_into(t, nu, nud, n, I, LD, t_hi, W):
     _rhs_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, M, f)
     tl = t if t < t_hi else t_hi
     if nf > 0:
-        body_components_into(tl, nu, LD, bx, by)
+        body_components_into(tl, nu, LD, bx, by, bx, by, False)
         _load_into(nu, xP, psiP, phiP, CP, bx, by, F)
         for i in range(n):
             f[i] += F[i]
@@ -416,7 +398,8 @@ def {RUN}(y0, t, t_end, h_abs, ts, k, Ys, rtol, atol, max_step, n, na_qs, I, LD,
     """DOP853 from t to t_end (as scipy.integrate.DOP853). Returns
     (t, y, h_abs, k, status, nfev, nsteps, nrej, t_invalid): status 0 reached, 1 diverged
     (deflection), 2 non-finite, 3 step too small, 4 invalid (stop_valid), 5 max_steps.
-    All work arrays are allocated once here; the step loop allocates nothing."""
+    All work arrays are allocated once here; with dynamic axial dofs the step loop allocates
+    nothing (the quasi-static condensation, run_qs, still allocates in each evaluation)."""
     m = y0.shape[0]
     K = np.empty((16, m))
     ytmp = np.empty(m)

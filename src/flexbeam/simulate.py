@@ -405,9 +405,10 @@ def simulate(
             "'dynamic-equilibrium' (integrated, starting from the quasi-static axial equilibrium) or "
             "'quasistatic' (statically condensed)"
         )
-    if method is None:
-        compiled = _choose_backend(backend, "DOP853", scene, mdl) == "numba"
-        method, reason = default_method(mdl, axial, scene, compiled=compiled)
+    backend_used = None
+    if method is None:  # the default depends on the backend (chosen once: it compiles the loads)
+        backend_used = _choose_backend(backend, scene, mdl)
+        method, reason = default_method(mdl, axial, scene, compiled=backend_used == "numba")
     else:
         if method not in METHODS:
             raise OptionError(f"unknown method {method!r}: choose one of {', '.join(METHODS)}")
@@ -442,7 +443,8 @@ def simulate(
     run = _Run(scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid, qs)
     for w in model_warnings:
         run.warn(0.0, w)
-    backend_used = _choose_backend(backend, method, scene, mdl)
+    if backend_used is None:
+        backend_used = _choose_backend(backend, scene, mdl)
     compile_time = 0.0
     if backend_used == "numba":
         from . import fast
@@ -484,7 +486,7 @@ def simulate(
     )
 
 
-def _choose_backend(backend, method, scene, mdl):
+def _choose_backend(backend, scene, mdl):
     from . import fast
 
     if backend == "auto":
