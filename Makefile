@@ -22,8 +22,8 @@ test-all:          ## including the slow cases
 bench:             ## full benchmark, writes bench/REPORT.md
 	$(PYTHON) -m flexbeam.bench --full
 
-bench-quick:       ## CI-sized benchmark (a few minutes)
-	$(PYTHON) -m flexbeam.bench --quick
+bench-quick:       ## CI-sized benchmark (a few minutes), into bench/quick/ (git-ignored; never over bench/REPORT.md)
+	$(PYTHON) -m flexbeam.bench --quick --out bench/quick
 
 notebooks:         ## execute the notebooks (copies with outputs in notebooks/executed/)
 	$(PYTHON) notebooks/execute.py

@@ -88,3 +88,41 @@ def test_bench_does_not_import_sympy():
             "flexbeam.bench.percall, flexbeam.bench.derivation, flexbeam.bench.report, flexbeam.bench.handwritten; "
             "assert 'sympy' not in sys.modules, 'sympy imported'")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_quick_run_cannot_overwrite_full_report(bench_out, tmp_path, monkeypatch):
+    """make bench-quick wrote quick numbers over the committed full bench/REPORT.md: the quick default
+    folder differs from the full one, and a non-full report is refused where a full one is."""
+    import json
+
+    from flexbeam.bench import __main__ as bm
+    from flexbeam.bench import report
+
+    assert bm.default_out("full") == bm.FULL_OUT
+    assert bm.default_out("quick") != bm.FULL_OUT and bm.default_out("tiny") != bm.FULL_OUT
+    # a folder holding a full report (as bench/ does)
+    out, results = bench_out
+    full = tmp_path / "bench"
+    (full / "data").mkdir(parents=True)
+    full_results = json.loads((out / "data" / "results.json").read_text())
+    full_results["config"]["mode"] = "full"
+    (full / "data" / "results.json").write_text(json.dumps(full_results))
+    (full / "REPORT.md").write_text("full report\n")
+    assert report.full_report_in(full)
+    with pytest.raises(report.FullReportProtected, match="--overwrite-full"):
+        report.write_all(full, results)  # results of the tiny run
+    with pytest.raises(report.FullReportProtected):
+        run("quick", full, sections=("derive",), log=Log(quiet=True))  # refused before any work
+    assert main(["--quick", "--out", str(full), "--sections", "derive"]) == 2
+    assert (full / "REPORT.md").read_text() == "full report\n"
+    # the committed bench/ report of the repository is a full one and is protected the same way
+    from pathlib import Path
+
+    repo_bench = Path(__file__).resolve().parents[1] / "bench"
+    if (repo_bench / "data" / "results.json").exists():
+        assert report.full_report_in(repo_bench)
+        with pytest.raises(report.FullReportProtected):
+            report.check_overwrite(repo_bench, "quick")
+    # on purpose it is allowed
+    report.write_all(full, results, allow_overwrite_full=True)
+    assert "full report" not in (full / "REPORT.md").read_text()

@@ -1,7 +1,9 @@
 """``python -m flexbeam.bench --quick | --full [--out DIR] [--sections ...] [--report-only]``.
 
-Writes ``DIR/REPORT.md`` (default ``bench/``), ``DIR/figures/*.png`` and ``DIR/data/*.csv`` (plus
+Writes ``DIR/REPORT.md``, ``DIR/figures/*.png`` and ``DIR/data/*.csv`` (plus
 ``DIR/data/results.json``, everything the report is made from); progress lines on stderr.
+The default DIR is ``bench/`` for ``--full`` (the committed report) and ``bench/quick/``
+(git-ignored) otherwise; a non-full run never overwrites a full report (``--overwrite-full``).
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from pathlib import Path
 
 from .common import Log, config, machine_info, read_json, write_json
 from .context import Context
+from .report import FullReportProtected
 
 SECTIONS = ("wp", "percall", "derive", "baselines")
 
@@ -26,10 +29,21 @@ def _config_dict(cfg) -> dict:
     return d
 
 
-def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrides=None) -> dict:
+FULL_OUT = Path("bench")
+QUICK_OUT = Path("bench") / "quick"
+
+
+def default_out(mode: str) -> Path:
+    """Output folder of a mode: the committed bench/ for the full run only."""
+    return FULL_OUT if mode == "full" else QUICK_OUT
+
+
+def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrides=None,
+        allow_overwrite_full: bool = False) -> dict:
     """Run the benchmark sections of `mode` and write the outputs into `out`; returns the results."""
     from . import baselines, derivation, percall, report, workprecision
 
+    report.check_overwrite(Path(out), mode, allow_overwrite_full)  # before minutes of work
     log = log or Log()
     cfg = config(mode)
     for k, v in (overrides or {}).items():
@@ -53,8 +67,8 @@ def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrid
             results["loadavg_end"] = os.getloadavg()
         except OSError:  # pragma: no cover
             pass
+        report.write_all(out, results, allow_overwrite_full=allow_overwrite_full)
         write_json(data / "results.json", results)
-        report.write_all(out, results)
 
     log("bench", f"mode {mode}, sections {', '.join(sections)}, output {out}")
     if "wp" in sections:
@@ -82,7 +96,10 @@ def main(argv=None) -> int:
     g.add_argument("--quick", action="store_true", help="CI-sized subset (a few minutes)")
     g.add_argument("--full", action="store_true", help="the whole grid (make bench)")
     g.add_argument("--tiny", action="store_true", help=argparse.SUPPRESS)
-    ap.add_argument("--out", type=Path, default=Path("bench"), help="output folder (default: bench/)")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default: bench/ with --full, bench/quick/ otherwise)")
+    ap.add_argument("--overwrite-full", action="store_true",
+                    help="allow a non-full run to overwrite a full report in OUT")
     ap.add_argument("--sections", default=",".join(SECTIONS),
                     help=f"comma-separated subset of {', '.join(SECTIONS)} (default: all)")
     ap.add_argument("--repeats", type=int, help="timing repeats of the work-precision runs")
@@ -90,11 +107,13 @@ def main(argv=None) -> int:
     ap.add_argument("--report-only", action="store_true", help="rewrite figures and REPORT.md from OUT/data/results.json")
     args = ap.parse_args(argv)
     mode = "full" if args.full else "tiny" if args.tiny else "quick"
+    if args.out is None:
+        args.out = default_out(mode)
     if args.report_only:
         from . import report
 
         results = read_json(args.out / "data" / "results.json")
-        for p in report.write_all(args.out, results):
+        for p in report.write_all(args.out, results, allow_overwrite_full=args.overwrite_full):
             print(p, file=sys.stderr)
         return 0
     sections = tuple(s.strip() for s in args.sections.split(",") if s.strip())
@@ -106,7 +125,11 @@ def main(argv=None) -> int:
         overrides["repeats"] = args.repeats
     if args.no_naive:
         overrides["naive_nbs"] = []
-    run(mode, args.out, sections, overrides=overrides)
+    try:
+        run(mode, args.out, sections, overrides=overrides, allow_overwrite_full=args.overwrite_full)
+    except FullReportProtected as exc:
+        print(f"python -m flexbeam.bench: {exc}", file=sys.stderr)
+        return 2
     return 0
 
 

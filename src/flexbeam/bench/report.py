@@ -264,9 +264,39 @@ def _table(header, rows):
     return "\n".join(out)
 
 
-def write_all(out: Path, results: dict, log=None) -> list[Path]:
-    """Write data CSVs, figures and REPORT.md into `out` from `results` (any subset of sections)."""
+class FullReportProtected(Exception):
+    """A non-full benchmark would overwrite the committed full report."""
+
+
+def full_report_in(out: Path) -> bool:
+    """True when `out` holds the report of a full run (``make bench``)."""
+    p = Path(out) / "data" / "results.json"
+    if not p.exists():
+        return False
+    try:
+        from .common import read_json
+
+        return read_json(p).get("config", {}).get("mode") == "full"
+    except (OSError, ValueError):
+        return False
+
+
+def check_overwrite(out: Path, mode: str, allow: bool = False) -> None:
+    """Refuse to write a report of `mode` other than 'full' over a full report in `out` (unless `allow`)."""
+    if mode != "full" and not allow and full_report_in(out):
+        raise FullReportProtected(
+            f"{out} holds the full benchmark report (make bench); a {mode} run would overwrite it with "
+            f"{mode}-mode numbers. Write it elsewhere (--out DIR; make bench-quick uses bench/quick/) or pass "
+            "--overwrite-full to replace it on purpose")
+
+
+def write_all(out: Path, results: dict, log=None, allow_overwrite_full: bool = False) -> list[Path]:
+    """Write data CSVs, figures and REPORT.md into `out` from `results` (any subset of sections).
+
+    Refuses (FullReportProtected) to write a non-full report where a full one is, unless
+    allow_overwrite_full."""
     out = Path(out)
+    check_overwrite(out, results.get("config", {}).get("mode", "?"), allow_overwrite_full)
     figs, data = out / "figures", out / "data"
     written = []
     wp, pc, dv, bl = (results.get(k) for k in ("workprecision", "percall", "derivation", "baselines"))
