@@ -16,7 +16,6 @@ import flexbeam
 from flexbeam.cli import EFFECTS, main, parse_effects
 from flexbeam.errors import OptionError
 from flexbeam.io import partial_paths, read_csv, write_result
-from flexbeam.progress import ProgressBar
 
 STANDARD = ["t", "xl", "yl", "xm", "ym", "xr", "yr", "xc", "yc", "theta"]
 
@@ -167,7 +166,7 @@ def test_simulate_passes_options(tmp_path, capsys, fake_runtime):
     assert scene.name == "endpulse" and scene.t_end == 2.0 and model == "Sz"
     assert kw == {"n_axial": 0, "n_bending": 3, "effects": None, "method": "BDF",
                   "rtol": 1e-7, "atol": 1e-9, "progress": None, "stop_on_invalid": True,
-                  "axial": "quasistatic", "backend": "numpy"}
+                  "axial": "quasistatic", "backend": "numpy", "compile_notice": False}
     assert _header(out) == STANDARD
     meta = json.loads((tmp_path / "sub" / "run.meta.json").read_text())
     assert meta["status"] == "success" and meta["rows"] == 11 and meta["partial"] is False
@@ -241,30 +240,7 @@ def test_write_and_read_round_trip(tmp_path):
     assert json.loads((tmp_path / "r.meta.json").read_text())["columns"] == list(data)
 
 
-def test_progress_bar_quiet_then_rate_limited():
-    now = [0.0]
-    stream = io.StringIO()
-    bar = ProgressBar("spinup", 60.0, stream=stream, force=True, clock=lambda: now[0])
-    for t in np.linspace(0.0, 10.0, 100):  # first 2 s of wall time: nothing
-        now[0] = t / 10.0 * 1.9
-        bar(t, 60.0)
-    assert stream.getvalue() == "" and not bar.shown
-    draws = 0
-    for k in range(1000):  # 1000 calls over 1 s -> at most ~6 redraws
-        now[0] = 2.0 + k / 1000.0
-        before = stream.getvalue().count("\r")
-        bar(10.0 + k * 0.01, 60.0)
-        draws += stream.getvalue().count("\r") - before
-    assert 1 <= draws <= 6
-    assert "spinup [" in stream.getvalue() and "%" in stream.getvalue()
-    bar.close("success")
-    assert stream.getvalue().endswith("\n") and "success" in stream.getvalue()
-    bar.close()
-    silent = io.StringIO()
-    quiet = ProgressBar("x", 1.0, stream=silent, clock=lambda: 100.0)  # not a TTY
-    quiet(0.5, 1.0)
-    quiet.close()
-    assert silent.getvalue() == ""
+# the progress bar (tqdm) and the compile notice: tests/test_usability.py
 
 
 def test_plot_overlays_runs(tmp_path, capsys):

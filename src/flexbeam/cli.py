@@ -1,4 +1,4 @@
-"""Command line interface: ``flexbeam simulate | scenes | plot | crosscheck``.
+"""Command line interface: ``flexbeam simulate | scenes | plot | animate | crosscheck``.
 
 Examples::
 
@@ -37,6 +37,8 @@ __all__ = ["main", "EFFECTS", "MODELS", "parse_effects", "build_parser"]
 EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
 #: Model presets accepted by --model ("auto": let flexbeam.advise pick the effects).
 MODELS = ("Un", "Z", "Sz", "F", "auto")
+#: Integrators accepted by --method (flexbeam.METHODS; a test checks that they agree).
+METHODS = ("DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA")
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
 
@@ -124,22 +126,27 @@ def build_parser() -> argparse.ArgumentParser:
                    help="number of axial modes (default: the model's)")
     s.add_argument("--n-bending", type=_count("--n-bending"), metavar="N",
                    help="number of bending modes (default: the model's)")
-    s.add_argument("--method", metavar="NAME", help="integrator (default: the runtime's)")
+    s.add_argument("--method", choices=METHODS,
+                   help="integrator (default: chosen per model and backend, with the reason in the "
+                   "meta file: DOP853 without stiff axial dofs, else Radau with the generated "
+                   "Jacobian)")
     s.add_argument("--axial", choices=("dynamic", "quasistatic", "dynamic-equilibrium"), default="dynamic",
                    help="axial dofs: integrated (default), statically condensed (no stiff modes), or "
                    "integrated from their quasi-static equilibrium")
     s.add_argument("--backend", choices=("auto", "numpy", "numba"), default="auto",
                    help="generated code as NumPy + SciPy, or compiled with numba (auto: numba if installed)")
     s.add_argument("--rtol", type=_positive_float("--rtol"), metavar="X",
-                   help="relative tolerance")
+                   help="relative tolerance (default 1e-8)")
     s.add_argument("--atol", type=_positive_float("--atol"), metavar="X",
-                   help="absolute tolerance")
+                   help="absolute tolerance, SI units (default: equal to --rtol)")
     s.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene parameter (repeatable), e.g. --set fac=1.2, "
                    "--set t_end=600, --set beam.mass=700, --set load[1].fy.t1=4")
     s.add_argument("--stop-on-invalid", action="store_true",
                    help="stop (exit 3) when the model leaves its range of validity")
-    s.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV")
+    s.add_argument("--out", required=True, metavar="FILE.csv",
+                   help="output CSV (missing parent directories are created; checked before "
+                   "the run)")
     prog = s.add_mutually_exclusive_group()
     prog.add_argument("--progress", dest="progress", action="store_const", const=True,
                       default=None, help="always show the progress bar")
@@ -168,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--labels", metavar="A,B,...", help="comma-separated legend labels")
     pl.add_argument("--title", help="figure title")
     _add_crosscheck_parser(sub)
+    _add_animate_parser(sub)
     return p
 
 
@@ -215,6 +223,17 @@ def _check_out(path_text: str) -> Path:
                               f"{str(parent)!r}: {exc.strerror}") from None
     if not os.access(parent, os.W_OK):
         raise OptionError(f"--out {path_text!r}: the directory {str(parent)!r} is not writable")
+    # os.access can say yes where writing fails (root on /proc, read-only mounts): try it
+    import tempfile
+
+    try:
+        fd, probe = tempfile.mkstemp(dir=parent, prefix=f".{out.name}.", suffix=".probe")
+    except OSError as exc:
+        raise OptionError(f"--out {path_text!r}: the directory {str(parent)!r} does not accept "
+                          f"new files (creating a test file there failed: {exc.strerror or exc}); "
+                          "choose a writable directory") from None
+    os.close(fd)
+    os.unlink(probe)
     return out
 
 
@@ -251,7 +270,8 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
                           force=True if args.progress else None)
     kwargs = dict(n_axial=args.n_axial, n_bending=args.n_bending, effects=effects,
                   method=args.method, rtol=args.rtol, atol=args.atol, progress=bar,
-                  stop_on_invalid=args.stop_on_invalid, axial=args.axial, backend=args.backend)
+                  stop_on_invalid=args.stop_on_invalid, axial=args.axial, backend=args.backend,
+                  compile_notice=args.progress is not False)
     try:
         result = flexbeam.simulate(scene, model, **kwargs)
     except SolverError as exc:
@@ -281,7 +301,10 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
               f"written to {written.csv}")
     cpu = meta.get("cpu_time")
     cpu_text = f"{cpu:.3g} s" if isinstance(cpu, (int, float)) else "?"
-    summary = (f"{result.status}: scene {scene.name}, model {meta.get('model', model)} "
+    n_warn = len(meta.get("warnings") or [])  # the model's validity warnings (also in the meta file)
+    status = result.status + (f", {n_warn} validity warning{'s' if n_warn != 1 else ''}"
+                              if n_warn else "")
+    summary = (f"{status}: scene {scene.name}, model {meta.get('model', model)} "
                f"(effects {_fmt_effects(meta.get('effects', effects))}), "
                f"method {meta.get('method', args.method)}, nfev {meta.get('nfev', '?')}, "
                f"CPU {cpu_text} -> {written.csv} ({written.rows} rows)")
@@ -457,6 +480,40 @@ def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
     return EXIT_OK
 
 
+def _add_animate_parser(sub: Any) -> None:
+    a = sub.add_parser(
+        "animate", help="animate the beam's deformed shape of one or more runs (GIF or MP4)",
+        description="Draw the whole beam of each run (from the modal coordinates in the CSV and "
+        "the model in its .meta.json), overlaid, with a time stamp, as a GIF (Pillow) or an MP4 "
+        "(ffmpeg on the PATH).  See flexbeam.animate.")
+    a.add_argument("csv", nargs="+", metavar="RUN.csv")
+    a.add_argument("--out", required=True, metavar="FILE.gif|FILE.mp4", help="output animation")
+    a.add_argument("--speed", type=_positive_float("--speed"), default=1.0, metavar="X",
+                   help="simulated seconds per second of animation (default 1)")
+    a.add_argument("--fps", type=_positive_float("--fps"), default=20.0, metavar="N",
+                   help="frames per second (default 20)")
+    a.add_argument("--follow", choices=("centroid",), default=None,
+                   help="keep the first run's centroid in the middle of the view")
+    a.add_argument("--exaggerate", type=_positive_float("--exaggerate"), default=1.0, metavar="K",
+                   help="multiply the deflections (modal coordinates) by K; shown on the figure")
+    a.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"),
+                   help="time window (default: the whole runs)")
+    a.add_argument("--labels", metavar="A,B,...", help="comma-separated legend labels")
+    a.add_argument("--title", help="figure title")
+
+
+def _cmd_animate(args: argparse.Namespace, err: TextIO) -> int:
+    from flexbeam.animate import animate_runs
+
+    labels = [s.strip() for s in args.labels.split(",")] if args.labels else None
+    info = animate_runs(args.csv, args.out, speed=args.speed, fps=args.fps, follow=args.follow,
+                        exaggerate=args.exaggerate, labels=labels,
+                        window=tuple(args.window) if args.window else None, title=args.title)
+    _note(err, f"wrote {info['out']} ({info['frames']} frames, {info['frames'] / info['fps']:.1f} s "
+          f"at {info['fps']:g} fps)")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (see the module docstring)."""
     out, err = sys.stdout, sys.stderr
@@ -479,6 +536,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_scenes(args, out)
         if args.command == "crosscheck":
             return _cmd_crosscheck(args, err)
+        if args.command == "animate":
+            return _cmd_animate(args, err)
         return _cmd_plot(args, err)
     except SolverError as exc:
         _err(err, str(exc))

@@ -195,9 +195,30 @@ class Model:
         top = float(mu.max())
         return math.sqrt(1.0 / top) if top > 0 else math.inf
 
+    def __repr__(self) -> str:
+        """One line (the modal arrays are in :meth:`describe` and :attr:`integrals`)."""
+        eff = ",".join(e for e in EFFECTS if e in self.effects) or "none"
+        return (f"Model({self.name!r}, effects={eff}, n_axial={self.n_axial}, n_bending={self.n_bending}, "
+                f"beam L={self.beam.length:g} m M={self.beam.mass:g} kg)")
+
     def describe(self) -> str:
+        """A multi-line summary: effects, modes and their frequencies, critical spin rate, beam, code."""
         eff = ", ".join(e for e in EFFECTS if e in self.effects) or "none"
-        return f"{self.name} (effects: {eff}; n_axial={self.n_axial}, n_bending={self.n_bending}; module {self.module.__name__})"
+        b, fr = self.beam, self.frequencies
+        lines = [
+            f"model {self.name}: effects {eff}" + ("" if self.is_lagrangian else " (not from one energy: not conservative)"),
+            f"  coordinates ({self.n}): {', '.join(self.coordinate_names())}",
+            f"  beam: L = {b.length:g} m, M_b = {b.mass:g} kg, F = {b.area:g} m^2, I = {b.inertia:g} m^4, "
+            f"E = {b.youngs_modulus:g} Pa",
+        ]
+        if self.n_bending:
+            lines.append("  bending frequencies [rad/s]: " + ", ".join(f"{w:.6g}" for w in fr["bending"]))
+        if self.n_axial:
+            lines.append("  axial frequencies [rad/s]: " + ", ".join(f"{w:.6g}" for w in fr["axial"]))
+        if self.n > 3:
+            lines.append(f"  critical spin rate (K(theta_dot) loses definiteness): {self.critical_spin_rate:.6g} rad/s")
+        lines.append(f"  generated code: {self.module.__name__}")
+        return "\n".join(lines)
 
 
 def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam | None = None) -> Model:

@@ -1,127 +1,121 @@
-"""A quiet stderr progress bar for long integrations.
+"""Progress on stderr: the integration's progress bar and the compile notice, both on ``tqdm``.
 
-``ProgressBar(label, t_end)`` is a callable ``progress(t, t_end)`` for ``flexbeam.simulate``: it
-is called from the integration loop (possibly at every right-hand-side evaluation), so a call that
-does not redraw costs one clock read.  Nothing is shown during the first ``delay`` seconds (2 s)
-of wall time -- short runs stay silent -- and only when the stream is a terminal (or
+``ProgressBar(label, t_end)`` is a callable ``progress(t, t_end)`` for ``flexbeam.simulate`` (the
+runtime calls it at most 5 times a second).  Nothing is shown during the first ``delay`` seconds
+(2 s) of wall time -- short runs stay silent -- and only when the stream is a terminal (or
 ``force=True``, or the environment variable ``FLEXBEAM_PROGRESS=1``; ``FLEXBEAM_PROGRESS=0``
-disables it).  The bar is redrawn at most ``1/interval`` (5) times a second and :meth:`close`
-(or leaving a ``with`` block) finishes the line cleanly.
+disables it).  :meth:`ProgressBar.close` (or leaving a ``with`` block) finishes the line with the
+run's status.  The drawing, rate limiting and time estimates are tqdm's.
+
+``CompileNotice(what)`` is a context manager around the numba compilation of a model: when it
+takes longer than ``delay`` (1 s, i.e. not a load from the disk cache) it says what is happening,
+that it happens once per model and machine, and shows the elapsed time (a tqdm line on a
+terminal, one line before and one after otherwise).
 """
 
 from __future__ import annotations
 
-import math
 import os
-import shutil
 import sys
+import threading
 import time
 from typing import TextIO
 
-__all__ = ["ProgressBar"]
+from tqdm import tqdm
+
+__all__ = ["ProgressBar", "CompileNotice", "progress_enabled"]
 
 
-def _fmt_time(seconds: float) -> str:
-    if not math.isfinite(seconds) or seconds < 0:
-        return "?"
-    seconds = int(round(seconds))
-    if seconds < 60:
-        return f"{seconds}s"
-    minutes, s = divmod(seconds, 60)
-    if minutes < 60:
-        return f"{minutes}m{s:02d}s"
-    hours, m = divmod(minutes, 60)
-    return f"{hours}h{m:02d}m"
+def progress_enabled(stream: TextIO, force: bool | None = None) -> bool:
+    """``force`` if given, else ``FLEXBEAM_PROGRESS`` (1/0), else whether ``stream`` is a TTY."""
+    if force is None:
+        env = os.environ.get("FLEXBEAM_PROGRESS", "").strip().lower()
+        if env in ("0", "no", "false", "off"):
+            force = False
+        elif env in ("1", "yes", "true", "on"):
+            force = True
+    if force is None:
+        try:
+            force = bool(stream.isatty())
+        except (AttributeError, ValueError):
+            force = False
+    return bool(force)
+
+
+class _Recorder:
+    """A stream wrapper that remembers whether anything was written (tqdm draws lazily)."""
+
+    def __init__(self, stream: TextIO):
+        self.stream = stream
+        self.written = False
+
+    def write(self, text: str) -> int:
+        if text:
+            self.written = True
+        try:
+            return self.stream.write(text)
+        except (OSError, ValueError):  # closed or broken stream: drop the output
+            return 0
+
+    def flush(self) -> None:
+        try:
+            self.stream.flush()
+        except (OSError, ValueError):
+            pass
+
+    def isatty(self) -> bool:
+        try:
+            return bool(self.stream.isatty())
+        except (AttributeError, ValueError):
+            return False
 
 
 class ProgressBar:
-    """``progress(t, t_end)`` drawing ``label [#####.....] 48% t=28.8/60 s 3s left`` on stderr."""
+    """``progress(t, t_end)`` drawing ``label  48%|####     | 28.8/60 s [00:03<00:03]`` on stderr."""
 
     def __init__(self, label: str, t_end: float, *, stream: TextIO | None = None,
                  force: bool | None = None, delay: float = 2.0, interval: float = 0.2,
-                 clock=time.monotonic):
+                 clock=None):
         self.label = str(label)
         self.t_end = float(t_end)
-        self.stream = stream if stream is not None else sys.stderr
-        self.delay = float(delay)
-        self.interval = float(interval)
-        self._clock = clock
-        self._start = clock()
-        self._next = self._start + self.delay  # earliest time of the next redraw
-        self._t = 0.0
-        self._shown = False
+        self._out = _Recorder(stream if stream is not None else sys.stderr)
+        self.enabled = progress_enabled(self._out.stream, force)
         self._closed = False
-        self._width = 0
-        if force is None:
-            env = os.environ.get("FLEXBEAM_PROGRESS", "").strip().lower()
-            if env in ("0", "no", "false", "off"):
-                force = False
-            elif env in ("1", "yes", "true", "on"):
-                force = True
-        if force is None:
-            try:
-                force = bool(self.stream.isatty())
-            except (AttributeError, ValueError):
-                force = False
-        self.enabled = bool(force)
+        self._bar = None
+        if self.enabled:
+            self._bar = tqdm(total=max(self.t_end, 1e-300), desc=self.label, unit="s",
+                             file=self._out, delay=delay, mininterval=interval, leave=True,
+                             dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
+                             "[{elapsed}<{remaining}{postfix}]")
+            if clock is not None:  # tests: a fake clock
+                self._bar._time = clock
+                self._bar.start_t = self._bar.last_print_t = clock()
 
-    # the hot path ---------------------------------------------------------------------------
     def __call__(self, t: float, t_end: float | None = None) -> None:
-        if not self.enabled or self._closed:
+        bar = self._bar
+        if bar is None or self._closed:
             return
-        if t > self._t:
-            self._t = t
-        now = self._clock()
-        if now < self._next:
-            return
-        self._next = now + self.interval
-        if t_end is not None:
-            self.t_end = float(t_end)
-        self._draw(now)
-
-    # ------------------------------------------------------------------------------------------
-    def _draw(self, now: float, final: str | None = None) -> None:
-        t_end = self.t_end if self.t_end > 0 else 1.0
-        frac = min(max(self._t / t_end, 0.0), 1.0)
-        elapsed = now - self._start
-        if final is not None:
-            tail = f" {final} in {_fmt_time(elapsed)}"
-        else:
-            left = elapsed * (1.0 - frac) / frac if frac > 0 else math.inf
-            tail = f" {_fmt_time(left)} left"
-        text = f"t={self._t:.4g}/{self.t_end:.4g} s{tail}"
-        columns = shutil.get_terminal_size((80, 24)).columns
-        bar_width = max(10, min(40, columns - len(self.label) - len(text) - 10))
-        filled = int(round(frac * bar_width))
-        line = f"{self.label} [{'#' * filled}{'.' * (bar_width - filled)}] {100 * frac:3.0f}% {text}"
-        line = line[: max(columns - 1, 20)]
-        pad = " " * max(0, self._width - len(line))
-        self._width = len(line)
-        try:
-            self.stream.write("\r" + line + pad)
-            self.stream.flush()
-        except (OSError, ValueError):  # closed or broken stream: stop drawing
-            self.enabled = False
-            return
-        self._shown = True
+        if t_end is not None and float(t_end) != bar.total:
+            bar.total = self.t_end = float(t_end)
+        t = min(float(t), bar.total)
+        if t > bar.n:
+            bar.update(t - bar.n)
 
     @property
     def shown(self) -> bool:
         """True once the bar has been drawn."""
-        return self._shown
+        return self._out.written
 
     def close(self, status: str = "done") -> None:
         """Finish the line (only if the bar was ever drawn); further calls are ignored."""
         if self._closed:
             return
         self._closed = True
-        if self._shown and self.enabled:
-            self._draw(self._clock(), final=status)
-            try:
-                self.stream.write("\n")
-                self.stream.flush()
-            except (OSError, ValueError):
-                pass
+        if self._bar is None:
+            return
+        if self.shown:
+            self._bar.set_postfix_str(status, refresh=False)
+        self._bar.close()
 
     def __enter__(self) -> "ProgressBar":
         return self
@@ -129,3 +123,65 @@ class ProgressBar:
     def __exit__(self, exc_type, exc, tb) -> None:
         self.close("interrupted" if exc_type is KeyboardInterrupt
                    else ("failed" if exc_type is not None else "done"))
+
+
+class CompileNotice:
+    """``with CompileNotice("model Sz (n_b = 4)"):`` around a compilation that may take a while.
+
+    Silent when the block ends within ``delay`` seconds (the compiled code came from numba's disk
+    cache).  Otherwise it writes ``flexbeam: compiling ... for the numba backend: once per model
+    and machine, cached in DIR`` and the elapsed seconds, and at the end how long it took.
+    ``enabled=False`` silences it (``flexbeam simulate --no-progress``, ``FLEXBEAM_PROGRESS=0``).
+    """
+
+    def __init__(self, what: str, *, stream: TextIO | None = None, delay: float = 1.0,
+                 enabled: bool | None = None, cache: str = "~/.cache/flexbeam",
+                 expected: str = "usually 15-25 s"):
+        self.what, self.delay, self.cache, self.expected = what, float(delay), cache, expected
+        self.stream = stream if stream is not None else sys.stderr
+        env = os.environ.get("FLEXBEAM_PROGRESS", "").strip().lower()
+        self.enabled = (env not in ("0", "no", "false", "off")) if enabled is None else bool(enabled)
+        self.shown = False
+        self.seconds = 0.0
+        self._done = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    @property
+    def message(self) -> str:
+        return (f"flexbeam: compiling {self.what} for the numba backend ({self.expected}; "
+                f"once per model and machine, cached in {self.cache})")
+
+    def _run(self) -> None:
+        if self._done.wait(self.delay):
+            return
+        self.shown = True
+        out = _Recorder(self.stream)
+        if out.isatty():
+            with tqdm(total=None, file=out, desc=self.message, bar_format="{desc} {elapsed}",
+                      mininterval=0.5, leave=False) as bar:
+                while not self._done.wait(0.5):
+                    bar.refresh()
+        else:
+            out.write(self.message + " ...\n")
+            out.flush()
+
+    def __enter__(self) -> "CompileNotice":
+        self._t0 = time.perf_counter()
+        if self.enabled:
+            self._thread = threading.Thread(target=self._run, name="flexbeam-compile-notice",
+                                            daemon=True)
+            self._thread.start()
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.seconds = time.perf_counter() - self._t0
+        self._done.set()
+        if self._thread is not None:
+            self._thread.join()
+        if self.shown:
+            state = "compiled" if exc_type is None else "compilation interrupted"
+            out = _Recorder(self.stream)
+            out.write(f"flexbeam: {state} {self.what} in {self.seconds:.1f} s"
+                      + (" (the next run of this model starts at once)\n" if exc_type is None
+                         else "\n"))
+            out.flush()

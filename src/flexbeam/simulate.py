@@ -370,6 +370,7 @@ def simulate(
     t_end=None,
     backend="auto",
     axial="dynamic",
+    compile_notice=True,
 ) -> Result:
     """Integrate `model` on `scene` and return a :class:`Result` (never raises on divergence).
 
@@ -381,7 +382,9 @@ def simulate(
     validity (keeps the partial result, status 'invalid'); backend: 'auto' (compiled numba
     DOP853 when available and the method is DOP853, else NumPy + SciPy), 'numpy' or 'numba';
     axial: 'dynamic' (default) or 'quasistatic' (the axial dofs statically condensed: no
-    axial inertia, so the stiff axial modes leave the integration).
+    axial inertia, so the stiff axial modes leave the integration); compile_notice: say on stderr
+    when the numba backend compiles the model (only when that takes over 1 s, i.e. on its first
+    use on this machine; flexbeam.progress.CompileNotice).
     """
     if isinstance(scene, str):
         from .scenes import load_scene
@@ -449,8 +452,12 @@ def simulate(
     if backend_used == "numba":
         from . import fast
 
+        from .progress import CompileNotice
+
         # compile (or load from the disk cache) with this run's argument types, outside the timing
-        compile_time = fast.warm_up(mdl, scene, qs, method == "DOP853")
+        what = f"model {mdl.name} (n_axial={mdl.n_axial}, n_bending={mdl.n_bending})"
+        with CompileNotice(what, enabled=None if compile_notice else False, cache=str(fast.cache_dir())):
+            compile_time = fast.warm_up(mdl, scene, qs, method == "DOP853")
     cpu0, wall0 = time.process_time(), time.perf_counter()
     if qs:
         y0 = run.reduce(y0)
@@ -598,6 +605,8 @@ class _Run:
                 self.status, self.message = "invalid", f"stopped at t = {t:.4g} s: {self.warnings[-1][1]}"
                 self.k = i + 1
                 self.t_reached = t
+                # the run ends here: warnings found later in the integration belong to no result
+                self.warnings = [(tw, m) for tw, m in self.warnings if tw <= t]
 
     def reduce(self, y0):
         """Drop the quasi-static axial dofs from a full state (ν, ν̇)."""
