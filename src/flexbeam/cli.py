@@ -10,6 +10,8 @@ Examples::
     flexbeam simulate my.toml --model auto --n-bending 4 --out out/my.csv
     flexbeam plot out/spinup_F.csv out/spinup_Z.csv --out out/spinup.png
     flexbeam crosscheck freespin --set fac=1.2 --model F --out out/xc   # vs Exudyn ANCF
+    flexbeam sweep spinup --model Sz,F --grid fac=0.8,1.2 --out out/sw  # Dask (docs/sweeps.md)
+    flexbeam plot-sweep out/sw
 
 Exit codes: 0 success; 2 bad input (scene, option or file -- reported before integrating, as
 ``flexbeam: error: <message>``, no traceback); 3 solver failure, divergence or a run stopped as
@@ -176,6 +178,9 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--title", help="figure title")
     _add_crosscheck_parser(sub)
     _add_animate_parser(sub)
+    from flexbeam.sweep import add_parsers as _add_sweep_parsers  # sweep, plot-sweep (Dask)
+
+    _add_sweep_parsers(sub, _count, _positive_float)
     return p
 
 
@@ -538,6 +543,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_crosscheck(args, err)
         if args.command == "animate":
             return _cmd_animate(args, err)
+        if args.command in ("sweep", "plot-sweep"):
+            from flexbeam import sweep
+
+            return (sweep.cmd_sweep if args.command == "sweep" else sweep.cmd_plot_sweep)(args, err)
         return _cmd_plot(args, err)
     except SolverError as exc:
         _err(err, str(exc))

@@ -1,0 +1,322 @@
+"""flexbeam sweep: Dask execution, resume, failures, validation, the sweep file and the plot.
+
+The sweeps here are tiny (2x2 grids, seconds of simulated time) and run on the NumPy backend
+(conftest) with models whose default integrator is the explicit DOP853 (no axial dofs), except
+the fidelity preset test, which runs the shipped file's five models on a 2x2 grid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dask.distributed")
+
+import cloudpickle  # noqa: E402  (installed with distributed)
+
+import flexbeam  # noqa: E402
+from flexbeam import sweep as sw  # noqa: E402
+from flexbeam.cli import main  # noqa: E402
+from flexbeam.io import read_csv, write_result  # noqa: E402
+from flexbeam.scenes import builtin_scene  # noqa: E402
+
+# the run functions below are shipped to the worker processes by value
+cloudpickle.register_pickle_by_value(sys.modules[__name__])
+
+FNA = "inertial,centrifugal,coriolis,foreshortening,rotary"  # F without axial dofs
+
+
+@pytest.fixture(scope="module")
+def client():
+    import dask
+    from dask.distributed import Client, LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                            "distributed.scheduler.worker-saturation": 1.0}):
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                               dashboard_address=":0")
+    c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def _spec(**kw) -> sw.SweepSpec:
+    base = dict(scene="spinup", models=sw.parse_models("Sz", [f"Fna={FNA}"]),
+                grid=[sw.parse_grid("fac=0.8,1.2"), sw.parse_grid("T_e=4:8:2")],
+                base_set={"t_end": 20.0}, backend="numpy")
+    base.update(kw)
+    spec = sw.SweepSpec(**base)
+    if "reference" not in kw:
+        spec.reference = sw.parse_reference("Fna", spec.models)
+    return spec
+
+
+def _records(out: Path) -> dict:
+    return {p.stem: json.loads(p.read_text()) for p in (out / "runs").glob("*.json")
+            if not p.name.endswith(".meta.json")}
+
+
+# ============================================================================================
+def test_two_workers_equal_runs_one_by_one(client, tmp_path):
+    """A two-worker local-cluster sweep gives the trajectories of the same runs made one by one
+    (identical CSV text), its metrics agree with independent computations, each worker builds
+    each model once."""
+    out = tmp_path / "sw"
+    summary = sw.run_sweep(_spec(), out, client=client)
+    assert summary.ran == 8 and summary.skipped == 0 and summary.counts == {"success": 8}
+    cols, rows = sw.read_results(out)
+    for c in ("fac", "T_e", "model", "n_axial", "n_bending", "status", "cpu_s", "nfev",
+              "peak_deflection", "final_theta", "ref_distance", "csv"):
+        assert c in cols
+    assert len(rows) == 8
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    for row in rows:
+        scene = builtin_scene("spinup", fac=row["fac"], T_e=row["T_e"], t_end=20.0)
+        effects = None if row["model"] == "Sz" else FNA.split(",")
+        res = flexbeam.simulate(scene, "Sz" if effects is None else None, effects=effects,
+                                n_bending=4, backend="numpy")
+        w = write_result(res, alone / f"{row['run_id']}.csv")
+        assert (out / row["csv"]).read_text() == w.csv.read_text()  # identical trajectories
+        assert row["nfev"] == res.nfev
+        assert row["final_theta"] == res.nu[-1, 2]
+        d = read_csv(out / row["csv"])
+        if row["model"] == "Sz":
+            # no axial dofs, no foreshortening: an end sits at r0 + A(±L/2, u2), so |u2| is its
+            # distance from the frame's axis through the centroid
+            th = d["theta"]
+            u2 = [np.abs(-np.sin(th) * (d[f"x{e}"] - d["xc"]) + np.cos(th) * (d[f"y{e}"] - d["yc"]))
+                  for e in ("l", "r")]
+            assert row["peak_deflection"] == pytest.approx(max(u.max() for u in u2), rel=1e-9)
+    # distance to the reference (Fna at the same point), from the CSVs
+    by = {(r["fac"], r["T_e"], r["model"]): r for r in rows}
+    for (fac, te, m), r in by.items():
+        ref = read_csv(out / by[(fac, te, "Fna")]["csv"])
+        run = read_csv(out / r["csv"])
+        dist = max(np.hypot(run[f"x{p}"] - ref[f"x{p}"], run[f"y{p}"] - ref[f"y{p}"]).max()
+                   for p in ("l", "m", "r"))
+        assert r["ref_distance"] == pytest.approx(dist, rel=1e-12, abs=0)
+    # the zero-order model fails above the critical rate, not below it
+    assert by[(1.2, 8.0, "Sz")]["ref_distance"] > 10 * by[(0.8, 8.0, "Sz")]["ref_distance"]
+    # both workers ran, and each built each model once (then reused it)
+    recs = _records(out)
+    workers = {r["worker"] for r in recs.values()}
+    assert len(workers) == 2
+    for wk in workers:
+        for m in ("Sz", "Fna"):
+            built = [r["model_reused"] for r in recs.values() if r["worker"] == wk
+                     and r["model"] == m]
+            assert built.count(False) <= 1 and built.count(True) == len(built) - built.count(False)
+
+
+def test_resume_runs_only_what_is_missing(client, tmp_path):
+    out = tmp_path / "sw"
+    first = sw.run_sweep(_spec(grid=[sw.parse_grid("fac=0.8"), sw.parse_grid("T_e=4")]), out,
+                         client=client)
+    assert first.ran == 2
+    before = {p.name: p.stat().st_mtime_ns for p in (out / "runs").iterdir()}
+    # interrupted: stop after the first finished run of the bigger sweep
+    calls = []
+
+    def stop(done, total):
+        calls.append(done)
+        if done == 1:
+            raise KeyboardInterrupt
+
+    with pytest.raises(sw.SweepInterrupted) as exc:
+        sw.run_sweep(_spec(), out, client=client, progress=stop)
+    s = exc.value.summary
+    assert s.skipped == 2 and s.ran == 1 and s.counts.get("missing") == 5
+    _, rows = sw.read_results(out)
+    assert sum(r["status"] == "missing" for r in rows) == 5  # results.csv written on interrupt
+    again = sw.run_sweep(_spec(), out, client=client)
+    assert again.skipped == 3 and again.ran == 5 and again.counts == {"success": 8}
+    # the runs of the first sweep were not touched (their records only gained the distance)
+    for name, t in before.items():
+        if name.endswith(".csv") or name.endswith(".meta.json"):
+            assert (out / "runs" / name).stat().st_mtime_ns == t
+    # a lost record is run again, the rest is kept
+    recs = sorted((out / "runs").glob("Sz-*.json"))
+    victim = [p for p in recs if not p.name.endswith(".meta.json")][0]
+    victim.unlink()
+    third = sw.run_sweep(_spec(), out, client=client)
+    assert third.ran == 1 and third.skipped == 7
+
+
+def _raising(task):
+    if task.scene.params["fac"] == 1.2 and task.label == "Sz":
+        raise RuntimeError("boom in the task function")
+    if task.scene.params["fac"] == 1.2 and task.label == "Fna":
+        # an error inside the run itself (simulate rejects the tolerance)
+        task = dataclasses.replace(task, rtol=-1.0)
+    return sw.run_task(task)
+
+
+def test_failed_and_diverged_runs_are_rows(client, tmp_path):
+    out = tmp_path / "sw"
+    spec = _spec(scene="freespin", grid=[sw.parse_grid("fac=0.8,1.2,3.0")],
+                 base_set={"t_end": 5.0})
+    summary = sw.run_sweep(spec, out, client=client, run_fn=_raising)
+    _, rows = sw.read_results(out)
+    by = {(r["fac"], r["model"]): r for r in rows}
+    assert len(rows) == 6
+    assert by[(1.2, "Sz")]["status"] == "error"
+    assert "boom in the task function" in by[(1.2, "Sz")]["message"]
+    assert by[(1.2, "Fna")]["status"] == "error" and "rtol" in by[(1.2, "Fna")]["message"]
+    # zero-order model far above the critical rate: diverges (growth sqrt(fac^2-1) omega_1)
+    assert by[(3.0, "Sz")]["status"] == "diverged"
+    assert by[(3.0, "Sz")]["csv"].endswith(".partial.csv")
+    assert by[(3.0, "Sz")]["t_reached"] < 5.0
+    assert by[(3.0, "Fna")]["status"] == by[(0.8, "Sz")]["status"] == "success"
+    assert summary.counts == {"success": 3, "error": 2, "diverged": 1}
+    # an error is final on resume unless asked
+    assert sw.run_sweep(spec, out, client=client, run_fn=_raising).ran == 0
+    assert sw.run_sweep(spec, out, client=client, retry_failed=True).ran == 2
+
+
+def _dies(task):
+    """Kill the worker process: the first attempt of the 'once' run, every attempt of 'always'."""
+    marker = Path(task.csv).parent.parent / f"attempts-{task.scene.params['fac']}"
+    with open(marker, "a") as fh:
+        fh.write("x")
+    n = len(marker.read_text())
+    if task.label == "Sz" and (task.scene.params["fac"] == 1.2 or n == 1):
+        os._exit(3)
+    return sw.run_task(task)
+
+
+def test_dead_worker_retried_once(tmp_path):
+    """A worker that dies has its run retried once: a run killing its worker on the first
+    attempt succeeds on the second; one killing it every time is recorded after two attempts
+    (separate sweeps, so that no other run shares a dying worker)."""
+    for fac, status, attempts in ((0.8, "success", "xx"), (1.2, "worker-died", "xx")):
+        out = tmp_path / f"sw{fac}"
+        spec = _spec(models=sw.parse_models("Sz"), grid=[sw.parse_grid(f"fac={fac}")],
+                     base_set={"t_end": 2.0}, reference=None)
+        summary = sw.run_sweep(spec, out, workers=2, run_fn=_dies)
+        _, (row,) = sw.read_results(out)
+        assert row["status"] == status, row
+        assert (out / f"attempts-{fac}").read_text() == attempts  # two attempts, not more
+        assert summary.counts == {status: 1}
+    assert "KilledWorker" in row["message"]
+
+
+# ============================================================================================
+@pytest.mark.parametrize("grid, named", [
+    (["fcc=1,2"], "fcc"),                 # not a parameter of the scene
+    (["fac=0.8,abc"], "fac=abc"),         # not a number
+    (["T_e=20,0"], "T_e=0"),              # not allowed (> 0)
+    (["fac=0.8", "perturbation=0,500"], "perturbation=500"),  # beyond L/2
+    (["fac=1:2"], "fac=1:2"),             # a bad range
+    (["fac=0.8,0.8"], "fac"),             # a value twice
+])
+def test_bad_grid_rejected_before_running(tmp_path, capsys, grid, named):
+    out = tmp_path / "sw"
+    argv = ["sweep", "spinup", "--model", "Sz", "--out", str(out)]
+    for g in grid:
+        argv += ["--grid", g]
+    assert main(argv) == 2
+    msg = capsys.readouterr().err
+    assert msg.startswith("flexbeam: error: --grid ") and named in msg, msg
+    assert "Traceback" not in msg
+    assert not out.exists()  # nothing ran, nothing written
+
+
+def test_bad_combination_and_options(tmp_path, capsys):
+    out = tmp_path / "sw"
+    # tau = 5 s must be <= T_e: only the combination of two keys is wrong
+    assert main(["sweep", "transport", "--model", "Sz", "--grid", "T_e=200,3",
+                 "--grid", "X_m=100,200", "--out", str(out)]) == 2
+    msg = capsys.readouterr().err
+    assert "--grid T_e=3" in msg and "smoothing time" in msg
+    for argv, text in [
+        (["--model", "Sx"], "unknown model 'Sx'"),
+        (["--model", "Sz", "--n-bending", "4,x"], "--n-bending 'x'"),
+        (["--model", "Sz", "--effects", "bad=inertial,foo"], "unknown effect 'foo'"),
+        (["--model", "Sz", "--rtol", "0"], "--rtol"),
+        (["--model", "Sz", "--grid", "fac=1", "--set", "fac=2"], "either swept or set"),
+        (["--model", "Sz", "--metrics", "peak"], "unknown metric"),
+    ]:
+        assert main(["sweep", "spinup", *argv, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert text in err, (argv, err)
+    assert not out.exists()
+
+
+def test_without_dask_says_how_to_install(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "dask.distributed", None)  # import fails
+    assert main(["sweep", "spinup", "--model", "Sz", "--grid", "fac=0.8",
+                 "--out", str(tmp_path / "sw")]) == 2
+    msg = capsys.readouterr().err
+    assert "pip install 'flexbeam[distributed]'" in msg and "Traceback" not in msg
+
+
+# ============================================================================================
+def test_fidelity_preset_file():
+    spec = sw.load_sweep_file(sw.preset_path("fidelity"))
+    assert [m.label for m in spec.models] == ["Un", "Z", "Sz", "F-noaxial", "F"]
+    assert "axial" not in spec.models[3].effects and "foreshortening" in spec.models[3].effects
+    fac, te = spec.grid
+    assert fac.key == "fac" and len(fac.values) == 15
+    assert fac.values[0] == pytest.approx(0.1) and fac.values[-1] == pytest.approx(1.5)
+    assert te.key == "T_e" and min(te.values) == 5.0 and max(te.values) == 100.0
+    assert spec.reference.model.label == "F"
+    assert {(m["fac"], m["T_e"]) for m in spec.marks} == {(0.8, 20.0), (1.2, 20.0)}
+    assert spec.base_set["t_end"] > max(te.values)
+    with pytest.raises(flexbeam.OptionError, match="unknown preset"):
+        sw.preset_path("fidelty")
+
+
+def test_fidelity_preset_tiny_and_plot(tmp_path, capsys):
+    """The shipped fidelity sweep on a 2x2 grid through the CLI, then its figure."""
+    out = tmp_path / "fid"
+    rc = main(["sweep", "--preset", "fidelity", "--grid", "fac=0.5,1.3", "--grid", "T_e=4,8",
+               "--set", "t_end=10", "--workers", "2", "--no-progress", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 0, err
+    assert "20 rows (20 success)" in err
+    _, rows = sw.read_results(out)
+    by = {(r["fac"], r["T_e"], r["model"]): r for r in rows}
+    assert all(by[(f, t, "F")]["ref_distance"] == 0.0 for f in (0.5, 1.3) for t in (4.0, 8.0))
+    # the zero-order models leave F above the critical rate; F without axial dofs stays close
+    for m in ("Z", "Sz"):
+        assert by[(1.3, 4.0, m)]["ref_distance"] > 10 * by[(0.5, 4.0, m)]["ref_distance"]
+        assert by[(1.3, 4.0, m)]["ref_distance"] > 10 * by[(1.3, 4.0, "F-noaxial")]["ref_distance"]
+    info = json.loads((out / "sweep.json").read_text())
+    assert info["finished"] and info["counts"] == {"success": 20} and info["wall_s"] > 0
+    assert main(["plot-sweep", str(out)]) == 0
+    png = out / "sweep.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20000
+    # resume: the same command runs nothing
+    assert main(["sweep", "--preset", "fidelity", "--grid", "fac=0.5,1.3", "--grid", "T_e=4,8",
+                 "--set", "t_end=10", "--workers", "2", "--no-progress", "--out", str(out)]) == 0
+    assert "ran 0, 20 already done" in capsys.readouterr().err
+
+
+def test_sweep_file_from_the_docs(tmp_path):
+    """A user sweep file: named effect sets, a list and a range, a quoted --set key."""
+    f = tmp_path / "my.toml"
+    f.write_text('scene = "endpulse"\nmodels = ["Un", "Sz", "stiff"]\nn_bending = [2, 4]\n'
+                 'reference = "Sz:n_bending=6"\n[effects]\nstiff = "' + FNA + '"\n'
+                 '[set]\nt_end = 5.0\n[grid]\nforce = [25.0, 50.0]\n'
+                 '"beam.mass" = {start = 500, stop = 700, num = 3}\n')
+    spec = sw.load_sweep_file(f)
+    p = sw.plan(spec, tmp_path / "out")
+    assert [a.key for a in spec.grid] == ["force", "beam.mass"]
+    assert len(p.points) == 6
+    runs = [r for r in p.runs if r.role == "run"]
+    refs = [r for r in p.runs if r.role == "reference"]
+    assert len(runs) == 6 * 3 * 2 and len(refs) == 6  # one Sz n_b = 6 reference per point
+    assert all(r.task.n_bending == 6 and r.task.label == "Sz" for r in refs)
+    assert {r.task.scene.beam.mass for r in runs} == {500.0, 600.0, 700.0}
+    with pytest.raises(flexbeam.OptionError, match="unknown key 'modles'"):
+        f2 = tmp_path / "bad.toml"
+        f2.write_text('scene = "endpulse"\nmodles = ["Un"]\n')
+        sw.load_sweep_file(f2)
