@@ -115,6 +115,79 @@ def test_every_effect_set_equals_handwritten(effects):
     assert rel(mod.load_projection_body(nu, P, b), hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, effects)) < 1e-12
 
 
+def nonsymmetric_integrals(rng, na, nb):
+    """Random integrals whose square matrices are NOT symmetric: the generated and the hand-written
+    terms must agree for any matrices, so a G used where Gᵀ belongs (or any transpose) shows."""
+    I = random_integrals(rng, na, nb)
+    for name, n in (("Mpsipsi", na), ("Mphiphi", nb), ("Rphiphi", nb), ("G", nb), ("Kpsi", na),
+                    ("Kphi", nb)):
+        setattr(I, name, getattr(I, name) + 0.5 * rng.standard_normal((n, n)))
+    return I
+
+
+def _all_terms(mod, eff, I, P, nu, nud, b):
+    """(generated, hand-written) pairs of every term for one state."""
+    Qh = hw.forces(nu, nud, I, eff)
+    return {
+        "M": (mod.mass_matrix(nu, I), hw.mass_matrix(nu, I, eff)),
+        "K": (mod.stiffness(nud, I), hw.stiffness(nud, I, eff)),
+        "Q": (mod.forces(nu, nud, I), Qh),
+        "loads": (mod.load_projection_body(nu, P, b),
+                  hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, eff)),
+        "points": (mod.point_positions(nu, P), hw.point_positions(nu, P.x, P.psi, P.phi, P.C, eff)),
+    }
+
+
+def _mismatch(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return np.max(np.abs(a - b)) / max(1.0, np.max(np.abs(b)))
+
+
+@pytest.mark.parametrize("effects", ALL_SETS, ids=lambda s: gen.MODULES[s])
+def test_every_effect_set_equals_handwritten_nonsymmetric(effects):
+    """All 64 sets, three states each, with non-symmetric modal matrices and C(x)."""
+    rng = np.random.default_rng(11)
+    mod = module(effects)
+    na, nb = sizes(effects, 3)
+    for _ in range(3):
+        I = nonsymmetric_integrals(rng, na, nb)
+        P = random_points(rng, na, nb)
+        P.C = P.C + rng.standard_normal(P.C.shape)
+        nu, nud = rng.standard_normal(3 + na + nb), rng.standard_normal(3 + na + nb)
+        b = rng.standard_normal((4, 2))
+        for term, (g, h) in _all_terms(mod, effects, I, P, nu, nud, b).items():
+            assert _mismatch(g, h) < 1e-12, term
+
+
+@pytest.mark.parametrize("name", ["G", "Kphi", "Mphiphi", "Rphiphi", "Mpsipsi", "Kpsi", "C"])
+def test_nonsymmetric_pass_catches_a_transpose(name):
+    """The mutation the symmetric-only comparison could not see: a transposed matrix agrees with
+    the hand-written terms when the matrices are symmetric and disagrees when they are not."""
+    eff = frozenset(gen.PRESETS["F"])
+    mod = module(eff)
+    na, nb = 3, 3
+
+    def worst(make):
+        rng = np.random.default_rng(5)
+        I = make(rng, na, nb)
+        P = random_points(rng, na, nb)
+        if make is nonsymmetric_integrals:
+            P.C = P.C + rng.standard_normal(P.C.shape)
+        nu, nud = rng.standard_normal(3 + na + nb), rng.standard_normal(3 + na + nb)
+        b = rng.standard_normal((4, 2))
+        It, Pt = SimpleNamespace(**vars(I)), SimpleNamespace(**vars(P))
+        if name == "C":
+            Pt.C = np.ascontiguousarray(np.transpose(P.C, (0, 2, 1)))
+        else:
+            setattr(It, name, np.ascontiguousarray(getattr(I, name).T))
+        gen_t = {k: g for k, (g, _) in _all_terms(mod, eff, It, Pt, nu, nud, b).items()}
+        ref = {k: h for k, (_, h) in _all_terms(mod, eff, I, P, nu, nud, b).items()}
+        return max(_mismatch(gen_t[k], ref[k]) for k in ref)
+
+    assert worst(random_integrals) < 1e-12  # symmetric matrices: the transpose is invisible
+    assert worst(nonsymmetric_integrals) > 1e-6  # non-symmetric ones: it shows
+
+
 def _integral_args(I):
     return (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi)
 

@@ -471,3 +471,72 @@ def test_programmatic_scene_validation():
     assert (left.frame, right.frame) == ("body", "body")
     assert left.fy(0.0) == -2.0 and right.fy(0.0) == 2.0
     assert s.n_samples == 11 and np.allclose(s.output_times(), np.linspace(0, 1, 11))
+
+
+# ============================================================================================
+# every mistake of a scene in one message (issue 16)
+# ============================================================================================
+MANY = """\
+t_end = -5
+[beam]
+mas = 3
+[initial]
+omega = "fast"
+[[load]]
+type = "point_force"
+x = 150.0
+frame = "bodyy"
+fy = {kind = "pulse", value = 50.0, t0 = 4.0, t1 = 2.0}
+[[load]]
+type = "generalized"
+dof = "eta0"
+profile = {kind = "pluse"}
+[[point]]
+name = "l"
+x = 3
+"""
+
+
+def test_all_mistakes_of_a_file_in_one_message(tmp_path):
+    with pytest.raises(SceneError) as info:
+        load_scene(_write(tmp_path, MANY, "many.toml"))
+    msg = str(info.value)
+    expected = ["t_end = -5", "unknown key beam.mas", "did you mean 'mass'",
+                "initial.omega = 'fast'", "load[1].x = 150.0", "[-100, 100]",
+                "load[1].frame = 'bodyy'", "did you mean 'body'", "load[1].fy.t1 = 2.0",
+                "> t0 = 4", "load[2].dof = 'eta0'", "load[2].profile.kind = 'pluse'",
+                "point[1].name = 'l'", "reserved"]
+    for piece in expected:
+        assert piece in msg, (piece, msg)
+    assert msg.startswith("scene file ") and "9 problems:" in msg, msg
+    assert len(info.value.problems) == 9
+    paths = [p.path for p in info.value.problems]
+    assert len(set(paths)) == len(paths)  # each problem once (the validation runs once)
+    # fixing one mistake removes exactly its line
+    fixed = MANY.replace("t_end = -5", "t_end = 5")
+    with pytest.raises(SceneError) as again:
+        load_scene(_write(tmp_path, fixed, "many.toml"))
+    assert "8 problems:" in str(again.value) and "t_end" not in str(again.value)
+
+
+def test_all_mistakes_of_a_programmatic_scene():
+    with pytest.raises(SceneError) as info:
+        Scene("", "", PAPER, t_end=-1.0, dt_out=0.0, points=(("tip", 300.0), ("m", 0.0)),
+              window=(5.0, 1.0))
+    msg = str(info.value)
+    for piece in ("name = ''", "t_end = -1.0", "dt_out = 0.0", "points[1].x = 300.0",
+                  "not on the beam", "points[2].name = 'm'", "window = (5.0, 1.0)"):
+        assert piece in msg, (piece, msg)
+    with pytest.raises(SceneError) as info:
+        PointForce("tip", "global", fy="x")
+    assert all(p in str(info.value) for p in ("x = 'tip'", "frame = 'global'", "fy = 'x'"))
+
+
+def test_set_options_are_named_per_problem(tmp_path):
+    path = _write(tmp_path, BASE)
+    with pytest.raises(SceneError) as info:
+        load_scene(path, {"t_end": "-1", "load[2].fy.t1": "1"})
+    lines = str(info.value).splitlines()
+    assert "2 problems" in lines[0]
+    assert any(ln.startswith("  - --set t_end=-1: t_end = -1") for ln in lines), lines
+    assert any(ln.startswith("  - --set load[2].fy.t1=1: load[2].fy.t1 = 1") for ln in lines)

@@ -169,7 +169,7 @@ def test_compile_notice_silent_when_quick_and_explains_when_slow():
         time.sleep(0.3)
     text = slow.getvalue()
     assert "compiling model Sz (n_axial=0, n_bending=4) for the numba backend" in text
-    assert "once per model and machine, cached in /tmp/c" in text
+    assert "once per model and integrator kind on this machine, then cached in /tmp/c" in text
     assert "compiled model Sz (n_axial=0, n_bending=4) in 0." in text
     off = io.StringIO()
     with CompileNotice("model X", stream=off, delay=0.0, enabled=False):

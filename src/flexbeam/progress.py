@@ -136,7 +136,7 @@ class CompileNotice:
 
     def __init__(self, what: str, *, stream: TextIO | None = None, delay: float = 1.0,
                  enabled: bool | None = None, cache: str = "~/.cache/flexbeam",
-                 expected: str = "usually 15-25 s"):
+                 expected: str = "typically 15-50 s"):
         self.what, self.delay, self.cache, self.expected = what, float(delay), cache, expected
         self.stream = stream if stream is not None else sys.stderr
         env = os.environ.get("FLEXBEAM_PROGRESS", "").strip().lower()
@@ -149,7 +149,7 @@ class CompileNotice:
     @property
     def message(self) -> str:
         return (f"flexbeam: compiling {self.what} for the numba backend ({self.expected}; "
-                f"once per model and machine, cached in {self.cache})")
+                f"once per model and integrator kind on this machine, then cached in {self.cache})")
 
     def _run(self) -> None:
         if self._done.wait(self.delay):

@@ -5,7 +5,15 @@ come from the built-in registry :data:`BUILTINS` (SPEC §6: ``transport``, ``spi
 ``freespin``, ``endpulse``) or from a TOML file; :func:`load_scene` accepts either, plus the
 ``--set key=value`` overrides of the command line.  Every problem is reported, before any
 integration, as a :class:`flexbeam.errors.SceneError` whose message names the field (as a dotted
-path such as ``load[2].fy.t1``), the offending value and what is allowed.
+path such as ``load[2].fy.t1``), the offending value and what is allowed; a scene with several
+mistakes gets all of them in one message (``err.problems`` lists them).
+
+One validation layer: the value rules are :class:`_Checks` (numbers, choices, positions on the
+beam, mode lists), used by the dataclasses' ``__post_init__`` (and the profiles' own checks); the
+TOML reader :class:`_Reader` checks the structure only and maps the dataclasses' problems back to
+document paths.  (pydantic was considered: its discriminated unions would give the field paths,
+but not today's messages -- the suggestions, the units, the --set attribution -- without a custom
+error layer of the same size, and the dataclasses are the public API.)
 
 Conventions
 -----------
@@ -166,51 +174,177 @@ def _scene_error(message: str, path: str | None = None, value: Any = None) -> Sc
     return err
 
 
-def _finite(what: str, value: Any) -> float:
-    if not _is_real(value) or not math.isfinite(float(value)):
-        raise _scene_error(f"{what} = {_show(value)} is not allowed: it must be a finite number",
-                           what, value)
-    return float(value)
+class _Problem(NamedTuple):
+    path: str  #: dotted path of the field ("t_end", "load[2].fy.t1"), "" for the whole scene
+    value: Any
+    requirement: str | None  #: "it must be ..." (message: path = value is not allowed: ...)
+    text: str | None = None  #: a complete message instead (unknown key, missing key)
+
+    def line(self) -> str:
+        if self.text is not None:
+            return self.text
+        return f"{self.path} = {_show(self.value)} is not allowed: {self.requirement}"
+
+    def moved(self, prefix: str) -> "_Problem":
+        """The problem with its path (and message) under ``prefix`` (``load[2]``)."""
+        if not prefix:
+            return self
+        path = f"{prefix}.{self.path}" if self.path else prefix
+        text = self.text
+        if text is not None and self.path and text.startswith(self.path):
+            text = path + text[len(self.path):]
+        return self._replace(path=path, text=text)
 
 
-def _on_beam(what: str, x: float, beam: Beam) -> float:
-    half = 0.5 * beam.length
-    if abs(x) > half * (1.0 + 2.0 * _X_TOL):
-        raise _scene_error(
-            f"{what} = {_show(x)} m is not on the beam: material points must lie in "
-            f"[-L/2, L/2] = [{-half!r}, {half!r}] m", what, x)
-    return min(max(x, -half), half)
+class _Checks:
+    """The value rules of scenes, in one place: each check records a problem instead of raising,
+    so that every mistake of a scene is reported in one :class:`SceneError`."""
+
+    def __init__(self) -> None:
+        self.problems: list[_Problem] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.problems)
+
+    def fail(self, path: str, value: Any, requirement: str) -> None:
+        self.problems.append(_Problem(path, value, requirement))
+
+    def note(self, path: str, text: str, value: Any = None) -> None:
+        self.problems.append(_Problem(path, value, None, text))
+
+    def failed(self, path: str) -> bool:
+        """Whether a problem was recorded at ``path`` or below it."""
+        return any(p.path == path or p.path.startswith((path + ".", path + "["))
+                   for p in self.problems)
+
+    def absorb(self, exc: SceneError, prefix: str = "", fallback: str | None = None) -> None:
+        """Record the problems of a SceneError (of a dataclass or a profile) under ``prefix``."""
+        probs = getattr(exc, "problems", None)
+        if probs:
+            self.problems.extend(p.moved(prefix) for p in probs)
+        elif getattr(exc, "field", None) is not None:  # a profile constructor's error
+            self.problems.append(_Problem(exc.field, exc.value, exc.requirement).moved(prefix))
+        else:
+            self.note(prefix or (fallback or ""), f"{prefix}: {exc}" if prefix else str(exc),
+                      getattr(exc, "value", None))
+
+    def raise_if_any(self, what: str = "") -> None:
+        if self.problems:
+            raise self.error(what)
+
+    def error(self, what: str = "", prefix_of=None) -> SceneError:
+        """One SceneError with every problem (``what``: e.g. "scene file 'x.toml'";
+        ``prefix_of(problem)``: a text put before a problem's line, e.g. its --set option)."""
+        lines = [(prefix_of(p) if prefix_of else "") + p.line() for p in self.problems]
+        head = f"{what}: " if what else ""
+        if len(lines) == 1:
+            pre = prefix_of(self.problems[0]) if prefix_of else ""
+            msg = (pre + head + self.problems[0].line()) if pre else head + lines[0]
+        else:
+            msg = (f"{head}{len(lines)} problems:\n" + "\n".join(f"  - {ln}" for ln in lines))
+        err = _scene_error(msg, self.problems[0].path, self.problems[0].value)
+        err.problems = list(self.problems)
+        return err
+
+    # ---- the rules ---------------------------------------------------------------------------
+    def number(self, path: str, value: Any, *, gt: float | None = None, ge: float | None = None,
+               finite: bool = True, unit: str = "") -> float | None:
+        """A real number (not a bool), finite unless ``finite=False``, > gt, >= ge."""
+        u = f" ({unit})" if unit else ""
+        su = f" {unit}" if unit else ""
+        if not _is_real(value):
+            kind = type(value).__name__
+            kind = {"str": "a string", "bool": "a boolean", "dict": "a table", "list": "an array",
+                    "tuple": "an array", "NoneType": "nothing"}.get(kind, kind)
+            self.fail(path, value, f"it must be a number{u} (got {kind})")
+            return None
+        v = float(value)
+        if math.isnan(v) or (finite and not math.isfinite(v)):
+            self.fail(path, value, f"it must be a finite number{u}")
+            return None
+        if gt is not None and not v > gt:
+            self.fail(path, value, f"it must be > {gt:g}{su}")
+            return None
+        if ge is not None and not v >= ge:
+            self.fail(path, value, f"it must be >= {ge:g}{su}")
+            return None
+        return v
+
+    def choice(self, path: str, value: Any, choices: Iterable[str]) -> str | None:
+        choices = tuple(choices)
+        if not isinstance(value, str) or value not in choices:
+            self.fail(path, value, f"it must be one of {', '.join(map(repr, choices))}"
+                      + (_suggest(value, choices) if isinstance(value, str) else ""))
+            return None
+        return value
+
+    def position(self, path: str, value: Any, beam: Beam | None) -> float | None:
+        """A material coordinate [m] on the beam, or 'left' / 'middle' / 'right'."""
+        if isinstance(value, str):
+            if value not in _NAMED_X:
+                self.fail(path, value, "it must be a material coordinate in m or one of "
+                          f"{', '.join(map(repr, _NAMED_X))}" + _suggest(value, _NAMED_X))
+                return None
+            return None if beam is None else _NAMED_X[value] * beam.length
+        x = self.number(path, value, unit="m")
+        if x is None or beam is None:
+            return x
+        half = 0.5 * beam.length
+        if abs(x) > half * (1.0 + 2.0 * _X_TOL):
+            self.fail(path, value, "the point is not on the beam: material points must lie in "
+                      f"[-L/2, L/2] = [{-half:g}, {half:g}] m")
+            return None
+        return min(max(x, -half), half)
+
+    def modes(self, path: str, items: Any, amp_key: str) -> tuple[tuple[int, float], ...]:
+        """((mode, amplitude), ...) with distinct integer modes in 1..MAX_MODES."""
+        try:
+            entries = list(items)
+        except TypeError:
+            self.fail(path, items, "it must be a sequence of (mode, amplitude) pairs")
+            return ()
+        out: list[tuple[int, float]] = []
+        seen: dict[int, int] = {}
+        for i, entry in enumerate(entries):
+            here = f"{path}[{i + 1}]"
+            try:
+                mode, amp = entry
+            except (TypeError, ValueError):
+                self.fail(here, entry, "it must be a (mode, amplitude) pair")
+                continue
+            if isinstance(mode, bool) or not isinstance(mode, numbers.Integral) \
+                    or not 1 <= mode <= MAX_MODES:
+                self.fail(f"{here}.mode", mode, f"it must be an integer mode index in 1..{MAX_MODES}")
+                mode = None
+            elif int(mode) in seen:
+                self.fail(f"{here}.mode", mode,
+                          f"mode {mode} is already given in {path}[{seen[int(mode)]}]")
+                mode = None
+            else:
+                seen[int(mode)] = i + 1
+            a = self.number(f"{here}.{amp_key}", amp, unit="m")
+            if mode is not None and a is not None:
+                out.append((int(mode), a))
+        return tuple(out)
+
+    def profile(self, path: str, p: Any) -> Profile | None:
+        try:
+            return as_profile(p)
+        except SceneError:
+            self.fail(path, p, "it must be a profile (flexbeam.profiles) or a number")
+            return None
+
+
+def _check_profile(what: str, p: Any) -> Profile:
+    c = _Checks()
+    prof = c.profile(what, p)
+    c.raise_if_any()
+    return prof
 
 
 # ============================================================================================
 # scene dataclasses
 # ============================================================================================
-def _modal_list(what: str, items: Any) -> tuple[tuple[int, float], ...]:
-    out: list[tuple[int, float]] = []
-    seen: set[int] = set()
-    try:
-        entries = list(items)
-    except TypeError:
-        raise _scene_error(f"{what} = {_show(items)} is not allowed: it must be a sequence of "
-                           "(mode, amplitude) pairs", what, items) from None
-    for i, entry in enumerate(entries):
-        try:
-            mode, amp = entry
-        except (TypeError, ValueError):
-            raise _scene_error(f"{what}[{i + 1}] = {_show(entry)} is not allowed: it must be a "
-                               "(mode, amplitude) pair", f"{what}[{i + 1}]", entry) from None
-        if isinstance(mode, bool) or not isinstance(mode, numbers.Integral) \
-                or not 1 <= mode <= MAX_MODES:
-            raise _scene_error(f"{what}[{i + 1}] mode = {_show(mode)} is not allowed: it must be "
-                               f"an integer in 1..{MAX_MODES}", f"{what}[{i + 1}].mode", mode)
-        if int(mode) in seen:
-            raise _scene_error(f"{what}[{i + 1}] mode = {mode} is given twice",
-                               f"{what}[{i + 1}].mode", mode)
-        seen.add(int(mode))
-        out.append((int(mode), _finite(f"{what}[{i + 1}] amplitude", amp)))
-    return tuple(out)
-
-
 @dataclass(frozen=True)
 class Initial:
     """Initial state: rigid-body position/velocity of the floating frame and modal perturbations.
@@ -230,22 +364,19 @@ class Initial:
     axial: tuple[tuple[int, float], ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("x", "y", "theta", "vx", "vy", "omega"):
-            object.__setattr__(self, name, _finite(f"initial.{name}", getattr(self, name)))
-        object.__setattr__(self, "bending", _modal_list("initial.bending", self.bending))
-        object.__setattr__(self, "axial", _modal_list("initial.axial", self.axial))
-
+        c = _Checks()
+        units = {"x": "m", "y": "m", "theta": "rad", "vx": "m/s", "vy": "m/s", "omega": "rad/s"}
+        for name, unit in units.items():
+            v = c.number(f"initial.{name}", getattr(self, name), unit=unit)
+            if v is not None:
+                object.__setattr__(self, name, v)
+        object.__setattr__(self, "bending", c.modes("initial.bending", self.bending,
+                                                    "end_deflection"))
+        object.__setattr__(self, "axial", c.modes("initial.axial", self.axial, "end_displacement"))
+        c.raise_if_any()
     @property
     def at_rest(self) -> bool:
         return (self.vx, self.vy, self.omega) == (0.0, 0.0, 0.0)
-
-
-def _check_profile(what: str, p: Any) -> Profile:
-    try:
-        return as_profile(p)
-    except SceneError:
-        raise _scene_error(f"{what} = {_show(p)} is not allowed: it must be a profile "
-                           "(flexbeam.profiles) or a number", what, p) from None
 
 
 @dataclass(frozen=True)
@@ -256,22 +387,24 @@ class PointForce:
     ``frame="body"``: components along the floating-frame axes (a follower of the rotation).
     """
 
-    x: float
+    x: float  #: or 'left' / 'middle' / 'right', resolved by the Scene from its beam
     frame: str
     fx: Profile = ZERO
     fy: Profile = ZERO
     label: str = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "x", _finite("point force x", self.x))
-        if self.frame not in FRAMES:
-            raise _scene_error(f"point force frame = {_show(self.frame)} is not allowed: it must "
-                               f"be one of {', '.join(map(repr, FRAMES))}"
-                               + _suggest(self.frame, FRAMES), "frame", self.frame)
-        object.__setattr__(self, "fx", _check_profile("point force fx", self.fx))
-        object.__setattr__(self, "fy", _check_profile("point force fy", self.fy))
+        c = _Checks()
+        x = c.position("x", self.x, None)  # a name ('right') is resolved by the Scene (its beam)
+        if x is not None:
+            object.__setattr__(self, "x", x)
+        c.choice("frame", self.frame, FRAMES)
+        for name in ("fx", "fy"):
+            p = c.profile(name, getattr(self, name))
+            if p is not None:
+                object.__setattr__(self, name, p)
         object.__setattr__(self, "label", str(self.label))
-
+        c.raise_if_any("point force")
     @property
     def profiles(self) -> tuple[Profile, Profile]:
         return (self.fx, self.fy)
@@ -290,15 +423,15 @@ class GeneralizedLoad:
     label: str = ""
 
     def __post_init__(self) -> None:
+        c = _Checks()
         if not isinstance(self.dof, str) or not _DOF_RE.match(self.dof):
-            raise _scene_error(f"generalized load dof = {_show(self.dof)} is not allowed: it must "
-                               "be 'x', 'y', 'theta', 'q<k>' or 'eta<k>' (k >= 1)"
-                               + _suggest(self.dof, ("x", "y", "theta", "q1", "eta1")),
-                               "dof", self.dof)
-        object.__setattr__(self, "profile", _check_profile("generalized load profile",
-                                                           self.profile))
+            c.fail("dof", self.dof, "it must be 'x', 'y', 'theta', 'q<k>' or 'eta<k>' with k >= 1"
+                   + _suggest(self.dof, ("x", "y", "theta", "q1", "eta1")))
+        p = c.profile("profile", self.profile)
+        if p is not None:
+            object.__setattr__(self, "profile", p)
         object.__setattr__(self, "label", str(self.label))
-
+        c.raise_if_any("generalized load")
     @property
     def profiles(self) -> tuple[Profile]:
         return (self.profile,)
@@ -331,85 +464,96 @@ class Scene:
     window: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        c = _Checks()
         if not isinstance(self.name, str) or not self.name.strip():
-            raise _scene_error(f"name = {_show(self.name)} is not allowed: it must be a "
-                               "non-empty string", "name", self.name)
+            c.fail("name", self.name, "it must be a non-empty string")
         object.__setattr__(self, "description", str(self.description))
-        if not isinstance(self.beam, Beam):
-            raise _scene_error(f"beam = {_show(self.beam)} is not allowed: it must be a "
-                               "flexbeam.modes.Beam", "beam", self.beam)
-        t_end = _finite("t_end", self.t_end)
-        if not t_end > 0.0:
-            raise _scene_error(f"t_end = {_show(self.t_end)} s is not allowed: the duration must "
-                               "be > 0 s", "t_end", self.t_end)
-        dt = _finite("dt_out", self.dt_out)
-        if not 0.0 < dt <= t_end:
-            raise _scene_error(f"dt_out = {_show(self.dt_out)} s is not allowed: the output step "
-                               f"must be > 0 and <= t_end = {t_end!r} s", "dt_out", self.dt_out)
-        if t_end / dt > _MAX_SAMPLES:
-            raise _scene_error(f"dt_out = {_show(self.dt_out)} s is not allowed: t_end/dt_out = "
-                               f"{t_end / dt:.3g} output samples, at most {_MAX_SAMPLES:.0e}",
-                               "dt_out", self.dt_out)
-        object.__setattr__(self, "t_end", t_end)
-        object.__setattr__(self, "dt_out", dt)
+        beam = self.beam if isinstance(self.beam, Beam) else None
+        if beam is None:
+            c.fail("beam", self.beam, "it must be a flexbeam.modes.Beam")
+        t_end = c.number("t_end", self.t_end, gt=0.0, unit="s")
+        dt = c.number("dt_out", self.dt_out, gt=0.0, unit="s")
+        if t_end is not None and dt is not None:
+            if dt > t_end:
+                c.fail("dt_out", self.dt_out, f"the output step must be <= t_end = {t_end:g} s")
+            elif t_end / dt > _MAX_SAMPLES:
+                c.fail("dt_out", self.dt_out, f"t_end/dt_out = {t_end / dt:.3g} output samples; "
+                       f"at most {_MAX_SAMPLES:.0e}")
+        if t_end is not None:
+            object.__setattr__(self, "t_end", t_end)
+        if dt is not None:
+            object.__setattr__(self, "dt_out", dt)
         if not isinstance(self.initial, Initial):
-            raise _scene_error(f"initial = {_show(self.initial)} is not allowed: it must be an "
-                               "Initial", "initial", self.initial)
+            c.fail("initial", self.initial, "it must be an Initial")
+        elif beam is not None:
+            half = 0.5 * beam.length
+            for key, amp, what in (("bending", "end_deflection", "end deflection"),
+                                   ("axial", "end_displacement", "axial end displacement")):
+                for i, (_, a) in enumerate(getattr(self.initial, key)):
+                    if abs(a) >= half:
+                        c.fail(f"initial.{key}[{i + 1}].{amp}", a, f"the {what} at x = +L/2 must "
+                               f"be smaller than L/2 = {half:g} m (small deformations)")
 
-        # output points: the standard three first, then the user's
-        std = _standard_points(self.beam)
-        names_std = {n for n, _ in std}
+        # output points: the standard three first (recomputed from the beam), then the user's
+        std = _standard_points(beam) if beam is not None else ()
+        given = tuple(self.points)
+        if len(given) >= 3 and all(isinstance(e, tuple) and len(e) == 2 and e[0] == n
+                                   for e, n in zip(given[:3], ("l", "m", "r"))):
+            given = given[3:]  # a Scene's own points (dataclasses.replace)
         extra: list[tuple[str, float]] = []
-        seen: set[str] = set()
-        for entry in tuple(self.points):
+        seen: dict[str, int] = {}
+        for k, entry in enumerate(given, start=1):
+            here = f"points[{k}]"
             try:
                 name, x = entry
             except (TypeError, ValueError):
-                raise _scene_error(f"points entry {_show(entry)} is not allowed: it must be a "
-                                   "(name, x) pair", "points", entry) from None
-            if name in names_std:
-                continue  # recomputed from the beam
+                c.fail(here, entry, "it must be a (name, x) pair")
+                continue
             if not isinstance(name, str) or not _POINT_NAME_RE.match(name) \
                     or name in _RESERVED_POINTS:
-                raise _scene_error(
-                    f"point name = {_show(name)} is not allowed: it must be a letter followed by "
-                    f"letters, digits or '_', and not one of {', '.join(_RESERVED_POINTS)} "
-                    "(reserved for the ends, midpoint and centroid)", "point.name", name)
-            if name in seen:
-                raise _scene_error(f"point name = {name!r} is given twice", "point.name", name)
-            seen.add(name)
-            extra.append((name, _on_beam(f"point {name!r} x", _finite(f"point {name!r} x", x),
-                                         self.beam)))
-        object.__setattr__(self, "points", std + tuple(extra))
+                c.fail(f"{here}.name", name, "it must be a letter followed by letters, digits or "
+                       f"'_', and not one of {', '.join(_RESERVED_POINTS)} (reserved for the "
+                       "ends, midpoint and centroid)")
+                name = None
+            elif name in seen:
+                c.fail(f"{here}.name", name, f"it is already used by points[{seen[name]}]")
+                name = None
+            else:
+                seen[name] = k
+            xv = c.position(f"{here}.x", x, beam)
+            if name is not None and xv is not None:
+                extra.append((name, xv))
+        object.__setattr__(self, "points", tuple(std) + tuple(extra))
 
-        pfs = tuple(self.point_forces)
-        for i, pf in enumerate(pfs):
+        pfs = []
+        for i, pf in enumerate(tuple(self.point_forces), start=1):
             if not isinstance(pf, PointForce):
-                raise _scene_error(f"point_forces[{i + 1}] = {_show(pf)} is not a PointForce",
-                                   "point_forces", pf)
-            _on_beam(f"point force {pf.label or i + 1} x", pf.x, self.beam)
-        object.__setattr__(self, "point_forces", pfs)
+                c.fail(f"point_forces[{i}]", pf, "it must be a PointForce")
+                continue
+            x = c.position(f"point_forces[{i}].x", pf.x, beam)
+            pfs.append(pf if x is None or x == pf.x else dataclasses.replace(pf, x=x))
+        object.__setattr__(self, "point_forces", tuple(pfs))
         gls = tuple(self.generalized)
-        for i, gl in enumerate(gls):
+        for i, gl in enumerate(gls, start=1):
             if not isinstance(gl, GeneralizedLoad):
-                raise _scene_error(f"generalized[{i + 1}] = {_show(gl)} is not a "
-                                   "GeneralizedLoad", "generalized", gl)
+                c.fail(f"generalized[{i}]", gl, "it must be a GeneralizedLoad")
         object.__setattr__(self, "generalized", gls)
 
         if self.window is not None:
             try:
                 w0, w1 = self.window
             except (TypeError, ValueError):
-                raise _scene_error(f"window = {_show(self.window)} is not allowed: it must be "
-                                   "[t0, t1]", "window", self.window) from None
-            w0, w1 = _finite("window[1]", w0), _finite("window[2]", w1)
-            if not 0.0 <= w0 < w1 <= t_end:
-                raise _scene_error(f"window = {_show(self.window)} is not allowed: it must be "
-                                   f"[t0, t1] with 0 <= t0 < t1 <= t_end = {t_end!r} s",
-                                   "window", self.window)
-            object.__setattr__(self, "window", (w0, w1))
+                c.fail("window", self.window, "it must be [t0, t1]")
+            else:
+                w0 = c.number("window[1]", w0, unit="s")
+                w1 = c.number("window[2]", w1, unit="s")
+                if w0 is not None and w1 is not None:
+                    if not (0.0 <= w0 < w1 and (t_end is None or w1 <= t_end)):
+                        c.fail("window", self.window, "it must be [t0, t1] with 0 <= t0 < t1 "
+                               + (f"<= t_end = {t_end:g} s" if t_end is not None else ""))
+                    object.__setattr__(self, "window", (w0, w1))
         object.__setattr__(self, "params", types.MappingProxyType(dict(self.params)))
-
+        c.raise_if_any()
     # --------------------------------------------------------------------------------------
     def profiles(self) -> tuple[Profile, ...]:
         """All load profiles of the scene."""
@@ -667,18 +811,14 @@ def _builtin_entry(name: str) -> Builtin:
     return BUILTINS[name]
 
 
-def _make_beam(values: Mapping[str, Any], where: str) -> Beam:
-    kw = {}
-    for k in BEAM_PARAMETERS:
-        v = values[k]
-        if not _is_real(v) or not math.isfinite(float(v)) or not float(v) > 0.0:
-            raise _scene_error(f"{where}beam.{k} = {_show(v)} {_BEAM_UNITS[k]} is not allowed: it "
-                               "must be a finite number > 0", f"beam.{k}", v)
-        kw[k] = float(v)
-    try:
-        return Beam(**kw)
-    except ParameterError as exc:  # pragma: no cover - validated above
-        raise _scene_error(f"{where}{exc}") from None
+_PAPER = Beam.paper()
+
+
+def _make_beam(values: Mapping[str, Any], checks: "_Checks") -> Beam | None:
+    """The beam of the given parameters (each a finite number > 0), None if one is not."""
+    kw = {k: checks.number(f"beam.{k}", values[k], gt=0.0, unit=_BEAM_UNITS[k])
+          for k in BEAM_PARAMETERS}
+    return None if any(v is None for v in kw.values()) else Beam(**kw)
 
 
 def builtin_scene(name: str, **params: Any) -> Scene:
@@ -699,13 +839,16 @@ def builtin_scene(name: str, **params: Any) -> Scene:
             raise _scene_error(f"scene {name!r}: parameter {key} = {_show(value)} is not allowed: "
                                "it must be a finite number", key, value)
         values[key] = float(value)
-    beam = _make_beam({k: values[f"beam.{k}"] for k in BEAM_PARAMETERS}, f"scene {name!r}: ")
+    checks = _Checks()
+    beam = _make_beam({k: values[f"beam.{k}"] for k in BEAM_PARAMETERS}, checks)
+    checks.raise_if_any(f"scene {name!r}")
     try:
         scene = entry.builder(values, beam)
     except SceneError as exc:
         msg = str(exc)
         if not msg.startswith("scene "):
-            msg = f"scene {name!r}: parameter {msg}"
+            many = len(getattr(exc, "problems", ())) > 1
+            msg = f"scene {name!r}: " + ("" if many else "parameter ") + msg
         raise _scene_error(msg, getattr(exc, "path", None), getattr(exc, "value", None)) from None
     return dataclasses.replace(scene, params=values)
 
@@ -868,307 +1011,260 @@ PROFILE_KINDS = {
 _UNITS = {"t_end": "s", "dt_out": "s"}
 
 
-class _Validator:
-    """Validation of a TOML scene document with dotted-path messages."""
+_INDEXED = re.compile(r"^(point_forces|generalized|points|initial\.bending|initial\.axial)"
+                      r"\[(\d+)\](.*)$", re.S)
+
+
+class _Reader:
+    """A TOML scene document -> Scene.  Structure only (tables, known and required keys, load
+    types and profile kinds, 'left'/'middle'/'right'); the value rules are the dataclasses' and
+    the profiles' own (one layer), whose problems are mapped back to document paths.  Every
+    problem is collected; :meth:`scene` returns None when there was any (see ``self.c``)."""
 
     def __init__(self, source: str):
         self.source = source  # e.g. "scene file 'x.toml'"
+        self.c = _Checks()
 
-    def fail(self, path: str, value: Any, requirement: str) -> SceneError:
-        return _scene_error(f"{self.source}: {path} = {_show(value)} is not allowed: "
-                            f"{requirement}", path, value)
-
-    def keys(self, table: Any, path: str, allowed: Iterable[str], what: str) -> dict:
+    # ---- structure ----------------------------------------------------------------------------
+    def keys(self, table: Any, path: str, allowed: Iterable[str], what: str) -> dict | None:
         allowed = tuple(allowed)
         if not isinstance(table, dict):
-            raise self.fail(path or "document", table, f"{what} must be a table")
+            self.c.fail(path or "document", table, f"{what} must be a table")
+            return None
         for key in table:
             if key not in allowed:
                 full = f"{path}.{key}" if path else key
-                raise _scene_error(
-                    f"{self.source}: unknown key {full} = {_show(table[key])}: allowed keys in "
-                    f"{what} are {', '.join(allowed)}" + _suggest(key, allowed), full, table[key])
+                self.c.note(full, f"unknown key {full} = {_show(table[key])}: allowed keys in "
+                            f"{what} are {', '.join(allowed)}" + _suggest(key, allowed), table[key])
         return table
 
     def required(self, table: dict, key: str, path: str, what: str) -> Any:
         if key not in table:
             full = f"{path}.{key}" if path else key
-            raise _scene_error(f"{self.source}: {full} is missing: {what}", full, None)
+            self.c.note(full, f"{full} is missing: {what}")
+            return _MISSING
         return table[key]
 
-    def number(self, value: Any, path: str, *, gt: float | None = None, ge: float | None = None,
-               finite: bool = True, unit: str = "") -> float:
-        u = f" ({unit})" if unit else ""
-        su = f" {unit}" if unit else ""
-        if not _is_real(value):
-            kind = type(value).__name__
-            kind = {"str": "a string", "bool": "a boolean", "dict": "a table",
-                    "list": "an array"}.get(kind, kind)
-            raise self.fail(path, value, f"it must be a number{u} (got {kind})")
-        v = float(value)
-        if math.isnan(v) or (finite and not math.isfinite(v)):
-            raise self.fail(path, value, f"it must be a finite number{u}")
-        if gt is not None and not v > gt:
-            raise self.fail(path, value, f"it must be > {gt:g}{su}")
-        if ge is not None and not v >= ge:
-            raise self.fail(path, value, f"it must be >= {ge:g}{su}")
-        return v
-
-    def string(self, value: Any, path: str, choices: Iterable[str] | None = None) -> str:
-        if not isinstance(value, str):
-            raise self.fail(path, value, "it must be a string"
-                            + (f", one of {', '.join(map(repr, choices))}" if choices else ""))
-        if choices is not None:
-            choices = tuple(choices)
-            if value not in choices:
-                raise self.fail(path, value, f"it must be one of {', '.join(map(repr, choices))}"
-                                + _suggest(value, choices))
-        return value
-
-    def array(self, value: Any, path: str, what: str) -> list:
+    def array(self, value: Any, path: str, what: str) -> list | None:
         if not isinstance(value, list):
-            raise self.fail(path, value, f"it must be an array ({what})")
+            self.c.fail(path, value, f"it must be an array ({what})")
+            return None
         return value
 
-    def position(self, value: Any, path: str, beam: Beam) -> float:
-        L = beam.length
-        if isinstance(value, str):
-            if value not in _NAMED_X:
-                raise self.fail(path, value, "it must be a material coordinate in m or one of "
-                                f"{', '.join(map(repr, _NAMED_X))}" + _suggest(value, _NAMED_X))
-            return _NAMED_X[value] * L
-        x = self.number(value, path, unit="m")
-        half = 0.5 * L
-        if abs(x) > half * (1.0 + 2.0 * _X_TOL):
-            raise self.fail(path, value, f"the point must lie on the beam, in [-L/2, L/2] = "
-                            f"[{-half:g}, {half:g}] m")
-        return min(max(x, -half), half)
-
-    # ---- profiles ---------------------------------------------------------------------------
-    def profile(self, value: Any, path: str) -> Profile:
-        if _is_real(value):
-            return Constant(self.number(value, path))
-        if not isinstance(value, dict):
-            raise self.fail(path, value, "a profile must be a number or a table like "
-                            "{kind = \"pulse\", value = 50, t0 = 0, t1 = 4}")
-        kind = self.string(self.required(value, "kind", path, "a profile table needs a kind, "
-                                         f"one of {', '.join(PROFILE_KINDS)}"),
-                           f"{path}.kind", PROFILE_KINDS)
-        self.keys(value, path, PROFILE_KINDS[kind], f"{path} (a {kind!r} profile)")
-
-        def num(key: str, default: Any = _MISSING, **kw: Any) -> float:
-            if key not in value and default is not _MISSING:
-                return default
-            need = self.required(value, key, path, f"a {kind!r} profile needs "
-                                 f"{', '.join(k for k in PROFILE_KINDS[kind] if k not in ('kind', 'scale'))}")
-            return self.number(need, f"{path}.{key}", **kw)
-
+    def build(self, make: Callable[[], Any], prefix: str = "", renumber=None) -> Any:
+        """``make()`` (a dataclass or profile constructor), its problems recorded under prefix."""
         try:
-            if kind == "constant":
-                p: Profile = Constant(num("value"))
-            elif kind == "pulse":
-                v, t0 = num("value"), num("t0", 0.0)
-                t1 = num("t1", finite=False)
-                if not t1 > t0:
-                    raise self.fail(f"{path}.t1", value["t1"], f"it must be > t0 = {t0:g} s")
-                p = Pulse(v, t0, t1)
-            elif kind == "ramp_acceleration":
-                V = num("V")
-                tau = num("tau", gt=0.0, unit="s")
-                T_e = num("T_e", gt=0.0, unit="s")
-                if tau > T_e:
-                    raise self.fail(f"{path}.tau", value["tau"],
-                                    f"the smoothing time must be <= T_e = {T_e:g} s")
-                p = SmoothedRampAcceleration(V, tau, T_e)
-            elif kind == "cosine_torque":
-                p = CosineTorque(num("amplitude"), num("T_e", gt=0.0, unit="s"))
-            elif kind == "table":
-                need = "a 'table' profile needs t and value arrays"
-                ts = self.array(self.required(value, "t", path, need), f"{path}.t", "of times")
-                vs = self.array(self.required(value, "value", path, need), f"{path}.value",
-                                "of numbers")
-                tf = [self.number(x, f"{path}.t[{i + 1}]", unit="s") for i, x in enumerate(ts)]
-                vf = [self.number(x, f"{path}.value[{i + 1}]") for i, x in enumerate(vs)]
-                if len(tf) < 2:
-                    raise self.fail(f"{path}.t", ts, "a table needs at least 2 points")
-                if len(vf) != len(tf):
-                    raise self.fail(f"{path}.value", vs, f"it must have as many entries as t "
-                                    f"({len(tf)}), got {len(vf)}")
-                for i in range(1, len(tf)):
-                    if not tf[i] > tf[i - 1]:
-                        raise self.fail(f"{path}.t[{i + 1}]", ts[i], "the times must be strictly "
-                                        f"increasing (t[{i}] = {tf[i - 1]:g})")
-                p = Table(tuple(tf), tuple(vf))
-            elif kind == "scaled":
-                factor = num("factor")
-                inner = self.profile(self.required(value, "profile", path,
-                                                   "a 'scaled' profile needs factor and profile"),
-                                     f"{path}.profile")
-                p = inner.scaled(factor)
-            else:  # sum
-                terms = self.array(self.required(value, "terms", path,
-                                                 "a 'sum' profile needs an array of terms"),
-                                   f"{path}.terms", "of profiles")
-                if not terms:
-                    raise self.fail(f"{path}.terms", terms, "it must contain at least one profile")
-                p = Sum(tuple(self.profile(t, f"{path}.terms[{i + 1}]")
-                              for i, t in enumerate(terms)))
-            if "scale" in value:
-                p = p.scaled(self.number(value["scale"], f"{path}.scale"))
+            return make()
         except SceneError as exc:
-            if getattr(exc, "path", None) is not None or not hasattr(exc, "field"):
-                raise
-            # an error of a profile constructor: attach the path
-            fld = exc.field.split("[")[0]
-            raise self.fail(f"{path}.{exc.field}", value.get(fld, exc.value),
-                            exc.requirement) from None
+            before = len(self.c.problems)
+            self.c.absorb(exc, prefix)
+            if renumber is not None:
+                self.c.problems[before:] = [renumber(p) for p in self.c.problems[before:]]
+            return None
+
+    # ---- profiles -----------------------------------------------------------------------------
+    def profile(self, value: Any, path: str) -> Profile | None:
+        if not isinstance(value, dict):
+            if _is_real(value):
+                return self.build(lambda: Constant(value), path, lambda p: p._replace(path=path))
+            self.c.fail(path, value, "a profile must be a number or a table like "
+                        "{kind = \"pulse\", value = 50, t0 = 0, t1 = 4}")
+            return None
+        kind = self.required(value, "kind", path, "a profile table needs a kind, one of "
+                             + ", ".join(PROFILE_KINDS))
+        if kind is _MISSING or self.c.choice(f"{path}.kind", kind, PROFILE_KINDS) is None:
+            return None
+        self.keys(value, path, PROFILE_KINDS[kind], f"{path} (a {kind!r} profile)")
+        needs = [k for k in PROFILE_KINDS[kind] if k not in ("kind", "scale", "t0")]
+        missing = [k for k in needs if k not in value]
+        for k in missing:
+            self.c.note(f"{path}.{k}", f"{path}.{k} is missing: a {kind!r} profile needs "
+                        f"{', '.join(needs)}")
+        if missing:
+            return None
+        v = value
+        if kind == "scaled":
+            inner = self.profile(v["profile"], f"{path}.profile")
+            p = None if inner is None else self.build(lambda: inner.scaled(v["factor"]), path)
+        elif kind == "sum":
+            terms = self.array(v["terms"], f"{path}.terms", "of profiles")
+            if terms is None:
+                return None
+            if not terms:
+                self.c.fail(f"{path}.terms", terms, "it must contain at least one profile")
+                return None
+            parts = [self.profile(t, f"{path}.terms[{i + 1}]") for i, t in enumerate(terms)]
+            p = None if any(q is None for q in parts) else Sum(tuple(parts))
+        else:
+            make = {"constant": lambda: Constant(v["value"]),
+                    "pulse": lambda: Pulse(v["value"], v.get("t0", 0.0), v["t1"]),
+                    "ramp_acceleration": lambda: SmoothedRampAcceleration(v["V"], v["tau"], v["T_e"]),
+                    "cosine_torque": lambda: CosineTorque(v["amplitude"], v["T_e"]),
+                    "table": lambda: Table(v["t"], v["value"])}[kind]
+            p = self.build(make, path)
+        if p is not None and "scale" in v:
+            p = self.build(lambda: p.scaled(v["scale"]), path,
+                           lambda q: q._replace(path=f"{path}.scale", value=v["scale"]))
         return p
 
-    # ---- sections ---------------------------------------------------------------------------
-    def beam(self, doc: dict) -> Beam:
+    # ---- sections -----------------------------------------------------------------------------
+    def beam(self, doc: dict) -> Beam | None:
         table = self.keys(doc.get("beam", {}), "beam", BEAM_PARAMETERS, "[beam]")
-        paper = Beam.paper()
-        kw = {}
-        for k in BEAM_PARAMETERS:
-            kw[k] = (self.number(table[k], f"beam.{k}", gt=0.0, unit=_BEAM_UNITS[k])
-                     if k in table else getattr(paper, k))
-        return Beam(**kw)
+        if table is None:
+            return None
+        return _make_beam({k: table.get(k, getattr(_PAPER, k)) for k in BEAM_PARAMETERS},
+                          self.c)
 
-    def initial(self, doc: dict, beam: Beam) -> Initial:
+    def initial(self, doc: dict) -> Initial | None:
         table = self.keys(doc.get("initial", {}), "initial", INITIAL_KEYS, "[initial]")
-        units = {"x": "m", "y": "m", "theta": "rad", "vx": "m/s", "vy": "m/s", "omega": "rad/s"}
-        kw: dict[str, Any] = {k: self.number(table[k], f"initial.{k}", unit=units[k])
-                              for k in units if k in table}
-        for key, amp_key, what in (("bending", "end_deflection", "end deflection at x = +L/2"),
-                                   ("axial", "end_displacement", "axial end displacement at "
-                                                                 "x = +L/2")):
-            entries = self.array(table.get(key, []), f"initial.{key}",
+        if table is None:
+            return None
+        kw: dict[str, Any] = {k: table[k] for k in ("x", "y", "theta", "vx", "vy", "omega")
+                              if k in table}
+        index: dict[str, list[int]] = {}
+        for key, amp_key in (("bending", "end_deflection"), ("axial", "end_displacement")):
+            if key not in table:
+                continue
+            entries = self.array(table[key], f"initial.{key}",
                                  f"of tables {{mode = 1, {amp_key} = ...}}")
-            out: list[tuple[int, float]] = []
-            seen: dict[int, int] = {}
-            for i, e in enumerate(entries):
+            pairs, index[key] = [], []
+            for i, e in enumerate(entries or []):
                 path = f"initial.{key}[{i + 1}]"
-                self.keys(e, path, ("mode", amp_key), f"{path}")
-                mode = self.required(e, "mode", path, f"each entry needs mode and {amp_key}")
-                if isinstance(mode, bool) or not isinstance(mode, int) \
-                        or not 1 <= mode <= MAX_MODES:
-                    raise self.fail(f"{path}.mode", mode,
-                                    f"it must be an integer mode index in 1..{MAX_MODES}")
-                if mode in seen:
-                    raise self.fail(f"{path}.mode", mode,
-                                    f"mode {mode} is already given in initial.{key}[{seen[mode]}]")
-                seen[mode] = i + 1
-                amp = self.number(self.required(e, amp_key, path,
-                                                f"each entry needs mode and {amp_key}"),
-                                  f"{path}.{amp_key}", unit="m")
-                if abs(amp) >= 0.5 * beam.length:
-                    raise self.fail(f"{path}.{amp_key}", amp, f"the {what} must be smaller than "
-                                    f"L/2 = {0.5 * beam.length:g} m (small deformations)")
-                out.append((mode, amp))
-            kw[key] = tuple(out)
-        return Initial(**kw)
+                if self.keys(e, path, ("mode", amp_key), path) is None:
+                    continue
+                need = f"each entry needs mode and {amp_key}"
+                mode, amp = (self.required(e, "mode", path, need),
+                             self.required(e, amp_key, path, need))
+                if mode is not _MISSING and amp is not _MISSING:
+                    pairs.append((mode, amp))
+                    index[key].append(i + 1)
+            kw[key] = tuple(pairs)
 
-    def loads(self, doc: dict, beam: Beam) -> tuple[tuple[PointForce, ...],
-                                                   tuple[GeneralizedLoad, ...]]:
-        entries = self.array(doc.get("load", []), "load", "of [[load]] tables")
+        def renumber(p: _Problem) -> _Problem:  # entries left out above shift the indices
+            m = _INDEXED.match(p.path)
+            if m and m.group(1).startswith("initial."):
+                k = index[m.group(1).split(".")[1]][int(m.group(2)) - 1]
+                return p._replace(path=f"{m.group(1)}[{k}]{m.group(3)}")
+            return p
+
+        return self.build(lambda: Initial(**kw), "", renumber)
+
+    def loads(self, doc: dict, beam: Beam):
+        entries = self.array(doc.get("load", []), "load", "of [[load]] tables") or []
         forces: list[PointForce] = []
         gen: list[GeneralizedLoad] = []
+        force_paths: list[str] = []
+        gen_paths: list[str] = []
         for i, e in enumerate(entries):
             path = f"load[{i + 1}]"
             if not isinstance(e, dict):
-                raise self.fail(path, e, "each load must be a table ([[load]])")
-            typ = self.string(self.required(e, "type", path, "each [[load]] needs a type, one of "
-                                            + ", ".join(map(repr, LOAD_TYPES))),
-                              f"{path}.type", LOAD_TYPES)
+                self.c.fail(path, e, "each load must be a table ([[load]])")
+                continue
+            typ = self.required(e, "type", path, "each [[load]] needs a type, one of "
+                                + ", ".join(map(repr, LOAD_TYPES)))
+            if typ is _MISSING or self.c.choice(f"{path}.type", typ, LOAD_TYPES) is None:
+                continue
             self.keys(e, path, LOAD_TYPES[typ], f"{path} (a {typ!r} load)")
-            label = self.string(e.get("label", f"{path} ({typ})"), f"{path}.label")
+            label = e.get("label", f"{path} ({typ})")
+            if not isinstance(label, str):
+                self.c.fail(f"{path}.label", label, "it must be a string")
             if typ == "point_force":
-                x = self.position(self.required(e, "x", path, "a point_force needs x (m, or "
-                                                "'left', 'middle', 'right')"), f"{path}.x", beam)
-                frame = self.string(e.get("frame", "inertial"), f"{path}.frame", FRAMES)
+                x = self.required(e, "x", path, "a point_force needs x (m, or 'left', 'middle', "
+                                  "'right')")
                 if "fx" not in e and "fy" not in e:
-                    raise _scene_error(f"{self.source}: {path}.fx and {path}.fy are missing: a "
-                                       "point_force needs fx and/or fy (profiles)", f"{path}.fy")
+                    self.c.note(f"{path}.fy", f"{path}.fx and {path}.fy are missing: a "
+                                "point_force needs fx and/or fy (profiles)")
                 fx = self.profile(e["fx"], f"{path}.fx") if "fx" in e else ZERO
                 fy = self.profile(e["fy"], f"{path}.fy") if "fy" in e else ZERO
-                forces.append(PointForce(x, frame, fx, fy, label))
+                if x is _MISSING:
+                    continue
+                # a failed profile (already reported) is replaced by zero so that x and frame
+                # are still checked; the scene is not built then anyway
+                pf = self.build(lambda: PointForce(x, e.get("frame", "inertial"), fx or ZERO,
+                                                   fy or ZERO, str(label)), path)
+                if pf is None and not self.c.failed(f"{path}.x"):  # still check x on the beam
+                    try:
+                        pf = PointForce(x, "inertial", ZERO, ZERO)
+                    except SceneError:
+                        pass
+                if pf is not None:
+                    forces.append(pf)
+                    force_paths.append(path)
             elif typ == "couple":
-                m = self.profile(self.required(e, "moment", path, "a couple needs a moment "
-                                               "profile (N m)"), f"{path}.moment")
-                forces.extend(couple(m, beam, label))
-            elif typ == "torque":
-                prof = self.profile(self.required(e, "profile", path, "a torque needs a profile "
-                                                  "(N m)"), f"{path}.profile")
-                gen.append(GeneralizedLoad("theta", prof, label))
+                m = self.required(e, "moment", path, "a couple needs a moment profile (N m)")
+                m = None if m is _MISSING else self.profile(m, f"{path}.moment")
+                if m is not None:
+                    forces.extend(couple(m, beam, str(label)))
+                    force_paths += [path, path]
             else:
-                dof = self.string(self.required(e, "dof", path, "a generalized load needs dof "
-                                                "('x', 'y', 'theta', 'q<k>', 'eta<k>')"),
-                                  f"{path}.dof")
-                if not _DOF_RE.match(dof):
-                    raise self.fail(f"{path}.dof", dof, "it must be 'x', 'y', 'theta', 'q<k>' or "
-                                    "'eta<k>' with k >= 1"
-                                    + _suggest(dof, ("x", "y", "theta", "q1", "eta1")))
-                prof = self.profile(self.required(e, "profile", path, "a generalized load needs "
-                                                  "a profile"), f"{path}.profile")
-                gen.append(GeneralizedLoad(dof, prof, label))
-        return tuple(forces), tuple(gen)
+                dof = "theta" if typ == "torque" else self.required(
+                    e, "dof", path, "a generalized load needs dof ('x', 'y', 'theta', 'q<k>', "
+                    "'eta<k>')")
+                prof = self.required(e, "profile", path, f"a {'torque' if typ == 'torque' else 'generalized load'} "
+                                     "needs a profile" + (" (N m)" if typ == "torque" else ""))
+                prof = None if prof is _MISSING else self.profile(prof, f"{path}.profile")
+                if dof is _MISSING:
+                    continue
+                gl = self.build(lambda: GeneralizedLoad(dof, prof or ZERO, str(label)), path)
+                if gl is not None:
+                    gen.append(gl)
+                    gen_paths.append(path)
+        return tuple(forces), tuple(gen), force_paths, gen_paths
 
-    def points(self, doc: dict, beam: Beam) -> tuple[tuple[str, float], ...]:
-        entries = self.array(doc.get("point", []), "point", "of [[point]] tables")
-        out: list[tuple[str, float]] = []
-        seen: dict[str, int] = {}
+    def points(self, doc: dict):
+        entries = self.array(doc.get("point", []), "point", "of [[point]] tables") or []
+        out, paths = [], []
         for i, e in enumerate(entries):
             path = f"point[{i + 1}]"
-            self.keys(e, path, ("name", "x"), path)
-            name = self.string(self.required(e, "name", path, "each [[point]] needs name and x"),
-                               f"{path}.name")
-            if not _POINT_NAME_RE.match(name) or name in _RESERVED_POINTS:
-                raise self.fail(f"{path}.name", name, "it must be a letter followed by letters, "
-                                "digits or '_', and not one of "
-                                f"{', '.join(_RESERVED_POINTS)} (reserved)")
-            if name in seen:
-                raise self.fail(f"{path}.name", name, f"it is already used by point[{seen[name]}]")
-            seen[name] = i + 1
-            x = self.position(self.required(e, "x", path, "each [[point]] needs name and x"),
-                              f"{path}.x", beam)
-            out.append((name, x))
-        return tuple(out)
+            if self.keys(e, path, ("name", "x"), path) is None:
+                continue
+            name = self.required(e, "name", path, "each [[point]] needs name and x")
+            x = self.required(e, "x", path, "each [[point]] needs name and x")
+            if name is not _MISSING and x is not _MISSING:
+                out.append((name, x))
+                paths.append(path)
+        return tuple(out), paths
 
-    def scene(self, doc: dict, default_name: str, params: Mapping[str, Any]) -> Scene:
+    def scene(self, doc: dict, default_name: str, params: Mapping[str, Any]) -> Scene | None:
+        c = self.c
         self.keys(doc, "", TOP_KEYS, "the top level of the scene")
-        name = self.string(doc.get("name", default_name), "name")
-        if not name.strip():
-            raise self.fail("name", name, "it must be a non-empty string")
-        description = self.string(doc.get("description", ""), "description")
-        t_end = self.number(self.required(doc, "t_end", "", "the scene needs t_end (s)"),
-                            "t_end", gt=0.0, unit="s")
-        dt_out = self.number(doc.get("dt_out", 0.1), "dt_out", gt=0.0, unit="s")
-        if dt_out > t_end:
-            raise self.fail("dt_out", dt_out, f"the output step must be <= t_end = {t_end:g} s")
-        if t_end / dt_out > _MAX_SAMPLES:
-            raise self.fail("dt_out", dt_out, f"t_end/dt_out = {t_end / dt_out:.3g} output "
-                            f"samples; at most {_MAX_SAMPLES:.0e}")
-        window = None
-        if "window" in doc:
-            w = self.array(doc["window"], "window", "[t0, t1]")
-            if len(w) != 2:
-                raise self.fail("window", w, "it must be [t0, t1]")
-            w0 = self.number(w[0], "window[1]", ge=0.0, unit="s")
-            w1 = self.number(w[1], "window[2]", unit="s")
-            if not w0 < w1:
-                raise self.fail("window", w, "it must be [t0, t1] with 0 <= t0 < t1")
+        name = doc.get("name", default_name)
+        description = doc.get("description", "")
+        if not isinstance(description, str):
+            c.fail("description", description, "it must be a string")
+        t_end = self.required(doc, "t_end", "", "the scene needs t_end (s)")
+        dt_out = doc.get("dt_out", 0.1)
+        window = doc.get("window")
+        if isinstance(window, list) and len(window) == 2 and all(map(_is_real, window)) \
+                and _is_real(t_end) and 0 <= window[0] < window[1]:
             # a plot window, clipped to the run (so that --set t_end=... stays valid)
-            window = (w0, min(w1, t_end)) if w0 < t_end else None
+            window = (window[0], min(window[1], t_end)) if window[0] < t_end else None
         beam = self.beam(doc)
-        initial = self.initial(doc, beam)
-        forces, gen = self.loads(doc, beam)
-        points = self.points(doc, beam)
+        initial = self.initial(doc)
+        forces, gen, force_paths, gen_paths = self.loads(doc, beam or _PAPER)
+        points, point_paths = self.points(doc)
+        paths = {"point_forces": force_paths, "generalized": gen_paths, "points": point_paths}
+        t_end_bad = t_end is _MISSING
+
+        def where(p: _Problem) -> _Problem:
+            m = _INDEXED.match(p.path)
+            if m and m.group(1) in paths:
+                return p._replace(path=paths[m.group(1)][int(m.group(2)) - 1] + m.group(3))
+            return p
+
         try:
-            return Scene(name=name, description=description, beam=beam, t_end=t_end,
-                         dt_out=dt_out, points=points, initial=initial, point_forces=forces,
-                         generalized=gen, params=params, window=window)
-        except SceneError as exc:  # pragma: no cover - validated above
-            raise _scene_error(f"{self.source}: {exc}", getattr(exc, "path", None)) from None
+            scene = Scene(name=name, description=str(description), beam=beam or _PAPER,
+                          t_end=1.0 if t_end_bad else t_end, dt_out=dt_out, points=points,
+                          initial=initial or Initial(), point_forces=forces, generalized=gen,
+                          params=params, window=window)
+        except SceneError as exc:
+            for p in map(where, getattr(exc, "problems", ())):
+                if c.failed(p.path) or (t_end_bad and p.path.split("[")[0] in ("dt_out", "window")) \
+                        or (beam is None and "L/2" in (p.requirement or "")):
+                    continue  # already reported, or a consequence of a reported problem
+                c.problems.append(p)
+            return None
+        return None if c else scene
 
 
 def _flatten(doc: Any, prefix: str = "") -> dict[str, Any]:
@@ -1223,17 +1319,20 @@ def _scene_from_document(doc: dict, source_path: str, overrides: Mapping[str, An
         applied[path] = f"{key}={raw}"
     params = {"source": source_path, **_flatten(doc)}
     default_name = Path(source_path).stem
-    try:
-        return _Validator(source).scene(doc, default_name, params)
-    except SceneError as exc:
-        path = getattr(exc, "path", None)
-        if path:
-            for opath, text in applied.items():
-                if opath == path or opath.startswith(path + ".") or opath.startswith(path + "[") \
-                        or path.startswith(opath + ".") or path.startswith(opath + "["):
-                    raise _scene_error(f"--set {text}: {exc}", path,
-                                       getattr(exc, "value", None)) from None
-        raise
+    reader = _Reader(source)
+    scene = reader.scene(doc, default_name, params)
+    if scene is not None:
+        return scene
+
+    def set_option(problem: "_Problem") -> str:  # the --set that put a bad value there
+        path = problem.path
+        for opath, text in applied.items():
+            if opath == path or opath.startswith((path + ".", path + "[")) \
+                    or path.startswith((opath + ".", opath + "[")):
+                return f"--set {text}: "
+        return ""
+
+    raise reader.c.error(source, set_option)
 
 
 def _read_toml(path: Path) -> dict:
@@ -1352,59 +1451,18 @@ def scene_to_document(scene: Scene) -> dict[str, Any]:
     return doc
 
 
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _toml_key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else _toml_str(key)
-
-
-def _toml_str(s: str) -> str:
-    import json
-
-    return json.dumps(s, ensure_ascii=False).replace("\x7f", "\\u007f")
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, numbers.Integral):
-        return str(int(v))
-    if isinstance(v, numbers.Real):
-        f = float(v)
-        if math.isnan(f):
-            return "nan"
-        if math.isinf(f):
-            return "inf" if f > 0 else "-inf"
-        return repr(f)
-    if isinstance(v, str):
-        return _toml_str(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, Mapping):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    raise TypeError(f"cannot write {type(v).__name__} as TOML")
-
-
 def dumps_toml(doc: Mapping[str, Any]) -> str:
-    """A small TOML writer for scene documents (tables and arrays of tables one level deep)."""
-    def is_table_array(v: Any) -> bool:
-        return isinstance(v, (list, tuple)) and bool(v) and all(isinstance(x, Mapping) for x in v)
+    """TOML text of a scene document (``tomli_w``; tuples are written as arrays)."""
+    import tomli_w
 
-    lines: list[str] = []
-    for k, v in doc.items():
-        if not isinstance(v, Mapping) and not is_table_array(v):
-            lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
-    for k, v in doc.items():
+    def plain(v: Any) -> Any:
         if isinstance(v, Mapping):
-            lines += ["", f"[{_toml_key(k)}]"]
-            lines += [f"{_toml_key(kk)} = {_toml_value(vv)}" for kk, vv in v.items()]
-    for k, v in doc.items():
-        if is_table_array(v):
-            for item in v:
-                lines += ["", f"[[{_toml_key(k)}]]"]
-                lines += [f"{_toml_key(kk)} = {_toml_value(vv)}" for kk, vv in item.items()]
-    return "\n".join(lines) + "\n"
+            return {str(k): plain(x) for k, x in v.items()}
+        if isinstance(v, (list, tuple)):
+            return [plain(x) for x in v]
+        return v
+
+    return tomli_w.dumps(plain(doc))
 
 
 def scene_to_toml(scene: Scene) -> str:
