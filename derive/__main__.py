@@ -4,7 +4,9 @@
     python -m derive --out DIR       # write elsewhere (tests regenerate into a temporary folder)
     python -m derive --check         # compare with generated/, print a diff, exit 1 if different
 
-The output is byte-stable: no dates, no host names; every file carries the command, the hash of
+Writes one NumPy module per effect set (eom_<letters>.py), its compiled driver for the numba
+backend (fast_<letters>.py, derive/drivers.py), the registry (__init__.py) and the catalogue of
+terms (terms.py). The output is byte-stable: no dates, no host names; every file carries the command, the hash of
 the derivation sources and the SymPy version.
 """
 
@@ -21,7 +23,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from . import codegen
+from . import codegen, drivers
 from .virtual_work import EFFECTS, VirtualWork
 
 HERE = Path(__file__).resolve().parent
@@ -62,6 +64,7 @@ def render(progress=True) -> dict[str, str]:
             print(f"\r[derive] generating {i + 1}/{len(sets)} {name:<14}", end="", file=sys.stderr, flush=True)
         text, ops = codegen.generate_module(deriv, eff, h, hdr)
         files[f"{name}.py"] = text
+        files[f"{drivers.driver_name(name)}.py"] = drivers.driver_module(name, text, hdr)
         registry.append((eff, name))
         ops_all[name] = ops
     if progress:
@@ -140,9 +143,10 @@ def write(files: dict[str, str], out: Path) -> None:
             fh.write(text)
         os.replace(tmp, path)
     keep = set(files)
-    for stale in out.glob("eom_*.py"):
-        if stale.name not in keep:
-            stale.unlink()
+    for pattern in ("eom_*.py", "fast_*.py"):
+        for stale in out.glob(pattern):
+            if stale.name not in keep:
+                stale.unlink()
 
 
 def compare(files: dict[str, str], out: Path) -> list[str]:

@@ -329,7 +329,7 @@ class _CompiledRHS:
         self.drv = fast.driver(model.module.__name__)
         self.n = model.n
         self.I = fast.integral_tuple(model.integrals)
-        self.LD = fast.load_tuple(fast.compile_loads(scene, model))
+        self.LD = fast.loads(scene, model)
         self.qs = qs
         self.nfev = 0
         self.njev = 0
@@ -337,8 +337,7 @@ class _CompiledRHS:
 
     def __call__(self, t, y):
         self.nfev += 1
-        f = self.drv.deriv_qs if self.qs else self.drv.deriv_dyn
-        return f(t, y, self.n, self.qs, self.I, self.LD, min(self.t_hi, 1e300))
+        return self.drv.deriv(t, y, self.n, self.qs, self.I, self.LD, min(self.t_hi, 1e300))
 
     def jac(self, t, y):
         self.njev += 1
@@ -476,15 +475,23 @@ def simulate(
     nus, nuds = Y[:, :n], Y[:, n:]
     names = [nm for nm, _ in scene.points]
     P_out = mdl.points([x for _, x in scene.points])
-    points = {nm: np.empty((len(tt), 2)) for nm in names}
-    energy = np.empty(len(tt))
-    H = np.empty(len(tt))
-    for i in range(len(tt)):
-        xy = mdl.point_positions(nus[i], P_out)
-        for j, nm in enumerate(names):
-            points[nm][i] = xy[j]
-        energy[i] = mdl.energy(nus[i], nuds[i])
-        H[i] = mdl.angular_momentum(nus[i], nuds[i])
+    if backend_used == "numba":  # the outputs of all samples in one compiled call
+        from . import fast
+
+        xy_all, energy, H = fast.driver(mdl.module.__name__).samples(
+            np.ascontiguousarray(Y), len(tt), n, fast.integral_tuple(mdl.integrals), P_out.x,
+            np.ascontiguousarray(P_out.psi), np.ascontiguousarray(P_out.phi), np.ascontiguousarray(P_out.C))
+        points = {nm: np.ascontiguousarray(xy_all[:, j]) for j, nm in enumerate(names)}
+    else:
+        points = {nm: np.empty((len(tt), 2)) for nm in names}
+        energy = np.empty(len(tt))
+        H = np.empty(len(tt))
+        for i in range(len(tt)):
+            xy = mdl.point_positions(nus[i], P_out)
+            for j, nm in enumerate(names):
+                points[nm][i] = xy[j]
+            energy[i] = mdl.energy(nus[i], nuds[i])
+            H[i] = mdl.angular_momentum(nus[i], nuds[i])
     return Result(
         scene=scene, model=mdl, method=method, method_reason=reason,
         rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points=points, energy=energy, angular_momentum=H,
@@ -507,7 +514,7 @@ def _choose_backend(backend, scene, mdl):
         reason = "numba is not installed (pip install 'flexbeam[fast]')"
     else:
         try:
-            fast.compile_loads(scene, mdl)
+            fast.loads(scene, mdl)
         except fast.NotCompilable as exc:
             reason = str(exc)
     if reason is None:
@@ -625,7 +632,7 @@ class _Run:
 
             drv = fast.driver(mdl.module.__name__)
             I = fast.integral_tuple(mdl.integrals)
-            LD = fast.load_tuple(fast.compile_loads(self.scene, mdl))
+            LD = fast.loads(self.scene, mdl)
             cond = lambda t, yr: drv.condense(t, yr, n, self.qs, I, LD, 1e300)[:2]  # noqa: E731
         else:
             cond = _QSRHS(mdl, self.loads, self.qs).condense_full
@@ -690,7 +697,7 @@ class _Run:
         drv = fast.driver(mdl.module.__name__)
         coeffs = fast.coefficients()
         I = fast.integral_tuple(mdl.integrals)
-        LD = fast.load_tuple(fast.compile_loads(self.scene, mdl))
+        LD = fast.loads(self.scene, mdl)
         tipphi = np.ascontiguousarray(self.tip.phi)
         self.first_samples(y0)
         y, t, h = np.array(y0, float), 0.0, 0.0
@@ -702,7 +709,7 @@ class _Run:
                 te = min(b, t + chunk)
                 if b - te < 1e-9 * max(1.0, b):
                     te = b
-                t, y, h, self.k, st, nf, ns, nrej, tinv = (drv.run_qs if self.qs else drv.run)(
+                t, y, h, self.k, st, nf, ns, nrej, tinv = drv.run(
                     y, t, te, h, self.ts, self.k, self.Y, self.rtol, self.atol, self.max_step, n, self.qs, I, LD, tipphi,
                     self.ie, DIVERGED_DEFLECTION * L, VALID_DEFLECTION * L, self.stop_on_invalid, 10**9, *coeffs)
                 self.nfev += nf

@@ -104,7 +104,7 @@ def _loops():
     def loop_deriv(f, y, n, I, LD, N):
         acc = 0.0
         for k in range(N):
-            out = f(1.0, y, n, I, LD, 1e300)
+            out = f(1.0, y, n, 0, I, LD, 1e300)
             acc += out[-1]
         return acc
 
@@ -130,7 +130,7 @@ def _loops():
         W = work(n, LD[2])
         out = np.empty(2 * n)
         for k in range(N):
-            f(1.0, y, out, n, I, LD, 1e300, W)
+            f(1.0, y, out, n, 0, I, LD, 1e300, W)
             acc += out[-1]
         return acc
 
@@ -181,7 +181,6 @@ def run(ctx: Context) -> dict:
     rng = np.random.default_rng(12345)
     budget = cfg.percall_budget
     use_numba = cfg.percall_numba and fast.HAVE_NUMBA
-    mass_kernels = {}
     scene = builtin_scene("transport")  # two end thrusters: the load projection of two points
     for preset in cfg.percall_presets:
         for nb in cfg.percall_nb:
@@ -212,31 +211,26 @@ def run(ctx: Context) -> dict:
             for name, fn in calls.items():
                 row[f"numpy_{name}_us"] = _timeit(fn, budget)[0] * 1e6
             if use_numba:
-                import numba
-
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     drv = fast.driver(m.module.__name__)
                     fast.warm_up(m, scene) if _warm_up_takes_scene() else fast.warm_up(m)
-                    short = row["module"]
-                    if short not in mass_kernels:
-                        mass_kernels[short] = numba.njit(m.module._mass_matrix)
-                    mk = mass_kernels[short]
+                    mk = drv.mass_matrix
                     I = fast.integral_tuple(m.integrals)
-                    LD = fast.load_tuple(fast.compile_loads(scene, m))
+                    LD = fast.loads(scene, m)
                     xP, psiP, phiP, CP = (np.ascontiguousarray(a) for a in (P.x, P.psi, P.phi, P.C))
                     c, s = math.cos(nu[2]), math.sin(nu[2])
                     bx = np.ascontiguousarray(c * fi[:, 0] + s * fi[:, 1])
                     by = np.ascontiguousarray(-s * fi[:, 0] + c * fi[:, 1])
                     y = np.concatenate([nu, nud])
                     n = m.n
-                    rjac = getattr(drv, "_rjac", None) or numba.njit(m.module._residual_jacobians)
+                    rjac = drv.residual_jacobians
                     py = {
                         "mass_matrix": lambda: mk(nu, *I),
-                        "rhs": lambda: drv._rhs(nu, nud, *I),
+                        "rhs": lambda: drv.rhs_arrays(nu, nud, *I),
                         "residual_jacobians": lambda: rjac(nu, nud, nudd, *I),
-                        "load_projection": lambda: drv._load(nu, xP, psiP, phiP, CP, bx, by),
-                        "ode_rhs": lambda: drv.deriv(1.0, y, n, I, LD, 1e300),
+                        "load_projection": lambda: drv.load_arrays(nu, xP, psiP, phiP, CP, bx, by),
+                        "ode_rhs": lambda: drv.deriv(1.0, y, n, 0, I, LD, 1e300),
                     }
                     for name, fn in py.items():
                         fn()  # compile / load
@@ -245,11 +239,11 @@ def run(ctx: Context) -> dict:
                     Mw, fw, Fw = np.zeros((n, n)), np.zeros(n), np.zeros(n)
                     inloop = {
                         "mass_matrix": lambda N: L["mass"](mk, nu, I, N),
-                        "rhs": lambda N: L["rhs_into"](drv._rhs_into, nu, nud, I, Mw, fw, N),
-                        "rhs_array": lambda N: L["rhs"](drv._rhs, nu, nud, I, N),
+                        "rhs": lambda N: L["rhs_into"](drv.rhs_into, nu, nud, I, Mw, fw, N),
+                        "rhs_array": lambda N: L["rhs"](drv.rhs_arrays, nu, nud, I, N),
                         "residual_jacobians": lambda N: L["rjac"](rjac, nu, nud, nudd, I, N),
-                        "load_projection": lambda N: L["load_into"](drv._load_into, nu, xP, psiP, phiP, CP, bx, by, Fw, N),
-                        "load_projection_array": lambda N: L["load"](drv._load, nu, xP, psiP, phiP, CP, bx, by, N),
+                        "load_projection": lambda N: L["load_into"](drv.load_into, nu, xP, psiP, phiP, CP, bx, by, Fw, N),
+                        "load_projection_array": lambda N: L["load"](drv.load_arrays, nu, xP, psiP, phiP, CP, bx, by, N),
                         "ode_rhs": lambda N: L["deriv_into"](drv.deriv_into, drv.workspace, y, n, I, LD, N),
                         "solve": lambda N: L["solve"](drv.solve_into, M, f, N),
                     }
