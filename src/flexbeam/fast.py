@@ -35,12 +35,8 @@ import numpy as np
 
 from . import profiles as pr
 
-try:  # pragma: no cover - exercised when numba is installed
-    import numba  # noqa: F401
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    HAVE_NUMBA = False
+#: numba is installed (it is imported only when a driver is first used: its import costs ~0.1-0.2 s)
+HAVE_NUMBA = importlib.util.find_spec("numba") is not None
 
 
 class NotCompilable(Exception):
@@ -252,6 +248,8 @@ def warm_up(model, scene, qs=0, dop853=True) -> float:
     """
     import time
     import warnings
+
+    import numba
 
     t0 = time.perf_counter()
     with warnings.catch_warnings():

@@ -49,7 +49,6 @@ import numbers
 from dataclasses import dataclass, fields
 
 import numpy as np
-from scipy.optimize import brentq
 
 from flexbeam.errors import OptionError, ParameterError
 
@@ -198,6 +197,8 @@ def _root_equation(beta: float) -> float:
 @functools.lru_cache(maxsize=None)
 def _root(i: int) -> float:
     centre = (i + 0.5) * math.pi
+    from scipy.optimize import brentq  # here, not at import: scipy.optimize costs ~0.3 s to import
+
     return brentq(_root_equation, centre - 0.25 * math.pi, centre + 0.25 * math.pi,
                   xtol=1e-15, rtol=4.0 * np.finfo(float).eps, maxiter=200)
 
@@ -337,12 +338,21 @@ def _default_panels(beam: Beam, n_axial: int, n_bending: int) -> int:
     return 8 + math.ceil(omega / 6.0)
 
 
+@functools.lru_cache(maxsize=None)
+def _legendre(points: int):
+    """Gauss–Legendre nodes and weights on [-1, 1] (computed once per point count)."""
+    t, w = np.polynomial.legendre.leggauss(points)
+    t.flags.writeable = False
+    w.flags.writeable = False
+    return t, w
+
+
 def _gauss_rule(a: float, b: float, panels: int, points: int = _GAUSS_POINTS):
     """Composite Gauss–Legendre rule on [a, b] with equal panels.
 
     Returns (edges (panels+1,), nodes (panels, points), weights (panels, points)).
     """
-    t, w = np.polynomial.legendre.leggauss(points)
+    t, w = _legendre(points)
     edges = np.linspace(a, b, panels + 1)
     h = np.diff(edges)[:, None]
     nodes = edges[:-1, None] + 0.5 * h * (1.0 + t[None, :])
