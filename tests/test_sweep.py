@@ -231,11 +231,11 @@ def test_bad_grid_rejected_before_running(tmp_path, capsys, grid, named):
 
 def test_bad_combination_and_options(tmp_path, capsys):
     out = tmp_path / "sw"
-    # tau = 5 s must be <= T_e: only the combination of two keys is wrong
-    assert main(["sweep", "transport", "--model", "Sz", "--grid", "T_e=200,3",
-                 "--grid", "X_m=100,200", "--out", str(out)]) == 2
+    # tau must be <= T_e: each value is fine alone, one combination is not
+    assert main(["sweep", "transport", "--model", "Sz", "--grid", "T_e=5,200",
+                 "--grid", "tau=2,10", "--out", str(out)]) == 2
     msg = capsys.readouterr().err
-    assert "--grid T_e=3" in msg and "smoothing time" in msg
+    assert "--grid tau=10 (with T_e=5)" in msg and "smoothing time" in msg
     for argv, text in [
         (["--model", "Sx"], "unknown model 'Sx'"),
         (["--model", "Sz", "--n-bending", "4,x"], "--n-bending 'x'"),
@@ -300,7 +300,7 @@ def test_fidelity_preset_tiny_and_plot(tmp_path, capsys):
     assert "ran 0, 20 already done" in capsys.readouterr().err
 
 
-def test_sweep_file_from_the_docs(tmp_path):
+def test_user_sweep_file(tmp_path):
     """A user sweep file: named effect sets, a list and a range, a quoted --set key."""
     f = tmp_path / "my.toml"
     f.write_text('scene = "endpulse"\nmodels = ["Un", "Sz", "stiff"]\nn_bending = [2, 4]\n'
@@ -320,3 +320,66 @@ def test_sweep_file_from_the_docs(tmp_path):
         f2 = tmp_path / "bad.toml"
         f2.write_text('scene = "endpulse"\nmodles = ["Un"]\n')
         sw.load_sweep_file(f2)
+
+
+def test_external_scheduler(tmp_path, capsys):
+    """--scheduler: a sweep on a running Dask scheduler and worker (started here as the
+    docs/sweeps.md steps do), given by its scheduler file, then by its address."""
+    import subprocess
+    import time
+
+    sfile = tmp_path / "scheduler.json"
+    env = {**os.environ, "DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "1"}
+    procs = [subprocess.Popen([sys.executable, "-m", "dask", "scheduler", "--scheduler-file",
+                               str(sfile), "--port", "0", "--dashboard-address", ":0"],
+                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(600):
+            if sfile.exists() and sfile.stat().st_size:
+                break
+            time.sleep(0.1)
+        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                                       "--scheduler-file", str(sfile), "--nthreads", "1",
+                                       "--nworkers", "2"], env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        out = tmp_path / "sw"
+        args = ["sweep", "endpulse", "--model", "Sz", "--grid", "force=25,50", "--set",
+                "t_end=3", "--backend", "numpy", "--no-progress", "--out", str(out)]
+        assert main(args + ["--scheduler", str(sfile)]) == 0, capsys.readouterr().err
+        _, rows = sw.read_results(out)
+        assert [r["status"] for r in rows] == ["success", "success"]
+        info = json.loads((out / "sweep.json").read_text())
+        assert info["scheduler"] == str(sfile) and info["workers"] >= 1
+        # by address; a resumed sweep on another cluster skips what is there
+        address = json.loads(sfile.read_text())["address"]
+        assert main(args[:5] + ["force=25,50,75"] + args[6:] + ["--scheduler", address]) == 0
+        assert "ran 1, 2 already done" in capsys.readouterr().err
+        # a scheduler that is not there: a clear error, no traceback
+        assert main(args + ["--scheduler", "tcp://127.0.0.1:9"]) == 0  # nothing to run: no connect
+        assert main(args[:5] + ["force=10"] + args[6:] + ["--scheduler", "tcp://127.0.0.1:9"]) == 2
+        assert "cannot connect to a Dask scheduler" in capsys.readouterr().err
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_docs_sweep_file(tmp_path):
+    """The sweep file of docs/sweeps.md loads and plans (and its options mean what it says)."""
+    import re
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "sweeps.md").read_text(encoding="utf-8")
+    block = re.search(r"```toml\n(.*?)```", doc, re.S).group(1)
+    f = tmp_path / "docs_sweep.toml"
+    f.write_text(block)
+    spec = sw.load_sweep_file(f)
+    assert [m.label for m in spec.models] == ["Sz", "Fna"] and spec.n_bending == (2, 4)
+    assert spec.reference.model.label == "Fna" and spec.reference.n_bending == 6
+    assert spec.metrics == ("peak_deflection", "ref_distance")
+    p = sw.plan(spec, tmp_path / "out")
+    assert len(p.points) == 6 and len(p.tasks) == 6 * (2 * 2 + 1)
+    assert spec.marks[0]["beam.mass"] == 600.0

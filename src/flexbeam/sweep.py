@@ -1012,8 +1012,11 @@ def _open_client(workers: int | None, scheduler: str | None):
 
     if scheduler is not None:
         try:
-            client = dd.Client(scheduler, timeout="20s")
-        except (OSError, TimeoutError) as exc:
+            if os.path.isfile(scheduler):  # a scheduler file (dask scheduler --scheduler-file)
+                client = dd.Client(scheduler_file=scheduler, timeout="10s")
+            else:
+                client = dd.Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError, ValueError) as exc:
             raise OptionError(f"--scheduler {scheduler!r}: cannot connect to a Dask scheduler "
                               f"there ({exc}); start one with 'dask scheduler' and workers with "
                               f"'dask worker {scheduler}'") from None
@@ -1102,8 +1105,13 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, workers: int | None = 
             if client is None:
                 client, own = _open_client(workers, scheduler)
             dd = require_dask()
-            info = client.scheduler_info()
-            n_workers = len(info.get("workers", {}))
+            try:
+                client.wait_for_workers(1, timeout=120)
+            except TimeoutError:
+                raise OptionError(f"no Dask worker connected to the scheduler "
+                                  f"{client.scheduler.address} within 120 s: start workers with "
+                                  f"'dask worker {client.scheduler.address} --nthreads 1'") from None
+            n_workers = len(client.nthreads())
             problems = [v for v in client.run(_check_dir, str((out / "runs").resolve())).values()
                         if v]
             if problems:
@@ -1129,6 +1137,8 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, workers: int | None = 
                 _write_record(out, rec)
                 resolve(rid)
                 done += 1
+                if done % 16 == 0:
+                    n_workers = max(n_workers, len(client.nthreads()))
                 if progress is not None:
                     progress(done, len(todo))
                 if time.perf_counter() - last_results > results_every:
@@ -1214,7 +1224,8 @@ def add_parsers(sub: Any, count: Callable, positive_float: Callable) -> None:
     grp.add_argument("--workers", type=count("--workers"), metavar="N",
                      help="worker processes of the local Dask cluster (default: cores, at most 4)")
     grp.add_argument("--scheduler", metavar="ADDRESS",
-                     help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+                     help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786, or "
+                     "its scheduler file (dask scheduler --scheduler-file FILE)")
     s.add_argument("--retry-failed", action="store_true",
                    help="also rerun runs recorded as error or worker-died")
     s.add_argument("--dry-run", action="store_true", help="validate and list the runs, run nothing")
