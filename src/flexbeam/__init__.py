@@ -22,8 +22,9 @@ __all__ = [
 ]
 
 
-def advise(scene):
-    """The effects a scene needs, with the reasons (see flexbeam.advisor)."""
+def advise(scene, **kwargs):
+    """The cheapest configuration a scene needs to a tolerance: an :class:`flexbeam.advisor.Advice`
+    (effects, mode counts, method, predicted errors and cost, reasons). See flexbeam.advisor."""
     from .advisor import advise as _advise
 
-    return _advise(scene)
+    return _advise(scene, **kwargs)

@@ -144,6 +144,14 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene parameter (repeatable), e.g. --set fac=1.2, "
                    "--set t_end=600, --set beam.mass=700, --set load[1].fy.t1=4")
+    s.add_argument("--tol-rel", type=float, default=None, metavar="X",
+                   help="with --model auto: error allowed as a fraction of the peak deflection of the "
+                   "tracked points (default 0.01)")
+    s.add_argument("--tol-abs", type=float, default=None, metavar="M",
+                   help="with --model auto: error allowed in metres (default 0.01); the larger of the two counts")
+    s.add_argument("--output-foreshortening", action="store_true",
+                   help="for a model without foreshortening: output points with the kinematic shortening w_c "
+                   "(--model auto sets it when only the output needs it)")
     s.add_argument("--stop-on-invalid", action="store_true",
                    help="stop (exit 3) when the model leaves its range of validity")
     s.add_argument("--out", required=True, metavar="FILE.csv",
@@ -155,6 +163,22 @@ def build_parser() -> argparse.ArgumentParser:
     prog.add_argument("--no-progress", dest="progress", action="store_const", const=False,
                       help="never show the progress bar")
     s.add_argument("-q", "--quiet", action="store_true", help="no summary line")
+
+    ad = sub.add_parser("advise", help="the cheapest model and mode counts a scene needs, to a tolerance",
+                        description="Predict, from a cheap pilot run, the error each effect and mode left out "
+                        "would cause at the tracked points (ends, midpoint, the scene's [[point]]s) and advise "
+                        "the cheapest configuration within max(tol-rel x peak deflection, tol-abs) of the "
+                        "reference (F, all effects, converged modes). docs/advisor.md")
+    ad.add_argument("scene", metavar="SCENE", help="built-in scene name or path of a .toml scene file")
+    ad.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a scene parameter (repeatable), as for simulate")
+    ad.add_argument("--tol-rel", type=float, default=None, metavar="X",
+                    help="error allowed as a fraction of the peak deflection of the tracked points (default 0.01)")
+    ad.add_argument("--tol-abs", type=float, default=None, metavar="M", help="error allowed in metres (default 0.01)")
+    ad.add_argument("--n-axial", type=_count("--n-axial"), metavar="N", help="fix the number of axial modes")
+    ad.add_argument("--n-bending", type=_count("--n-bending"), metavar="N", help="fix the number of bending modes")
+    ad.add_argument("--backend", choices=("auto", "numpy", "numba"), default="auto", help="backend of the pilot run")
+    ad.add_argument("--json", action="store_true", help="print the advice as JSON")
 
     sc = sub.add_parser("scenes", help="list the built-in scenes, or describe/validate one",
                         description="Without SCENE: list the built-in scenes and their "
@@ -259,13 +283,23 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
         _note(err, f"both --model {model} and --effects given: using the effects "
               f"{_fmt_effects(effects)}")
         model = None
-    elif model == "auto":
-        effects, reasons = flexbeam.advise(scene)
-        effects = frozenset(effects)
-        _note(err, f"--model auto: effects {_fmt_effects(effects)}")
-        for reason in reasons:
+    advice = None
+    if model == "auto" and effects is None:
+        advice = flexbeam.advise(scene, **_tol_kwargs(args), n_axial=args.n_axial, n_bending=args.n_bending,
+                                 backend=args.backend)
+        effects = advice.effects
+        args.n_axial, args.n_bending = advice.n_axial, advice.n_bending
+        if args.method is None:
+            args.method = advice.method
+        args.output_foreshortening = args.output_foreshortening or advice.output_foreshortening
+        _note(err, f"--model auto: {advice.model_name}, n_axial = {advice.n_axial}, n_bending = {advice.n_bending}"
+              + (", foreshortening in the output points" if advice.output_foreshortening else "")
+              + f"; predicted error {advice.predicted_error:.3g} m within the tolerance {advice.tolerance:.3g} m")
+        for reason in advice.reasons:
             print(f"  - {reason}", file=err)
         model = None
+    elif args.tol_rel is not None or args.tol_abs is not None:
+        raise OptionError("--tol-rel/--tol-abs are the advisor's tolerances: use them with --model auto")
 
     bar = None
     if args.progress is not False:
@@ -276,9 +310,17 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
     kwargs = dict(n_axial=args.n_axial, n_bending=args.n_bending, effects=effects,
                   method=args.method, rtol=args.rtol, atol=args.atol, progress=bar,
                   stop_on_invalid=args.stop_on_invalid, axial=args.axial, backend=args.backend,
-                  compile_notice=args.progress is not False)
+                  compile_notice=args.progress is not False, output_foreshortening=args.output_foreshortening)
     try:
         result = flexbeam.simulate(scene, model, **kwargs)
+        if advice is not None:
+            result.advice = {"model": advice.model_name, "effects": sorted(advice.effects),
+                             "n_axial": advice.n_axial, "n_bending": advice.n_bending,
+                             "output_foreshortening": advice.output_foreshortening, "method": advice.method,
+                             "tol_rel": advice.tol_rel, "tol_abs": advice.tol_abs, "tolerance": advice.tolerance,
+                             "predicted_error": advice.predicted_error, "omitted": advice.omitted,
+                             "predicted_cpu": advice.predicted_cpu, "advice_cpu": advice.advice_cpu,
+                             "reasons": list(advice.reasons)}
     except SolverError as exc:
         if bar is not None:
             bar.close("failed")
@@ -322,6 +364,31 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
     if out.exists():
         _note(err, f"the previous result {str(out)!r} was left untouched")
     return EXIT_FAILED
+
+
+def _tol_kwargs(args: argparse.Namespace) -> dict:
+    kw = {}
+    if args.tol_rel is not None:
+        kw["tol_rel"] = args.tol_rel
+    if args.tol_abs is not None:
+        kw["tol_abs"] = args.tol_abs
+    return kw
+
+
+def _cmd_advise(args: argparse.Namespace, out: TextIO) -> int:
+    import json
+
+    import flexbeam
+    from flexbeam.scenes import load_scene, parse_set_options
+
+    scene = load_scene(args.scene, parse_set_options(args.overrides))
+    advice = flexbeam.advise(scene, **_tol_kwargs(args), n_axial=args.n_axial, n_bending=args.n_bending,
+                             backend=args.backend)
+    if args.json:
+        print(json.dumps(advice.to_dict(), indent=1, default=str), file=out)
+    else:
+        print(advice.summary(), file=out)
+    return EXIT_OK
 
 
 def _cmd_scenes(args: argparse.Namespace, out: TextIO) -> int:
@@ -437,10 +504,11 @@ def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
     elif model == "auto":
         import flexbeam
 
-        effects, reasons = flexbeam.advise(scene)
-        effects = frozenset(effects)
-        _note(err, f"--model auto: effects {_fmt_effects(effects)}")
-        for reason in reasons:
+        advice = flexbeam.advise(scene)
+        effects = advice.effects
+        _note(err, f"--model auto: effects {_fmt_effects(effects)} (the cross-check uses the advised effects "
+              "with its own mode counts)")
+        for reason in advice.reasons:
             print(f"  - {reason}", file=err)
         model = None
 
@@ -539,6 +607,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_simulate(args, err)
         if args.command == "scenes":
             return _cmd_scenes(args, out)
+        if args.command == "advise":
+            return _cmd_advise(args, out)
         if args.command == "crosscheck":
             return _cmd_crosscheck(args, err)
         if args.command == "animate":

@@ -115,6 +115,8 @@ class Result:
     warnings: list = field(default_factory=list)
     backend: str = "numpy"
     compile_time: float = 0.0
+    output_foreshortening: bool = False
+    advice: dict | None = None
 
     @property
     def ok(self) -> bool:
@@ -163,6 +165,8 @@ class Result:
             "wall_time": self.wall_time,
             "t_reached": float(self.t[-1]) if len(self.t) else 0.0,
             "warnings": [{"t": t, "message": m} for t, m in self.warnings],
+            "output_foreshortening": self.output_foreshortening,
+            **({"advice": self.advice} if self.advice is not None else {}),
         }
 
 
@@ -370,6 +374,7 @@ def simulate(
     backend="auto",
     axial="dynamic",
     compile_notice=True,
+    output_foreshortening=False,
 ) -> Result:
     """Integrate `model` on `scene` and return a :class:`Result` (never raises on divergence).
 
@@ -380,6 +385,10 @@ def simulate(
     progress: callable(t, t_end); stop_on_invalid: stop when the model leaves its range of
     validity (keeps the partial result, status 'invalid'); backend: 'auto' (compiled numba
     DOP853 when available and the method is DOP853, else NumPy + SciPy), 'numpy' or 'numba';
+    output_foreshortening: for a model without the foreshortening effect, compute the output
+    points with the kinematic shortening w_c = −½ηᵀC(x)η of the bending (the points of the
+    first-order kinematics, the dynamics unchanged); what the advisor asks for when foreshortening
+    matters to the point positions only;
     axial: 'dynamic' (default) or 'quasistatic' (the axial dofs statically condensed: no
     axial inertia, so the stiff axial modes leave the integration); compile_notice: say on stderr
     when the numba backend compiles the model (only when that takes over 1 s, i.e. on its first
@@ -492,12 +501,30 @@ def simulate(
                 points[nm][i] = xy[j]
             energy[i] = mdl.energy(nus[i], nuds[i])
             H[i] = mdl.angular_momentum(nus[i], nuds[i])
+    if output_foreshortening and "foreshortening" not in mdl.effects:
+        points = _foreshortened_points(mdl, nus, scene)
+        reason += "; output points with the foreshortening w_c (kinematics only)"
     return Result(
         scene=scene, model=mdl, method=method, method_reason=reason,
         rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points=points, energy=energy, angular_momentum=H,
         status=run.status, message=run.message, nfev=run.nfev, njev=run.njev, nlu=run.nlu, nsteps=run.nsteps,
         cpu_time=cpu, wall_time=wall, warnings=sorted(run.warnings), backend=backend_used, compile_time=compile_time,
+        output_foreshortening=bool(output_foreshortening and "foreshortening" not in mdl.effects),
     )
+
+
+def _foreshortened_points(mdl, nus, scene):
+    """Output points of the samples with the first-order kinematics (w_c) of the same coordinates."""
+    fmdl = load_model(effects=mdl.effects | {"foreshortening"}, n_axial=mdl.n_axial or None,
+                      n_bending=mdl.n_bending, beam=mdl.beam)
+    names = [nm for nm, _ in scene.points]
+    P = fmdl.points([x for _, x in scene.points])
+    points = {nm: np.empty((len(nus), 2)) for nm in names}
+    for i in range(len(nus)):
+        xy = fmdl.point_positions(nus[i], P)
+        for j, nm in enumerate(names):
+            points[nm][i] = xy[j]
+    return points
 
 
 def _choose_backend(backend, scene, mdl):

@@ -1,0 +1,134 @@
+"""Validate the advisor against the full answer: ``python -m flexbeam.advisor_check``.
+
+For every case of :data:`CASES` — the four built-in scenes and varied ones (spin rates from 0.05 to
+2 ω_1, free spin with modal perturbations, load durations from 0.5 s to 50 s, transverse and axial
+pulses, dead and body-frame forces, a stiffer and a softer beam, a shorter and a longer one) — the
+advised configuration is run and compared with the reference (F, REFERENCE_AXIAL axial and
+REFERENCE_BENDING bending modes) on the tracked points. Writes ``docs/data/advisor_validation.json``
+and the table between the markers of ``docs/advisor.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .advisor import REFERENCE_AXIAL, REFERENCE_BENDING, TOL_ABS, TOL_REL, advise
+from .io import atomic_write_text
+from .scenes import builtin_scene, load_scene
+
+_HERE = Path(__file__).with_name("scenes") / "advisor"
+_E = 181.72e6  # the paper's Young's modulus [Pa]
+
+#: (label, builder) of the validation cases
+CASES = [
+    ("transport", lambda: builtin_scene("transport")),
+    ("spinup fac=0.8", lambda: builtin_scene("spinup", fac=0.8)),
+    ("freespin fac=0.8", lambda: builtin_scene("freespin", fac=0.8)),
+    ("endpulse", lambda: builtin_scene("endpulse")),
+    ("freespin fac=0.05", lambda: builtin_scene("freespin", fac=0.05)),
+    ("freespin fac=0.3", lambda: builtin_scene("freespin", fac=0.3)),
+    ("freespin fac=2.0", lambda: builtin_scene("freespin", fac=2.0, t_end=30.0)),
+    ("spinup fac=1.2", lambda: builtin_scene("spinup", fac=1.2)),
+    ("spinup fac=0.5 T_e=5", lambda: builtin_scene("spinup", fac=0.5, T_e=5.0, t_end=30.0)),
+    ("spinup fac=0.2 T_e=50", lambda: builtin_scene("spinup", fac=0.2, T_e=50.0, t_end=80.0)),
+    ("endpulse duration=0.5", lambda: builtin_scene("endpulse", duration=0.5)),
+    ("endpulse duration=50", lambda: builtin_scene("endpulse", duration=50.0, t_end=70.0)),
+    ("axial pull 20 kN, 2 s", lambda: load_scene(str(_HERE / "axialpulse.toml"))),
+    ("axial pull 5 kN, 0.5 s", lambda: load_scene(str(_HERE / "axialpulse_short.toml"))),
+    ("axial push 5 kN, 0.5 s (buckles)", lambda: load_scene(str(_HERE / "axialpush.toml"))),
+    ("body-frame side thrust", lambda: load_scene(str(_HERE / "bodythrust.toml"))),
+    ("spinning + dead push, mode 2", lambda: load_scene(str(_HERE / "spinthrust.toml"))),
+    ("transport, 10x EI", lambda: builtin_scene("transport", **{"beam.youngs_modulus": 10 * _E})),
+    ("spinup fac=0.8, 0.1x EI", lambda: builtin_scene("spinup", fac=0.8, **{"beam.youngs_modulus": 0.1 * _E})),
+    ("endpulse, L=100 m", lambda: builtin_scene("endpulse", **{"beam.length": 100.0, "beam.mass": 300.0})),
+    ("freespin fac=0.8, L=400 m", lambda: builtin_scene("freespin", fac=0.8, **{"beam.length": 400.0, "beam.mass": 1200.0})),
+]
+#: a quick subset (the default test run): cheap cases that still exercise different choices
+QUICK = ("endpulse", "freespin fac=0.3", "axial pull 5 kN, 0.5 s")
+
+
+def tracked_error(a, b) -> float:
+    """Largest distance between the tracked points of two runs over their common samples [m]."""
+    k = min(len(a.t), len(b.t))
+    return float(max(np.max(np.hypot(*(a.points[nm][:k] - b.points[nm][:k]).T)) for nm in a.points))
+
+
+def run_case(label, scene, tol_rel=TOL_REL, tol_abs=TOL_ABS) -> dict:
+    from .simulate import simulate
+
+    adv = advise(scene, tol_rel=tol_rel, tol_abs=tol_abs)
+    run = simulate(scene, **adv.simulate_kwargs())
+    ref = simulate(scene, "F", n_axial=REFERENCE_AXIAL, n_bending=REFERENCE_BENDING)
+    err = tracked_error(run, ref) if run.ok and ref.ok else math.inf
+    return {
+        "case": label, "scene": scene.name, "advice": adv.model_name, "effects": sorted(adv.effects),
+        "n_axial": adv.n_axial, "n_bending": adv.n_bending, "output_foreshortening": adv.output_foreshortening,
+        "method": adv.method, "tolerance": adv.tolerance, "predicted_error": adv.predicted_error,
+        "actual_error": err, "within": bool(err <= adv.tolerance), "advice_cpu": adv.advice_cpu,
+        "advised_cpu": run.cpu_time, "predicted_cpu": adv.predicted_cpu, "reference_cpu": ref.cpu_time,
+        "cpu_ratio": run.cpu_time / ref.cpu_time if ref.cpu_time > 0 else math.nan,
+        "advised_status": run.status, "reference_status": ref.status,
+        "peak_deflection": adv.peak_deflection,
+    }
+
+
+def _short(row) -> str:
+    letters = {"axial": "a", "inertial": "i", "centrifugal": "c", "coriolis": "k", "foreshortening": "f", "rotary": "r"}
+    eff = "".join(letters[e] for e in ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
+                  if e in row["effects"])
+    s = f"{row['advice']} ({eff or '-'}) n_a={row['n_axial']} n_b={row['n_bending']}"
+    return s + (" +w_c out" if row["output_foreshortening"] else "")
+
+
+def table(rows) -> str:
+    out = ["| case | advice | predicted error [m] | actual error [m] | tolerance [m] | within | CPU advised / reference | advice CPU [s] |",
+           "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['case']} | {_short(r)} | {r['predicted_error']:.3g} | {r['actual_error']:.3g} | "
+                   f"{r['tolerance']:.3g} | {'yes' if r['within'] else '**NO**'} | "
+                   f"{r['advised_cpu']:.3g} s / {r['reference_cpu']:.3g} s = {r['cpu_ratio']:.2g} | {r['advice_cpu']:.3g} |")
+    n_ok = sum(r["within"] for r in rows)
+    out.append("")
+    out.append(f"{n_ok} of {len(rows)} cases within the tolerance.")
+    return "\n".join(out)
+
+
+BEGIN, END = "<!-- advisor:validation:begin -->", "<!-- advisor:validation:end -->"
+
+
+def write(rows, doc: Path, data: Path) -> None:
+    atomic_write_text(data, json.dumps(rows, indent=1, default=float) + "\n")
+    text = doc.read_text() if doc.exists() else f"{BEGIN}\n{END}\n"
+    i, j = text.index(BEGIN), text.index(END)
+    atomic_write_text(doc, text[: i + len(BEGIN)] + "\n" + table(rows) + "\n" + text[j:])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m flexbeam.advisor_check", description=__doc__.splitlines()[0])
+    ap.add_argument("--cases", nargs="*", help="labels of the cases to run (default: all)")
+    ap.add_argument("--doc", default="docs/advisor.md")
+    ap.add_argument("--data", default="docs/data/advisor_validation.json")
+    args = ap.parse_args(argv)
+    rows = []
+    t0 = time.perf_counter()
+    for label, build in CASES:
+        if args.cases and label not in args.cases:
+            continue
+        row = run_case(label, build())
+        rows.append(row)
+        print(f"[{time.perf_counter() - t0:6.0f} s] {label}: {_short(row)} predicted {row['predicted_error']:.3g} "
+              f"actual {row['actual_error']:.3g} tol {row['tolerance']:.3g} {'ok' if row['within'] else 'OUTSIDE'}",
+              file=sys.stderr, flush=True)
+    write(rows, Path(args.doc), Path(args.data))
+    return 0 if all(r["within"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,218 @@
+"""The advisor (flexbeam.advise, `flexbeam advise`, `--model auto`): the advice is checked against
+full runs of the reference (F, REFERENCE_AXIAL / REFERENCE_BENDING modes), not against itself.
+
+- the quick cases (default run) and every validation case (slow) of flexbeam.advisor_check: the
+  advised run's tracked points are within the tolerance of the reference;
+- single error channels against the error they predict, measured on full runs (leaving out the axial
+  dofs in a free spin, the foreshortening kinematics in the transport, modal truncation);
+- the output-only foreshortening against the first-order kinematics written by hand;
+- interfaces (dataclass, JSON, CLI, meta file) and bad input.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+import flexbeam
+from flexbeam.advisor import REFERENCE_AXIAL, REFERENCE_BENDING, Advice, advise
+from flexbeam.advisor_check import CASES, QUICK, run_case, tracked_error
+from flexbeam.cli import main
+from flexbeam.errors import OptionError
+from flexbeam.scenes import builtin_scene
+
+BUILD = dict(CASES)
+
+
+def _ref(scene):
+    return flexbeam.simulate(scene, "F", n_axial=REFERENCE_AXIAL, n_bending=REFERENCE_BENDING)
+
+
+# --------------------------------------------------------------------------------------------
+# validation against the full answer
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("label", QUICK)
+def test_quick_cases_within_tolerance(label):
+    row = run_case(label, BUILD[label]())
+    assert row["advised_status"] == "success" and row["reference_status"] == "success"
+    assert row["actual_error"] <= row["tolerance"], (
+        f"{label}: advised {row['advice']} n_a={row['n_axial']} n_b={row['n_bending']} is "
+        f"{row['actual_error']:.3g} m from the reference, tolerance {row['tolerance']:.3g} m "
+        f"(predicted {row['predicted_error']:.3g} m): the advisor is wrong here")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("label", [c for c, _ in CASES if c not in QUICK])
+def test_every_validation_case_within_tolerance(label):
+    row = run_case(label, BUILD[label]())
+    assert row["reference_status"] == "success"
+    assert row["actual_error"] <= row["tolerance"], (
+        f"{label}: advised {row['advice']} n_a={row['n_axial']} n_b={row['n_bending']} is "
+        f"{row['actual_error']:.3g} m from the reference, tolerance {row['tolerance']:.3g} m "
+        f"(predicted {row['predicted_error']:.3g} m): the advisor is wrong here")
+
+
+def test_the_paper_case_1_is_no_longer_advised_sz():
+    """The issue's finding: Sz is 0.32 m off on transport, 10 % of the 3.2 m deflection."""
+    scene = builtin_scene("transport")
+    adv = advise(scene)
+    assert adv.effects != flexbeam.PRESETS["Sz"] or adv.output_foreshortening
+    assert adv.tolerance == pytest.approx(max(0.01 * adv.peak_deflection, 0.01))
+    assert 2.5 < adv.peak_deflection < 4.0  # the paper's metre-level deflection
+    ref = _ref(scene)
+    run = flexbeam.simulate(scene, **adv.simulate_kwargs())
+    assert tracked_error(run, ref) <= adv.tolerance
+    sz = flexbeam.simulate(scene, "Sz", n_bending=adv.n_bending)
+    assert tracked_error(sz, ref) > adv.tolerance  # and the advisor knows why Sz is not enough
+    assert adv.kept["foreshortening (output kinematics)"] > adv.tolerance
+
+
+# --------------------------------------------------------------------------------------------
+# single channels: predicted vs measured
+# --------------------------------------------------------------------------------------------
+def test_axial_prediction_matches_a_free_spin_without_axial_dofs():
+    """Leaving out the axial dofs in a free spin at 0.8 ω_1: the centrifugal stretch raises J and the
+    rotation loses phase (0.8 m after 60 s). The prediction must be within a factor 2 of the run."""
+    scene = builtin_scene("freespin", fac=0.8)
+    adv = advise(scene)
+    assert "axial" in adv.effects
+    ref = _ref(scene)
+    no_ax = flexbeam.simulate(scene, effects=frozenset(flexbeam.EFFECTS) - {"axial"}, n_bending=REFERENCE_BENDING)
+    actual = tracked_error(no_ax, ref)
+    predicted = adv.kept["axial"]
+    assert actual > 0.1
+    assert 0.5 * actual <= predicted <= 2.0 * actual, (predicted, actual)
+
+
+def test_foreshortening_kinematics_prediction_on_transport():
+    """Sz with converged modes vs the same run with w_c in its output points: the difference is the
+    kinematic shortening alone, which the advisor predicts from the pilot's bending."""
+    scene = builtin_scene("transport")
+    adv = advise(scene)
+    a = flexbeam.simulate(scene, "Sz", n_bending=6)
+    b = flexbeam.simulate(scene, "Sz", n_bending=6, output_foreshortening=True)
+    actual = tracked_error(a, b)
+    predicted = adv.kept["foreshortening (output kinematics)"]
+    assert actual > 0.1
+    assert 0.7 * actual <= predicted <= 1.5 * actual, (predicted, actual)
+
+
+def test_truncation_prediction_is_conservative_and_tight():
+    """F without axial dofs on transport at n_b = 2, 4, 6 against the reference: the predicted
+    truncation error is at least the measured one and at most 5 times it."""
+    from flexbeam import advisor
+
+    scene = builtin_scene("transport")
+    advise(scene)
+    ch = dict(advisor.LAST_CHANNELS)
+    ref = _ref(scene)
+    eff = frozenset(flexbeam.EFFECTS) - {"axial"}
+    for nb in (2, 4, 6):
+        run = flexbeam.simulate(scene, effects=eff, n_bending=nb)
+        actual = tracked_error(run, ref)
+        pred = ch[f"truncation n_b={nb}"]
+        assert actual <= pred <= 5.0 * actual, (nb, pred, actual)
+
+
+def test_supercritical_free_spin_keeps_foreshortening():
+    """At 2 ω_1 the zero-order models lose stiffness: the advisor must predict divergence without
+    the foreshortening effect and keep it."""
+    adv = advise(builtin_scene("freespin", fac=2.0, t_end=10.0))
+    assert "foreshortening" in adv.effects
+    assert math.isinf(adv.kept["foreshortening (dynamics)"])
+
+
+# --------------------------------------------------------------------------------------------
+# output-only foreshortening vs the first-order kinematics by hand
+# --------------------------------------------------------------------------------------------
+def test_output_foreshortening_is_the_first_order_kinematics():
+    scene = builtin_scene("freespin", fac=0.5, t_end=5.0)
+    res = flexbeam.simulate(scene, "Sz", n_bending=3, output_foreshortening=True)
+    plain = flexbeam.simulate(scene, "Sz", n_bending=3)
+    assert res.output_foreshortening and res.meta()["output_foreshortening"] is True
+    np.testing.assert_array_equal(res.nu, plain.nu)  # the dynamics is unchanged
+    P = flexbeam.point_eval(scene.beam, [x for _, x in scene.points], 0, 3)
+    for i in (0, len(res.t) // 2, len(res.t) - 1):
+        nu = res.nu[i]
+        th, eta = nu[2], nu[3:]
+        A = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
+        for j, (name, x) in enumerate(scene.points):
+            wc = -0.5 * eta @ P.C[j] @ eta
+            r = nu[:2] + A @ np.array([x + wc, P.phi[j] @ eta])
+            np.testing.assert_allclose(res.points[name][i], r, rtol=0, atol=1e-9)
+    # and it changes the output by the amount of w_c
+    d = max(np.max(np.abs(res.points[n] - plain.points[n])) for n in res.points)
+    assert d > 1e-6
+
+
+# --------------------------------------------------------------------------------------------
+# interfaces
+# --------------------------------------------------------------------------------------------
+def test_advice_is_a_dataclass_with_what_simulate_needs():
+    adv = flexbeam.advise(builtin_scene("endpulse"), tol_rel=0.02, tol_abs=0.005)
+    assert isinstance(adv, Advice) and dataclasses.is_dataclass(adv)
+    assert adv.tol_rel == 0.02 and adv.tol_abs == 0.005
+    assert adv.tolerance == pytest.approx(max(0.02 * adv.peak_deflection, 0.005))
+    assert adv.predicted_error <= adv.tolerance
+    assert adv.tracked_points == ("l", "m", "r")
+    kw = adv.simulate_kwargs()
+    assert set(kw) == {"effects", "n_axial", "n_bending", "method", "output_foreshortening"}
+    d = json.loads(json.dumps(adv.to_dict(), default=str))
+    assert d["n_bending"] == adv.n_bending and set(d["effects"]) == set(adv.effects)
+    assert any("bending modes" in r for r in adv.reasons)
+
+
+def test_a_tighter_tolerance_never_gives_a_cheaper_advice():
+    scene = builtin_scene("freespin", fac=0.3, t_end=30.0)
+    loose = advise(scene, tol_rel=0.05, tol_abs=0.05)
+    tight = advise(scene, tol_rel=0.001, tol_abs=0.001)
+    assert tight.predicted_cpu >= loose.predicted_cpu
+    assert tight.n_bending >= loose.n_bending
+    assert tight.predicted_error <= tight.tolerance or tight.effects == frozenset(flexbeam.EFFECTS)
+
+
+def test_fixed_mode_counts_are_kept():
+    adv = advise(builtin_scene("endpulse"), n_bending=6, n_axial=0)
+    assert adv.n_bending == 6 and adv.n_axial == 0
+
+
+@pytest.mark.parametrize("kw, words", [
+    (dict(tol_rel=-1.0), "tol_rel"),
+    (dict(tol_abs=float("nan")), "tol_abs"),
+    (dict(tol_rel=0.0, tol_abs=0.0), "both 0"),
+    (dict(n_bending=99), "n_bending"),
+    (dict(n_axial=-1), "n_axial"),
+])
+def test_bad_input_is_explained(kw, words):
+    with pytest.raises(OptionError, match=words):
+        advise(builtin_scene("endpulse"), **kw)
+
+
+def test_cli_advise_json_and_text(capsys):
+    assert main(["advise", "endpulse", "--set", "duration=2", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["scene"] == "endpulse" and d["predicted_error"] <= d["tolerance"]
+    assert main(["advise", "endpulse", "--tol-abs", "0.05"]) == 0
+    text = capsys.readouterr().out
+    assert "tolerance 0.05 m" in text and "why:" in text and "predicted CPU" in text
+
+
+def test_cli_simulate_auto_records_the_advice(tmp_path, capsys):
+    csv = tmp_path / "auto.csv"
+    assert main(["simulate", "endpulse", "--model", "auto", "--tol-abs", "0.02", "--no-progress",
+                 "--out", str(csv)]) == 0
+    meta = json.loads(csv.with_suffix(".meta.json").read_text())
+    adv = meta["advice"]
+    assert adv["tol_abs"] == 0.02 and adv["predicted_error"] <= adv["tolerance"]
+    assert meta["n_bending"] == adv["n_bending"] and meta["n_axial"] == adv["n_axial"]
+    assert sorted(meta["effects"]) == sorted(adv["effects"])
+    assert "--model auto" in capsys.readouterr().err
+
+
+def test_cli_tolerances_need_auto(tmp_path, capsys):
+    code = main(["simulate", "endpulse", "--model", "Sz", "--tol-rel", "0.1", "--out", str(tmp_path / "x.csv")])
+    assert code != 0 and "--model auto" in capsys.readouterr().err
