@@ -91,6 +91,7 @@ def test_mesh_strain_energy_stretch_and_arc():
                                                   rel=1e-6)
 
 
+@needs_exudyn
 def test_point_interpolation_and_stability_limit():
     mesh = AncfMesh(BEAM, 5)  # x = 0 inside an element
     Q = _rows_of_straight(mesh, 0.0)
@@ -104,6 +105,54 @@ def test_point_interpolation_and_stability_limit():
     assert 0.1 / step == pytest.approx(round(0.1 / step), abs=1e-9)
     step64, limit64 = default_step(BEAM, 64, 0.1)
     assert limit64 == pytest.approx(limit / 2, rel=1e-2)
+
+
+def _assembled_max_frequency(mesh: AncfMesh) -> float:
+    """Independent of Exudyn: the linear axial and bending stiffness of the cubic Hermite chain
+    assembled by hand (Gauss 4), the highest generalized eigenvalue with the consistent mass."""
+    from scipy.linalg import eigh
+
+    from flexbeam.ancf import _gauss, _hermite
+
+    ka, kb = np.zeros_like(mesh.Ms), np.zeros_like(mesh.Ms)
+    xg, wg = _gauss(4, mesh.h)
+    D1, D2 = _hermite(xg, mesh.h, 1), _hermite(xg, mesh.h, 2)
+    for e in range(mesh.N):
+        r = mesh.elem_rows[e]
+        ka[np.ix_(r, r)] += BEAM.EA * (D1.T * wg) @ D1
+        kb[np.ix_(r, r)] += BEAM.EI * (D2.T * wg) @ D2
+    top = [eigh(k, mesh.Ms, eigvals_only=True)[-1] for k in (ka, kb)]
+    return math.sqrt(max(top))
+
+
+@needs_exudyn
+@pytest.mark.parametrize("n", [4, 32])
+def test_exudyn_eigenvalues_and_energies_match_the_discrete_beam(n):
+    """The stability limit comes from Exudyn's ComputeODE2Eigenvalues and the energies of a run
+    from its KineticEnergy / PotentialEnergy outputs: both against the exact discrete beam."""
+    from flexbeam.ancf import _add_cable, _exudyn, exudyn_energies
+
+    mesh = AncfMesh(BEAM, n)
+    assert mesh.max_frequency() == pytest.approx(_assembled_max_frequency(mesh), rel=1e-8)
+    # a bent, stretched, moving state: Exudyn's energies equal the consistent-mass kinetic
+    # energy and the Gauss-rule strain energy of the mesh
+    Rad, lam = 300.0, 1.0005
+    phi = mesh.s / Rad
+    Q = np.zeros((mesh.n_rows, 2))
+    Q[0::2] = lam * np.column_stack([Rad * np.sin(phi), Rad * (1 - np.cos(phi))])
+    Q[1::2] = lam * np.column_stack([np.cos(phi), np.sin(phi)])
+    rng = np.random.default_rng(3)
+    V = rng.standard_normal(Q.shape)
+    exu, ii = _exudyn()
+    SC = exu.SystemContainer()
+    mbs = SC.AddSystem()
+    ref = mesh.straight_reference()
+    _, cables = _add_cable(mbs, ii, mesh, ref, np.zeros_like(ref), np.zeros_like(ref))
+    mbs.Assemble()
+    kin, pot = exudyn_energies(mbs, cables, Q.reshape(-1) - ref.reshape(-1), V.reshape(-1))
+    assert kin == pytest.approx(mesh.kinetic_energy(V), rel=1e-10)
+    assert pot == pytest.approx(mesh.strain_energy(Q), rel=1e-8)
+    assert pot > 0 and kin > 0
 
 
 @pytest.mark.parametrize("n", [16, 33])
@@ -187,6 +236,12 @@ def endpulse_run():
     return _crosscheck(scene, "F", 64)
 
 
+def _crosscheck_modes(scene, model, elements, **kw):
+    from flexbeam.crosscheck import crosscheck
+
+    return crosscheck(scene, model, method="DOP853", elements=elements, refine=False, **kw)
+
+
 def _worst(distance, what="position"):
     return max(distance["points"][p][what]["max"] for p in ("l", "m", "r"))
 
@@ -230,6 +285,32 @@ def test_freespin_ancf_conserves_energy_and_angular_momentum(freespin_runs, fac)
     m = cc.balances["model"]
     assert b["energy"]["initial"] == pytest.approx(m["energy"]["initial"], rel=1e-7)
     assert b["angmom"]["initial"] == pytest.approx(m["angmom"]["initial"], rel=1e-7)
+
+
+@needs_exudyn
+@pytest.mark.parametrize("fac", [pytest.param(0.8, marks=pytest.mark.slow), 1.2])
+def test_spinup_F_with_12_modes_agrees_with_ancf(fac):
+    """The spin-up (torque (28), 30 s: spin-up and 10 s beyond) against ANCF. Measured
+    deflection distances: F with 12 bending modes 3.4 mm (fac 0.8) / 5.4 mm (fac 1.2), with 4
+    modes 4.1 / 6.3 cm (truncation of the end couple), Sz 0.39 / 77 m (diverges above the
+    critical rate). Positions carry F's neglected mean of w_c, a shift along the axis of
+    4.1 / 8.2 cm (docs/crosscheck.md)."""
+    from flexbeam.crosscheck import run_model
+    from flexbeam.crosscheck_report import _mean_wc
+
+    scene = builtin_scene("spinup", fac=fac, t_end=30.0)
+    cc = _crosscheck_modes(scene, "F", 32, n_bending=12)
+    assert cc.ancf.ok and cc.model.status == "success"
+    assert _worst(cc.distance, "deflection") < TOL_F  # a few mm
+    f4 = run_model(scene, "F", method="DOP853")
+    d4 = compare_runs(f4.columns(), cc.ancf.columns())
+    assert _worst(d4, "deflection") > 3 * _worst(cc.distance, "deflection")  # truncation shows
+    # the position error of F(12) is its uncompensated mean foreshortening, to 10 %
+    shift = _mean_wc(cc.model)
+    assert abs(_worst(cc.distance) - shift) < max(0.15 * shift, TOL_F), (_worst(cc.distance), shift)
+    sz = run_model(scene, "Sz", method="DOP853")
+    d_sz = compare_runs(sz.columns(), cc.ancf.columns())
+    assert _worst(d_sz, "deflection") > (10.0 if fac > 1 else 0.1)
 
 
 @needs_exudyn
