@@ -116,6 +116,10 @@ def _jsonable(obj: Any) -> Any:
 
 
 def _csv_text(names: list[str], data: np.ndarray) -> str:
+    # Shortest round-trip repr per value.  NumPy's writers were measured against it (issue 16,
+    # 200 000 rows x 20 columns on the shared 2-core machine): this 4.4-4.8 s, np.savetxt with
+    # '%.17g' 4.0 s (longer numbers: 0.1 -> 0.10000000000000001), ndarray.astype(str) + join
+    # 9.0 s, np.strings.mod 10.5 s -- they format row by row too, so they are not kept.
     lines = [",".join(names)]
     lines.extend(",".join(map(repr, row)) for row in data.tolist())
     return "\n".join(lines) + "\n"
