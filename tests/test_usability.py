@@ -97,6 +97,7 @@ def test_help_lists_methods_defaults_and_directories():
     assert "(default: equal to --rtol)" in text
     assert "missing parent directories are created" in text
     assert set(cli.METHODS) == set(flexbeam.METHODS)  # the CLI's list is the runtime's
+    assert "{DOP853,RK45,RK23,Radau,BDF,LSODA}" in _help("crosscheck")
 
 
 def test_unknown_method_is_a_usage_error(tmp_path, capsys, no_simulate):

@@ -456,7 +456,8 @@ def _add_crosscheck_parser(sub: Any) -> None:
                    help="axial modes of the model")
     c.add_argument("--n-bending", type=_count("--n-bending"), metavar="N",
                    help="bending modes of the model")
-    c.add_argument("--method", metavar="NAME", help="integrator of the model")
+    c.add_argument("--method", choices=METHODS, help="integrator of the model (default: the "
+                   "runtime's choice, see flexbeam simulate --help)")
     c.add_argument("--rtol", type=_positive_float("--rtol"), metavar="X",
                    help="relative tolerance of the model run")
     c.add_argument("--atol", type=_positive_float("--atol"), metavar="X",
