@@ -19,8 +19,9 @@ test:              ## default test run (CI): everything but the slow cases
 test-all:          ## including the slow cases
 	$(PYTHON) -m pytest
 
-bench:             ## full benchmark, writes bench/REPORT.md
+bench:             ## full benchmark, writes bench/REPORT.md and README's headlines (from bench/data)
 	$(PYTHON) -m flexbeam.bench --full
+	$(PYTHON) -m flexbeam.bench.headlines
 
 bench-quick:       ## CI-sized benchmark (a few minutes), into bench/quick/ (git-ignored; never over bench/REPORT.md)
 	$(PYTHON) -m flexbeam.bench --quick --out bench/quick

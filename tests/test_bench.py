@@ -126,3 +126,63 @@ def test_quick_run_cannot_overwrite_full_report(bench_out, tmp_path, monkeypatch
     # on purpose it is allowed
     report.write_all(full, results, allow_overwrite_full=True)
     assert "full report" not in (full / "REPORT.md").read_text()
+
+
+def test_readme_headlines_come_from_the_committed_report():
+    """README's benchmark headlines are the rendering of the committed bench/data (make bench
+    rewrites both): a number typed into README, or a report re-run without README, fails here."""
+    from pathlib import Path
+
+    from flexbeam.bench import headlines
+    from flexbeam.bench.common import read_json
+
+    root = Path(__file__).resolve().parents[1]
+    results = read_json(root / "bench" / "data" / "results.json")
+    readme = (root / "README.md").read_text()
+    assert headlines.BEGIN in readme and headlines.END in readme
+    assert headlines.splice(readme, headlines.render(results)) == readme, \
+        "README headlines disagree with bench/data: run python -m flexbeam.bench.headlines"
+    assert main_headlines_check(root) == 0
+
+
+def main_headlines_check(root, **paths):
+    from flexbeam.bench import headlines
+
+    args = ["--check"] + [f"--{k}={v}" for k, v in paths.items()]
+    return headlines.main(args)
+
+
+def test_headlines_check_can_fail(tmp_path):
+    """The check fails when README and the data disagree (one ratio changed in the data)."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    data = json.loads((root / "bench" / "data" / "results.json").read_text())
+    data["baselines"]["target_transport"]["hand_runs"] = [x * 2 for x in data["baselines"]["target_transport"]["hand_runs"]]
+    data["baselines"]["target_transport"]["ratio"] *= 2
+    (tmp_path / "results.json").write_text(json.dumps(data))
+    (tmp_path / "README.md").write_text((root / "README.md").read_text())
+    assert main_headlines_check(root, data=tmp_path / "results.json", readme=tmp_path / "README.md") == 1
+    data["config"]["mode"] = "quick"  # headlines come from a full run only
+    (tmp_path / "results.json").write_text(json.dumps(data))
+    assert main_headlines_check(root, data=tmp_path / "results.json", readme=tmp_path / "README.md") == 2
+
+
+def test_end_to_end_sections(bench_out):
+    """The fixed-cost section and the matched-accuracy baselines are measured and reported."""
+    out, results = bench_out
+    fx = results["fixed"]
+    assert fx["cli_cpu_s"] > fx["base_cpu_s"] > 0 and fx["hand_cpu_s"] > fx["hand_imports_cpu_s"] > 0
+    assert math.isclose(fx["ratio_e2e"], fx["hand_beyond_imports_s"] / fx["cli_beyond_start_s"])
+    assert len(fx["inproc"]) >= 2 and all(r["total_s"] >= r["integration_s"] for r in fx["inproc"])
+    t2 = results["baselines"]["target_freespin"]
+    assert t2["c_tried"] and t2["c2_tried"] and t2["c_rtol"] in [r["rtol"] for r in t2["c_tried"]]
+    # the chosen tolerance is the loosest of the grid at least as accurate as ours (or the tightest)
+    ok = [r for r in t2["c_tried"] if r["integration_error_m"] <= t2["ours_integration_error_m"]]
+    assert t2["c_rtol"] == (ok[0]["rtol"] if ok else t2["c_tried"][-1]["rtol"])
+    # equal accuracy is a check that can fail: it follows the errors, not a constant
+    e_o, e_c = t2["ours_integration_error_m"], t2["c_integration_error_m"]
+    assert t2["pass_accuracy"] == bool(t2["reference_converged"] and e_c <= e_o <= 3 * e_c)
+    report = (out / "REPORT.md").read_text()
+    assert "## What a run costs end to end" in report and "1c: the CLI run end to end" in report

@@ -19,7 +19,7 @@ from .common import Log, config, machine_info, read_json, write_json
 from .context import Context
 from .report import FullReportProtected
 
-SECTIONS = ("wp", "percall", "derive", "baselines")
+SECTIONS = ("wp", "percall", "derive", "baselines", "fixed")
 
 
 def _config_dict(cfg) -> dict:
@@ -41,7 +41,7 @@ def default_out(mode: str) -> Path:
 def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrides=None,
         allow_overwrite_full: bool = False) -> dict:
     """Run the benchmark sections of `mode` and write the outputs into `out`; returns the results."""
-    from . import baselines, derivation, percall, report, workprecision
+    from . import baselines, derivation, fixedcost, percall, report, workprecision
 
     report.check_overwrite(Path(out), mode, allow_overwrite_full)  # before minutes of work
     log = log or Log()
@@ -83,6 +83,9 @@ def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrid
     if "baselines" in sections:
         dv = results.get("derivation") or {}
         results["baselines"] = baselines.run(ctx, dv.get("wall_median_s"))
+        save()
+    if "fixed" in sections:
+        results["fixed"] = fixedcost.run(ctx)
         save()
     save()
     log("bench", f"done in {time.perf_counter() - t0:.0f} s: {out / 'REPORT.md'}")

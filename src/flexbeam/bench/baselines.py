@@ -2,7 +2,11 @@
 
 (a) the naive SymPy route (:mod:`flexbeam.bench.naive_sympy`, child process with a timeout);
 (b) a hand-written NumPy implementation of (25)–(26) with solve_ivp (:mod:`.handwritten`);
-(c) flexbeam's own Radau with a finite-difference Jacobian on the NumPy backend.
+(b′) the hand-written right-hand side of (b) compiled with numba in flexbeam's compiled DOP853
+(:mod:`.handwritten_numba`): what the generation buys beyond compilation;
+(c) flexbeam's own Radau with a finite-difference Jacobian on the NumPy backend, at the tolerance
+that gives the same integration error as ours (against the same model converged beyond both), and
+(c2) Radau with the compiled right-hand side and the generated Jacobian, likewise.
 
 Targets (issue 5):
 1. ``transport``, Sz, n_b = 4, rtol 1e-8: ≥ 30× faster than (b) and < 1 s of CPU;
@@ -13,6 +17,7 @@ Targets (issue 5):
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -54,6 +59,21 @@ def target_transport(ctx: Context) -> dict:
         hand_res = hand_res or h
         log("baselines", f"target 1 ({i + 1}/{n}): ours Sz DOP853 {ours_res.backend} {r.cpu_time:.3f} s, "
                          f"(b) hand-written NumPy + solve_ivp {h['cpu_s']:.2f} s")
+    bp = bp_res = None
+    if ours_res.backend == "numba":  # (b′) the hand-written rhs compiled, in the same compiled DOP853
+        from flexbeam import fast
+
+        from . import handwritten_numba
+
+        bp = []
+        for i in range(n):
+            h2 = handwritten_numba.simulate(scene, 4, 1e-8, fast.cache_dir() / "bench")
+            bp.append(h2["cpu_s"])
+            bp_res = bp_res or h2
+            r = run_sim(scene, SZ, 4, 0, rtol=1e-8, backend=cfg.backend)
+            ours.append(r.cpu_time)
+        log("baselines", f"target 1: (b') hand-written rhs compiled with numba in the compiled DOP853: "
+                         f"{median(bp):.3f} s, nfev {bp_res['nfev']}")
     r_np = run_sim(scene, SZ, 4, 0, rtol=1e-8, backend="numpy")
     log("baselines", f"target 1: ours on the NumPy backend {r_np.cpu_time:.2f} s")
     out = dict(scene=spec.key, scene_label=spec.label, ours_cpu_s=median(ours), ours_runs=ours,
@@ -63,6 +83,27 @@ def target_transport(ctx: Context) -> dict:
                ours_numpy_cpu_s=r_np.cpu_time, ours_numpy_nfev=r_np.nfev,
                hand_vs_ours_m=end_error(hand_res, ends(ours_res))[0])
     out["ratio"] = out["hand_cpu_s"] / out["ours_cpu_s"]
+    out["ours_us_per_eval"] = out["ours_cpu_s"] / ours_res.nfev * 1e6
+    if ours_res.backend == "numba":  # point 3: how far from the arithmetic limit
+        from flexbeam.model import load_model
+
+        from . import kernelops
+
+        ops = kernelops.count(load_model("Sz", n_bending=4, beam=scene.beam), scene)
+        mhz = kernelops.cpu_mhz()
+        out.update({f"kernel_{k}": v for k, v in ops.items()})
+        out["cpu_mhz"] = mhz
+        out["ops_per_us"] = ops["ops_per_eval"] / out["ours_us_per_eval"]
+        if mhz:
+            out["ops_per_cycle"] = out["ops_per_us"] / mhz
+        out["pass_per_eval"] = out["ours_us_per_eval"] <= 0.5
+    if bp:
+        out.update(bprime_cpu_s=median(bp), bprime_runs=bp, bprime_nfev=bp_res["nfev"], bprime_status=bp_res["status"],
+                   bprime_vs_ours_m=end_error(bp_res, ends(ours_res))[0])
+        out["bprime_us_per_eval"] = out["bprime_cpu_s"] / bp_res["nfev"] * 1e6
+        out["ratio_bprime"] = out["bprime_cpu_s"] / out["ours_cpu_s"]
+        out["ratio_bprime_per_eval"] = out["bprime_us_per_eval"] / out["ours_us_per_eval"]
+        out["pass_bprime"] = out["ratio_bprime_per_eval"] >= 1.0
     if _same_as_wp(ctx, spec) or cfg.mode == "tiny":
         ref = ctx.reference(spec)
         out["ours_error_m"] = end_error(ends(ours_res), ref)[0]
@@ -100,37 +141,72 @@ def target_freespin(ctx: Context) -> dict:
         log("baselines", f"target 2: ours F(n_a=3, n_b=4) {r.method}: {r.cpu_time:.2f} s")
 
     one_ours()
-    cs = []
-    c_res = None
-    for i in range(max(1, cfg.baseline_c_repeats)):
-        log("baselines", f"target 2: (c) Radau + finite-difference Jacobian, NumPy backend ({i + 1}/{cfg.baseline_c_repeats}) ...")
-        r = run_sim(scene, F, 4, 3, rtol=1e-8, method="Radau", backend="numpy", jacobian="fd")
-        cs.append(r.cpu_time)
-        c_res = c_res or r
-        log("baselines", f"target 2: (c) {r.cpu_time:.1f} s, nfev {r.nfev}, njev {r.njev}, steps {r.nsteps}")
-        one_ours()
     while len(ours) < 3:
         one_ours()
-    # the runtime's default for F (Radau with the generated Jacobian), for information
+    e_ours_int = end_error(ends(ours_res), same)[0]
+    # the same-model reference must be converged far beyond both runs, or "equal accuracy" means
+    # nothing: a second one at a 10x looser tolerance measures its own error
+    tight2 = run_sim(scene, F, 4, 3, rtol=1e-11, backend=cfg.backend)
+    ref_conv = end_error(ends(tight2), same)[0]
+
+    def matched(label, method_kw, grid):
+        """The loosest rtol of `grid` (loose to tight) whose integration error is at most ours:
+        Radau at the same integration error as ours, not over-resolved. Returns its summary."""
+        tried = []
+        pick = None
+        for rt in grid:
+            log("baselines", f"target 2: {label} at rtol {rt:g} ...")
+            r = run_sim(scene, F, 4, 3, rtol=rt, method="Radau", **method_kw)
+            e = end_error(ends(r), same)[0] if r.ok else math.inf
+            tried.append(dict(rtol=rt, cpu_s=r.cpu_time, integration_error_m=e, nfev=r.nfev, njev=r.njev,
+                              nlu=r.nlu, nsteps=r.nsteps, status=r.status))
+            log("baselines", f"target 2: {label} rtol {rt:g}: {r.cpu_time:.2f} s, integration error {e:.3g} m "
+                             f"(ours {e_ours_int:.3g} m)")
+            if e <= e_ours_int:
+                pick = (r, tried[-1])
+                break
+        if pick is None:  # no tolerance of the grid reaches our error: the tightest, and the check fails
+            pick = (r, tried[-1])
+        return pick, tried
+
+    grid_c = list(cfg.baseline_c_rtols)
+    (c_res, c_row), c_tried = matched("(c) Radau + finite-difference Jacobian, NumPy backend",
+                                      dict(backend="numpy", jacobian="fd"), grid_c)
+    cs = [c_row["cpu_s"]]
+    for i in range(max(1, cfg.baseline_c_repeats) - 1):
+        cs.append(run_sim(scene, F, 4, 3, rtol=c_row["rtol"], method="Radau", backend="numpy", jacobian="fd").cpu_time)
+        one_ours()
+    (g_res, g_row), g_tried = matched("(c2) Radau + compiled right-hand side + generated Jacobian",
+                                      dict(backend=cfg.backend, jacobian="analytic"), grid_c)
+    # the runtime's default for F on this scene, for information
     d = run_sim(scene, F, 4, 3, rtol=1e-8, method=None, backend="auto")
     log("baselines", f"target 2: default method {d.method}: {d.cpu_time:.2f} s")
     e_ours = end_error(ends(ours_res), ref)[0]
     e_c = end_error(ends(c_res), ref)[0]
     out = dict(scene=spec.key, scene_label=spec.label, ours_cpu_s=median(ours), ours_runs=ours,
                ours_method=ours_res.method, ours_nfev=ours_res.nfev, ours_nsteps=ours_res.nsteps,
-               c_cpu_s=median(cs), c_runs=cs, c_nfev=c_res.nfev, c_njev=c_res.njev, c_nlu=c_res.nlu,
-               c_nsteps=c_res.nsteps, c_status=c_res.status,
+               c_cpu_s=median(cs), c_runs=cs, c_rtol=c_row["rtol"], c_nfev=c_res.nfev, c_njev=c_res.njev,
+               c_nlu=c_res.nlu, c_nsteps=c_res.nsteps, c_status=c_res.status, c_tried=c_tried,
+               c2_cpu_s=g_row["cpu_s"], c2_rtol=g_row["rtol"], c2_nfev=g_res.nfev, c2_njev=g_res.njev,
+               c2_nsteps=g_res.nsteps, c2_integration_error_m=g_row["integration_error_m"], c2_tried=g_tried,
                ours_error_m=e_ours, c_error_m=e_c,
-               ours_integration_error_m=end_error(ends(ours_res), same)[0],
-               c_integration_error_m=end_error(ends(c_res), same)[0],
+               ours_integration_error_m=e_ours_int,
+               c_integration_error_m=c_row["integration_error_m"],
+               reference_self_error_m=ref_conv,
                default_method=d.method, default_cpu_s=d.cpu_time, default_nfev=d.nfev, default_njev=d.njev,
                default_nsteps=d.nsteps, default_error_m=end_error(ends(d), ref)[0],
                default_integration_error_m=end_error(ends(d), same)[0], tight_cpu_s=tight.cpu_time)
     out["ratio"] = out["c_cpu_s"] / out["ours_cpu_s"]
+    out["ratio_c2"] = out["c2_cpu_s"] / out["ours_cpu_s"]
     out["pass_ratio"] = out["ratio"] >= 30.0
-    # equal or better accuracy against the reference; "equal" within 1 % (both carry the same
-    # truncation error of F(3, 4), which dominates the difference to the reference)
-    out["pass_accuracy"] = e_ours <= e_c * 1.01 + 1e-12
+    # equal accuracy, a check that can fail: the integration errors (against the same model
+    # converged at rtol 1e-12, whose own error must be < 1/10 of both) agree within a factor 3
+    # (the rtol grid is half-decade), with (c) not less accurate than ours
+    e_c_int = out["c_integration_error_m"]
+    out["reference_converged"] = ref_conv < 0.1 * min(e_ours_int, e_c_int)
+    out["pass_accuracy"] = bool(out["reference_converged"] and e_c_int <= e_ours_int <= 3.0 * e_c_int)
+    out["pass_accuracy_c2"] = bool(out["reference_converged"] and out["c2_integration_error_m"] <= e_ours_int
+                                   <= 3.0 * out["c2_integration_error_m"])
     return out
 
 

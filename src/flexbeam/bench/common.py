@@ -124,6 +124,11 @@ class Config:
     transport_target: tuple = ()  # scene overrides for target 1 (full transport by default)
     freespin_target_t_end: float = 60.0
     baseline_c_repeats: int = 1
+    #: rtol grid (loose to tight) of the Radau baselines, searched for our integration error
+    baseline_c_rtols: tuple = (1e-6, 3e-7, 1e-7, 3e-8, 1e-8)
+    #: fixed-cost section: CLI runs (subprocesses) and in-process repeats
+    fixed_cli_repeats: int = 5
+    fixed_inproc_repeats: int = 5
     sections: tuple = ("wp", "percall", "derive", "baselines")
 
 
@@ -174,7 +179,8 @@ def config(mode: str) -> Config:
             percall_nb=[2], percall_numba=False, percall_budget=0.005, derive_runs=0, naive_nbs=[],
             baseline_b_repeats=1, transport_target=(("T_e", 2.0), ("tau", 1.0), ("t_end", 2.0), ("X_m", 2.0),
                                                     ("Y_m", 2.0), ("theta_m", 0.1), ("dt_out", 0.2)),
-            freespin_target_t_end=0.4, baseline_c_repeats=1,
+            freespin_target_t_end=0.4, baseline_c_repeats=1, baseline_c_rtols=(1e-4, 1e-6, 1e-8),
+            fixed_cli_repeats=1, fixed_inproc_repeats=2,
         )
     raise ValueError(f"unknown bench mode {mode!r}: quick, full or tiny")
 

@@ -237,23 +237,61 @@ def fig_baselines(bl, path: Path):
 # ---------------------------------------------------------------------------------------------
 # the report
 # ---------------------------------------------------------------------------------------------
-def targets_rows(bl):
+def _pf(ok):
+    return "PASS" if ok else "FAIL"
+
+
+def targets_rows(bl, fx=None):
     rows = []
-    t1, t2 = bl.get("target_transport"), bl.get("target_freespin")
+    t1, t2 = (bl or {}).get("target_transport"), (bl or {}).get("target_freespin")
+    fx = fx or {}
     if t1:
-        rows.append(dict(target=f"1a: {t1['scene_label']}, Sz, n_b=4, rtol 1e-8 vs (b)", required=">= 30x",
-                         ours=fmt_s(t1["ours_cpu_s"]), baseline=fmt_s(t1["hand_cpu_s"]),
-                         measured=f"{t1['ratio']:.1f}x", result="PASS" if t1["pass_ratio"] else "FAIL"))
+        rows.append(dict(target=f"1a: {t1['scene_label']}, Sz, n_b=4, rtol 1e-8 vs (b), integration only",
+                         required=">= 30x", ours=fmt_s(t1["ours_cpu_s"]), baseline=fmt_s(t1["hand_cpu_s"]),
+                         measured=f"{t1['ratio']:.1f}x", result=_pf(t1["pass_ratio"])))
         rows.append(dict(target="1b: same run, CPU time of ours", required="< 1 s", ours=fmt_s(t1["ours_cpu_s"]),
-                         baseline="", measured=fmt_s(t1["ours_cpu_s"]), result="PASS" if t1["pass_time"] else "FAIL"))
+                         baseline="", measured=fmt_s(t1["ours_cpu_s"]), result=_pf(t1["pass_time"])))
+    if fx:
+        rows.append(dict(target="1c: the CLI run end to end vs (b) as a script, start-up subtracted on both sides",
+                         required=">= 30x", ours=fmt_s(fx["cli_beyond_start_s"]), baseline=fmt_s(fx["hand_beyond_imports_s"]),
+                         measured=f"{fx['ratio_e2e']:.1f}x", result=_pf(fx["pass_e2e"])))
+        rows.append(dict(target="1d: the CLI run, CPU beyond `python -c \"import numpy, scipy.integrate\"`",
+                         required="<= 0.15 s", ours=fmt_s(fx["cli_beyond_start_s"]), baseline="",
+                         measured=fmt_s(fx["cli_beyond_start_s"]), result=_pf(fx["pass_fixed"])))
+        rows.append(dict(target="1e: in one process, later runs of the scene: whole simulate() / integration",
+                         required="<= 1.3x", ours="", baseline="", measured=f"{fx['inproc_ratio']:.2f}x",
+                         result=_pf(fx["pass_inproc"])))
+    if t1 and "ratio_bprime_per_eval" in t1:
+        rows.append(dict(target="2c: (b') hand-written rhs compiled with numba in the same compiled DOP853: "
+                                "its time per evaluation / ours", required=">= 1x",
+                         ours=f"{t1['ours_us_per_eval']:.2f} µs", baseline=f"{t1['bprime_us_per_eval']:.2f} µs",
+                         measured=f"{t1['ratio_bprime_per_eval']:.2f}x", result=_pf(t1["pass_bprime"])))
     if t2:
-        rows.append(dict(target=f"2a: {t2['scene_label']}, F, n_a=3, n_b=4, rtol 1e-8 vs (c)", required=">= 30x",
+        rows.append(dict(target=f"2a: {t2['scene_label']}, F, n_a=3, n_b=4, rtol 1e-8 vs (c) at the same "
+                                f"integration error (rtol {t2.get('c_rtol', 1e-8):g})", required=">= 30x",
                          ours=fmt_s(t2["ours_cpu_s"]), baseline=fmt_s(t2["c_cpu_s"]), measured=f"{t2['ratio']:.1f}x",
-                         result="PASS" if t2["pass_ratio"] else "FAIL"))
-        rows.append(dict(target="2b: same runs, error vs reference", required="ours <= (c)",
-                         ours=fmt_m(t2["ours_error_m"]), baseline=fmt_m(t2["c_error_m"]),
-                         measured=f"{t2['ours_error_m'] / t2['c_error_m']:.4f}" if t2["c_error_m"] else "n/a",
-                         result="PASS" if t2["pass_accuracy"] else "FAIL"))
+                         result=_pf(t2["pass_ratio"])))
+        if "c_rtol" in t2:
+            rows.append(dict(target="2b: same runs, integration errors (vs F(3,4) at rtol 1e-12, itself converged "
+                                    "to < 1/10 of both) agree within 3x, (c) not less accurate",
+                             required="e_c <= e_ours <= 3 e_c", ours=fmt_m(t2["ours_integration_error_m"]),
+                             baseline=fmt_m(t2["c_integration_error_m"]),
+                             measured=f"{t2['ours_integration_error_m'] / t2['c_integration_error_m']:.2f}"
+                             if t2["c_integration_error_m"] else "n/a", result=_pf(t2["pass_accuracy"])))
+            rows.append(dict(target=f"2d: (c2) Radau, compiled rhs + generated Jacobian, same integration error "
+                                    f"(rtol {t2['c2_rtol']:g})", required="(ratio reported)",
+                             ours=fmt_s(t2["ours_cpu_s"]), baseline=fmt_s(t2["c2_cpu_s"]),
+                             measured=f"{t2['ratio_c2']:.1f}x", result=_pf(t2["pass_accuracy_c2"]) + " (accuracy)"))
+        else:
+            rows.append(dict(target="2b: same runs, error vs reference", required="ours <= (c)",
+                             ours=fmt_m(t2["ours_error_m"]), baseline=fmt_m(t2["c_error_m"]),
+                             measured=f"{t2['ours_error_m'] / t2['c_error_m']:.4f}" if t2["c_error_m"] else "n/a",
+                             result=_pf(t2["pass_accuracy"])))
+    if t1 and "kernel_ops_per_eval" in t1:
+        rows.append(dict(target="3: Sz, n_b=4: time per evaluation (everything in the compiled run)",
+                         required="<= 0.5 µs", ours=f"{t1['ours_us_per_eval']:.2f} µs", baseline="",
+                         measured=f"{t1['ours_us_per_eval']:.2f} µs ({t1['kernel_ops_per_eval']:.0f} flops)",
+                         result=_pf(t1["pass_per_eval"])))
     return rows
 
 
@@ -314,12 +352,17 @@ def write_all(out: Path, results: dict, log=None, allow_overwrite_full: bool = F
         if dv["runs"]:
             write_csv(data / "derive_runs.csv", dv["runs"])
     if bl:
-        write_csv(data / "targets.csv", targets_rows(bl))
+        write_csv(data / "targets.csv", targets_rows(bl, results.get("fixed")))
         for k in ("target_transport", "target_freespin"):
             if bl.get(k):
                 write_csv(data / f"{k}.csv", [bl[k]])
         if bl.get("naive"):
             write_csv(data / "naive_sympy.csv", bl["naive"]["rows"])
+    fx = results.get("fixed")
+    if fx:
+        write_csv(data / "fixed_cost.csv", [{k: v for k, v in fx.items() if k not in ("inproc", "phases")}])
+        write_csv(data / "fixed_inprocess.csv", fx["inproc"])
+        write_csv(data / "fixed_phases.csv", [dict(phase=k, cpu_s=v) for k, v in (fx.get("phases") or {}).items()])
     # ---- figures
     if wp:
         refs = {r["scene"]: r for r in wp["references"]}
@@ -375,7 +418,7 @@ def render(results: dict) -> str:
     # ---- targets
     if bl:
         a("## Targets\n")
-        rows = targets_rows(bl)
+        rows = targets_rows(bl, results.get("fixed"))
         a(_table(["target", "required", "ours", "baseline", "measured", "result"],
                  [[r["target"], r["required"], r["ours"], r["baseline"], r["measured"], r["result"]] for r in rows]))
         a("")
@@ -590,23 +633,106 @@ def render(results: dict) -> str:
                       ["ours, NumPy backend", fmt_s(t1["ours_numpy_cpu_s"]), "1", t1["ours_numpy_nfev"],
                        f"{t1['ours_numpy_cpu_s'] / t1['ours_numpy_nfev'] * 1e6:.1f}"],
                       ["(b) hand-written", fmt_s(t1["hand_cpu_s"]), ", ".join(f"{x:.2f}" for x in t1["hand_runs"]),
-                       t1["hand_nfev"], f"{t1['hand_cpu_s'] / t1['hand_nfev'] * 1e6:.1f}"]]))
+                       t1["hand_nfev"], f"{t1['hand_cpu_s'] / t1['hand_nfev'] * 1e6:.1f}"]]
+                     + ([["(b') hand-written rhs, numba, in our compiled DOP853", fmt_s(t1["bprime_cpu_s"]),
+                          ", ".join(f"{x:.3f}" for x in t1["bprime_runs"]), t1["bprime_nfev"],
+                          f"{t1['bprime_us_per_eval']:.2f}"]] if "bprime_cpu_s" in t1 else [])))
+            if "bprime_cpu_s" in t1:
+                a(f"\n(b') is the right-hand side of (b) (Sz part and point loads, NumPy array operations as a user "
+                  "writes them, its own modal data and mode shapes) compiled with numba and run by the same compiled "
+                  "DOP853 step loop as ours (the generated driver with the two kernels swapped, "
+                  "`flexbeam/bench/handwritten_numba.py`); it agrees with ours to "
+                  f"{fmt_m(t1['bprime_vs_ours_m'])}. Per evaluation it costs {t1['bprime_us_per_eval']:.2f} µs against "
+                  f"{t1['ours_us_per_eval']:.2f} µs: what the generation (allocation-free scalar loops of the derived "
+                  f"terms) buys beyond compilation is {t1['ratio_bprime_per_eval']:.2f}x.\n")
             a(f"\nThe two implementations of Sz agree to {fmt_m(t1['hand_vs_ours_m'])} on the end points"
               + (f"; errors vs the reference: ours {fmt_m(t1['ours_error_m'])}, (b) {fmt_m(t1['hand_error_m'])}"
                  if "ours_error_m" in t1 else "") + ".\n")
         t2 = bl.get("target_freespin")
         if t2:
             a("### (c) Radau with a finite-difference Jacobian (target 2)\n")
-            a("`flexbeam.simulate(scene, 'F', n_axial=3, n_bending=4, method='Radau', jacobian='fd', "
-              "backend='numpy', rtol=1e-8)` against ours (DOP853, numba) and the runtime's default method.\n")
-            a(_table(["", "CPU (median)", "nfev", "steps", "error vs reference", "integration error (vs F(3,4) at rtol 1e-12)"],
-                     [["ours " + t2["ours_method"], fmt_s(t2["ours_cpu_s"]), t2["ours_nfev"], t2["ours_nsteps"],
-                       fmt_m(t2["ours_error_m"]), fmt_m(t2["ours_integration_error_m"])],
-                      ["default " + t2["default_method"], fmt_s(t2["default_cpu_s"]), t2["default_nfev"],
-                       t2["default_nsteps"], fmt_m(t2["default_error_m"]), fmt_m(t2["default_integration_error_m"])],
-                      ["(c) Radau, FD Jacobian, NumPy", fmt_s(t2["c_cpu_s"]), t2["c_nfev"], t2["c_nsteps"],
-                       fmt_m(t2["c_error_m"]), fmt_m(t2["c_integration_error_m"])]]))
+            if "c_rtol" in t2:
+                a("`flexbeam.simulate(scene, 'F', n_axial=3, n_bending=4, method='Radau', jacobian='fd', backend='numpy')` "
+                  "at the loosest rtol of a half-decade grid whose **integration error** (against the same model at "
+                  "rtol 1e-12) is at most ours, so that it is neither over- nor under-resolved; (c2) the same with the "
+                  "compiled right-hand side and the generated analytic Jacobian. The same-model reference is checked "
+                  f"against a run at rtol 1e-11: they differ by {fmt_m(t2['reference_self_error_m'])}, "
+                  + ("less than a tenth of both errors compared." if t2["reference_converged"] else
+                     "**not** less than a tenth of the errors compared: the accuracy check fails.") + "\n")
+                a(_table(["", "rtol", "CPU (median)", "nfev", "steps", "error vs reference", "integration error"],
+                         [["ours " + t2["ours_method"], "1e-08", fmt_s(t2["ours_cpu_s"]), t2["ours_nfev"], t2["ours_nsteps"],
+                           fmt_m(t2["ours_error_m"]), fmt_m(t2["ours_integration_error_m"])],
+                          ["default " + t2["default_method"], "1e-08", fmt_s(t2["default_cpu_s"]), t2["default_nfev"],
+                           t2["default_nsteps"], fmt_m(t2["default_error_m"]), fmt_m(t2["default_integration_error_m"])],
+                          ["(c) Radau, FD Jacobian, NumPy", f"{t2['c_rtol']:g}", fmt_s(t2["c_cpu_s"]), t2["c_nfev"],
+                           t2["c_nsteps"], fmt_m(t2["c_error_m"]), fmt_m(t2["c_integration_error_m"])],
+                          ["(c2) Radau, compiled rhs, generated Jacobian", f"{t2['c2_rtol']:g}", fmt_s(t2["c2_cpu_s"]),
+                           t2["c2_nfev"], t2["c2_nsteps"], "", fmt_m(t2["c2_integration_error_m"])]]))
+                a("\nThe tolerance search (each run once):\n")
+                a(_table(["baseline", "rtol", "CPU", "integration error", "steps", "status"],
+                         [[lab, f"{r['rtol']:g}", fmt_s(r["cpu_s"]), fmt_m(r["integration_error_m"]), r["nsteps"], r["status"]]
+                          for lab, key in (("(c)", "c_tried"), ("(c2)", "c2_tried")) for r in t2.get(key, [])]))
+            else:
+                a(_table(["", "CPU (median)", "nfev", "steps", "error vs reference", "integration error (vs F(3,4) at rtol 1e-12)"],
+                         [["ours " + t2["ours_method"], fmt_s(t2["ours_cpu_s"]), t2["ours_nfev"], t2["ours_nsteps"],
+                           fmt_m(t2["ours_error_m"]), fmt_m(t2["ours_integration_error_m"])],
+                          ["(c) Radau, FD Jacobian, NumPy", fmt_s(t2["c_cpu_s"]), t2["c_nfev"], t2["c_nsteps"],
+                           fmt_m(t2["c_error_m"]), fmt_m(t2["c_integration_error_m"])]]))
             a("")
+        if t1 and "kernel_ops_per_eval" in t1:
+            a("### Per evaluation: arithmetic and time (Sz, n_b = 4, transport)\n")
+            a("Floating-point operations executed per evaluation, counted by running the generated loop kernels and "
+              "the driver's solve on counting numbers (`flexbeam/bench/kernelops.py`), plus the DOP853 step's own "
+              "arithmetic per evaluation; time = the compiled run's CPU time / nfev.\n")
+            rate = t1.get("ops_per_cycle")
+            a(_table(["generated (M, f)", "load projection", "solve (n = %d)" % t1["kernel_n"], "DOP853 per evaluation",
+                      "total", "time per evaluation", "rate"],
+                     [[t1["kernel_ops_rhs"], t1["kernel_ops_load"], t1["kernel_ops_solve"],
+                       f"{t1['kernel_ops_dop853_per_eval']:.0f}", f"{t1['kernel_ops_per_eval']:.0f}",
+                       f"{t1['ours_us_per_eval']:.2f} µs",
+                       f"{t1['ops_per_us'] / 1e3:.2f} Gflop/s" + (f" = {rate:.2f} flop/cycle at {t1['cpu_mhz']:.0f} MHz"
+                                                                  if rate else "")]]))
+            a("\nA core of this machine can retire 2 fused multiply-adds per cycle (4 flop/cycle, scalar; 16 with "
+              "AVX2), so the run is far from the arithmetic limit: what bounds it is latency, not arithmetic — each "
+              "generated sum is one serial accumulator (`acc += ...`, about 4 cycles per addition), the elimination of "
+              "the solve is a chain of dependent divisions and updates on a 7×7 matrix with pivot search, and the "
+              "stage loops of DOP853 are short (m = 14 components) with loop overhead and branches per stage. "
+              "0.5 µs per evaluation would need about twice the current rate.\n")
+    fx = results.get("fixed")
+    if fx:
+        a("## What a run costs end to end\n")
+        a(f"`{fx['cli']}` in a fresh process (warm caches: compiled drivers on disk, `.pyc` files), CPU time of the "
+          "child (user + system), against `python -c \"import numpy, scipy.integrate\"` (the start-up any SciPy user "
+          "pays); the hand-written baseline (b) as a script (`flexbeam/bench/fixedcost.py`) against its own imports. "
+          "Interleaved, medians.\n")
+        a(_table(["", "CPU (median)", "runs", "beyond start-up"],
+                 [["python -c \"import numpy, scipy.integrate\"", fmt_s(fx["base_cpu_s"]),
+                   ", ".join(f"{x:.2f}" for x in fx["base_runs"]), ""],
+                  ["the CLI run", fmt_s(fx["cli_cpu_s"]), ", ".join(f"{x:.2f}" for x in fx["cli_runs"]),
+                   fmt_s(fx["cli_beyond_start_s"])],
+                  ["(b) imports only", fmt_s(fx["hand_imports_cpu_s"]), ", ".join(f"{x:.2f}" for x in fx["hand_imports_runs"]), ""],
+                  ["(b) as a script", fmt_s(fx["hand_cpu_s"]), ", ".join(f"{x:.2f}" for x in fx["hand_runs"]),
+                   fmt_s(fx["hand_beyond_imports_s"])]]))
+        a(f"\nEnd to end, start-up subtracted on both sides: **{fx['ratio_e2e']:.1f}x** (target >= 30x: "
+          f"{_pf(fx['pass_e2e'])}); the CLI run's CPU beyond the start-up {fmt_s(fx['cli_beyond_start_s'])} "
+          f"(target <= 0.15 s: {_pf(fx['pass_fixed'])}).\n")
+        ph = {k: v for k, v in (fx.get("phases") or {}).items() if k != "error"}
+        if ph:
+            a("Where the CPU time of such a run goes (one child process, phase by phase):\n")
+            a(_table(["phase", "CPU"], [[k, fmt_s(v)] for k, v in ph.items()]))
+            nb_fixed = sum(v for k, v in ph.items() if k.startswith("import numba") or k.startswith("numba:"))
+            if nb_fixed:
+                a(f"\nnumba's import and its first loads of cached code (the first builds numba's typing and target "
+                  f"context, whatever the function) cost {fmt_s(nb_fixed)} once per process"
+                  + ("; that alone exceeds 0.15 s, so the target is out of reach for numba-cached code and would "
+                     "need ahead-of-time compiled drivers (an extension module per model)." if nb_fixed > 0.15 else ".")
+                  + "\n")
+        a("In one process, the same scene and model run again (`flexbeam.simulate(transport, 'Sz', n_bending=4)`), "
+          "whole call against its integration time:\n")
+        a(_table(["run", "whole simulate()", "integration", "ratio"],
+                 [[r["run"], fmt_s(r["total_s"]), fmt_s(r["integration_s"]), f"{r['ratio']:.2f}x"] for r in fx["inproc"]]))
+        a(f"\nLater runs: median **{fx['inproc_ratio']:.2f}x** their integration (target <= 1.3x: "
+          f"{_pf(fx['pass_inproc'])}). The first run of a process pays the fixed cost above.\n")
     return "\n".join(L) + "\n"
 
 
@@ -664,8 +790,9 @@ def _target_notes(bl, pc):
              f"Ours takes {t2['ours_nsteps']} DOP853 steps ({t2['ours_nfev']} evaluations) in compiled code. "
              f"Both carry the same truncation error of F(3, 4) against the reference "
              f"(ours {fmt_m(t2['ours_error_m'])}, (c) {fmt_m(t2['c_error_m'])}); their integration errors proper are "
-             f"{fmt_m(t2['ours_integration_error_m'])} and {fmt_m(t2['c_integration_error_m'])}. "
-             f"\"Equal\" accuracy is judged within 1 %.")
+             f"{fmt_m(t2['ours_integration_error_m'])} and {fmt_m(t2['c_integration_error_m'])}"
+             + (f" ((c) at rtol {t2['c_rtol']:g}, the loosest tolerance of the grid that is at least as accurate as ours)."
+                if "c_rtol" in t2 else "."))
         pairs = [c / o for c, o in zip(t2["c_runs"], t2["ours_runs"]) if o > 0]
         if pairs:
             s += " Ratio of (c) to the ours run just before it: " + ", ".join(f"{x:.0f}x" for x in pairs) + "."

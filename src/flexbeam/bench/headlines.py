@@ -1,0 +1,144 @@
+"""README's benchmark headlines, rendered from the committed benchmark data (never typed in).
+
+    python -m flexbeam.bench.headlines            # rewrite the README section from bench/data
+    python -m flexbeam.bench.headlines --check    # exit 1 (with a diff) when README disagrees
+
+The section is the text between ``<!-- bench:headlines:begin -->`` and
+``<!-- bench:headlines:end -->`` in README.md; ``make bench`` rewrites it after the report, and a
+test fails when README and the committed ``bench/data/results.json`` disagree.
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import sys
+from pathlib import Path
+
+from .common import fmt_m, fmt_s, read_json
+
+BEGIN = "<!-- bench:headlines:begin -->"
+END = "<!-- bench:headlines:end -->"
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def _x(v, spec=".0f"):
+    return format(v, spec) + "×"
+
+
+def render(results: dict) -> str:
+    """The headline bullets (Markdown) from the results of a full benchmark run."""
+    bl = results.get("baselines") or {}
+    t1, t2 = bl.get("target_transport"), bl.get("target_freespin")
+    fx, dv, wp = results.get("fixed"), results.get("derivation"), results.get("workprecision")
+    L = []
+    if t1:
+        pairs = [h / o for h, o in zip(t1["hand_runs"], t1["ours_runs"]) if o > 0]
+        s = (f"- `transport` with Sz, n_b = 4, rtol 1e-8: the integration takes {fmt_s(t1['ours_cpu_s'])} of CPU "
+             f"with the compiled backend, **{_x(t1['ratio'])}** less than a straightforward hand-written NumPy "
+             f"implementation with `solve_ivp` (target ≥ 30×"
+             + (f"; interleaved pairs {min(pairs):.0f}–{max(pairs):.0f}×" if len(pairs) > 1 else "") + "). "
+             f"Both need about the same evaluations ({t1['ours_nfev']} and {t1['hand_nfev']}): ours cost "
+             f"{t1['ours_cpu_s'] / t1['ours_nfev'] * 1e6:.2f} µs each, the baseline's {t1['hand_cpu_s'] / t1['hand_nfev'] * 1e6:.0f} µs.")
+        L.append(s)
+        if "bprime_us_per_eval" in t1:
+            L.append(f"- The same hand-written right-hand side compiled with numba and run by our compiled DOP853 costs "
+                     f"{t1['bprime_us_per_eval']:.2f} µs per evaluation: the generated loop kernels are "
+                     f"**{t1['ratio_bprime_per_eval']:.1f}×** faster than compiled hand-written NumPy code "
+                     f"(target ≥ 1×).")
+        if "kernel_ops_per_eval" in t1:
+            rate = t1.get("ops_per_cycle")
+            L.append(f"- One evaluation there is {t1['kernel_ops_per_eval']:.0f} floating-point operations "
+                     f"(counted) in {t1['ours_us_per_eval']:.2f} µs"
+                     + (f", {rate:.2f} per cycle" if rate else "")
+                     + f": latency-bound, far from the arithmetic limit (target ≤ 0.5 µs: "
+                     f"{'met' if t1['pass_per_eval'] else 'not met'}).")
+    if fx:
+        L.append(f"- End to end, the command `{fx['cli']}` costs {fmt_s(fx['cli_beyond_start_s'])} of CPU beyond "
+                 f"Python's `import numpy, scipy.integrate`, **{_x(fx['ratio_e2e'], '.1f')}** less than the "
+                 f"hand-written script beyond its imports (target ≥ 30×: {'met' if fx['pass_e2e'] else 'not met'}; "
+                 f"≤ 0.15 s: {'met' if fx['pass_fixed'] else 'not met'} — numba's import and first cache load are "
+                 f"most of it). In one process, a second run of a scene costs "
+                 f"{fx['inproc_ratio']:.2f}× its integration (target ≤ 1.3×).")
+    if t2:
+        same = t2.get("pass_accuracy")
+        if "c_rtol" in t2:
+            L.append(f"- `freespin` 60 s with F, n_a = 3, n_b = 4, rtol 1e-8: **{_x(t2['ratio'])}** faster than Radau "
+                     f"with a finite-difference Jacobian "
+                     + (f"at the same integration error ({fmt_m(t2['ours_integration_error_m'])} and "
+                        f"{fmt_m(t2['c_integration_error_m'])}, Radau at rtol {t2['c_rtol']:g})" if same else
+                        f"(Radau at rtol {t2['c_rtol']:g}; the equal-accuracy check failed: integration errors "
+                        f"{fmt_m(t2['ours_integration_error_m'])} and {fmt_m(t2['c_integration_error_m'])})")
+                     + f" (target ≥ 30×); {_x(t2['ratio_c2'])} faster than Radau with the compiled right-hand side "
+                     f"and the generated Jacobian"
+                     + (" at the same integration error." if t2.get("pass_accuracy_c2") else
+                        f" (equal-accuracy check failed for that one, rtol {t2['c2_rtol']:g})."))
+        else:
+            L.append(f"- `freespin` 60 s with F, n_a = 3, n_b = 4, rtol 1e-8: **{_x(t2['ratio'])}** faster than Radau "
+                     f"with a finite-difference Jacobian (target ≥ 30×).")
+    if wp and wp.get("default_method"):
+        rows = wp["default_method"]
+        ratios = []
+        for r in rows:
+            if r["model"] == "F" and not r["is_default"] and r["method"] == "Radau" and r.get("dop853_cpu_s"):
+                ratios.append(r["cpu_s"] / r["dop853_cpu_s"])
+        if ratios:
+            L.append(f"- The default integrator for F on the compiled backend (DOP853) is {min(ratios):.0f}–"
+                     f"{max(ratios):.0f}× faster than Radau with the generated Jacobian on the standard scenes.")
+    nv = bl.get("naive")
+    if nv:
+        done = [r for r in nv["rows"] if r.get("derive_s")]
+        if done and dv and dv.get("wall_median_s"):
+            top = max(done, key=lambda r: r["n_b"])
+            L.append(f"- The naive SymPy route (symbolic mode-shape integrals, lambdified) needs "
+                     f"{fmt_s(top['derive_s'])} to derive at n_b = {top['n_b']} and grows with the mode count; "
+                     f"`make derive` takes {fmt_s(dv['wall_median_s'])} for all 64 models at any mode count.")
+    if wp:
+        from .workprecision import cheapest
+
+        best = dict(cheapest(wp["rows"], "transport", (1.0, 0.01)))
+        b1, b2 = best.get(1.0), best.get(0.01)
+        if b1 and b2:
+            L.append(f"- For the paper's transport maneuver an error below 1 m costs {fmt_s(b1['cpu_s'])} "
+                     f"({b1['model']}, n_b = {b1['n_b']}); below 1 cm {fmt_s(b2['cpu_s'])} ({b2['model']}, "
+                     f"n_b = {b2['n_b']}).")
+    return "\n".join(L) + "\n"
+
+
+def splice(readme: str, body: str) -> str:
+    """README text with the section between the markers replaced by `body`."""
+    if BEGIN not in readme or END not in readme:
+        raise ValueError(f"README has no {BEGIN} ... {END} section")
+    head, rest = readme.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    return head + BEGIN + "\n" + body + END + tail
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m flexbeam.bench.headlines", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", type=Path, default=ROOT / "bench" / "data" / "results.json")
+    ap.add_argument("--readme", type=Path, default=ROOT / "README.md")
+    ap.add_argument("--check", action="store_true", help="compare only; exit 1 with a diff when they differ")
+    args = ap.parse_args(argv)
+    results = read_json(args.data)
+    if results.get("config", {}).get("mode") != "full":
+        print(f"{args.data} is not from a full run (make bench): README headlines come from the full report only",
+              file=sys.stderr)
+        return 2
+    old = args.readme.read_text()
+    new = splice(old, render(results))
+    if args.check:
+        if new != old:
+            sys.stdout.writelines(difflib.unified_diff(old.splitlines(True), new.splitlines(True), "README.md", "rendered"))
+            return 1
+        return 0
+    if new != old:
+        from flexbeam.io import atomic_write_text
+
+        atomic_write_text(args.readme, new)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
