@@ -64,7 +64,7 @@ from flexbeam.errors import FlexbeamError, OptionError, SceneError
 __all__ = ["Axis", "ModelChoice", "Reference", "SweepSpec", "RunTask", "Plan", "SweepSummary",
            "METRICS", "PRESETS_DIR", "parse_grid", "parse_models", "load_sweep_file",
            "preset_path", "plan", "run_sweep", "run_task", "read_results", "require_dask",
-           "INSTALL_HINT"]
+           "INSTALL_HINT", "check_advisor"]
 
 #: Metric columns (name -> description); the ``ref_*`` ones need a reference model.
 METRICS: dict[str, str] = {
@@ -219,7 +219,8 @@ def _range_values(key: str, text: str) -> tuple[list, list[str]]:
                           ) from None
     if n < 1:
         raise OptionError(f"--grid {key}={text}: N = {n} must be >= 1")
-    vals = [start] if n == 1 else [float(v) for v in np.linspace(start, stop, n)]
+    # rounded to 12 significant digits: 0.8, not linspace's 0.7999999999999999
+    vals = [start] if n == 1 else [float(f"{v:.12g}") for v in np.linspace(start, stop, n)]
     return vals, [repr(v) for v in vals]
 
 
@@ -1048,6 +1049,11 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, workers: int | None = 
     wall0 = time.perf_counter()
     record: dict[str, Any] = {"spec": spec.to_json(), "started": _iso(t_start), "finished": None,
                               "runs": len(p.tasks), "rows": len(p.runs)}
+    try:  # earlier sessions of this directory (a resumed sweep keeps their record)
+        old = json.loads((out / "sweep.json").read_text(encoding="utf-8"))
+        sessions = [x for x in old.get("sessions", []) if isinstance(x, dict)]
+    except (FileNotFoundError, ValueError, AttributeError):
+        sessions = []
     tasks = p.tasks
     records: dict[str, dict] = {}
     for rid in tasks:
@@ -1168,6 +1174,8 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, workers: int | None = 
                   scheduler=scheduler or ("local" if todo else None), counts=counts,
                   cpu_s_total=sum(float(r["cpu_s"]) for r in rows if r.get("cpu_s") is not None),
                   interrupted=interrupted)
+    record["sessions"] = sessions + [{k: record[k] for k in (
+        "started", "finished", "wall_s", "ran", "skipped", "workers", "scheduler", "interrupted")}]
     _json_dump(out / "sweep.json", record)
     summary = SweepSummary(out, results, rows, done, skipped, counts, wall, n_workers,
                            interrupted)
@@ -1186,6 +1194,105 @@ class SweepInterrupted(KeyboardInterrupt):
 
 def _iso(t: float) -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t))
+
+
+# ============================================================================================
+# the advisor over a sweep's grid (flexbeam sweep ... --check-advisor)
+# ============================================================================================
+ADVISOR_COLUMNS = ("advice", "effects", "n_axial", "n_bending", "output_foreshortening", "method",
+                   "tolerance", "predicted_error", "actual_error", "within", "peak_deflection",
+                   "advice_cpu", "advised_cpu", "reference_cpu", "cpu_ratio", "advised_status",
+                   "reference_status", "message")
+
+
+def _advisor_task(label: str, scene: Any, tol_rel: float | None, tol_abs: float | None) -> dict:
+    """Worker side: flexbeam.advisor_check.run_case at one grid point (advice, the advised run,
+    the advisor's reference run F with converged modes, the distance of their tracked points)."""
+    from flexbeam.advisor import TOL_ABS, TOL_REL
+    from flexbeam.advisor_check import run_case
+
+    try:
+        row = run_case(label, scene, TOL_REL if tol_rel is None else tol_rel,
+                       TOL_ABS if tol_abs is None else tol_abs)
+        row["message"] = ""
+    except Exception as exc:  # recorded, the check goes on
+        row = {"case": label, "advised_status": "error", "message": f"{type(exc).__name__}: {exc}"}
+    return row
+
+
+def check_advisor(spec: SweepSpec, out: str | os.PathLike, *, workers: int | None = None,
+                  scheduler: str | None = None, client=None, tol_rel: float | None = None,
+                  tol_abs: float | None = None) -> tuple[Path, list[dict]]:
+    """Run the advisor at every grid point of a sweep and check its advice against the advisor's
+    own reference (F with converged modes; ``flexbeam.advisor_check.run_case``).
+
+    Writes ``out/advisor.csv`` (one row per grid point: the grid values, the advice, predicted
+    and actual error, tolerance, whether the actual error is within it, CPU times) and a record
+    per point under ``out/advisor/`` (a restarted check runs only the missing points).
+    """
+    require_dask()
+    try:
+        from flexbeam import advisor as _adv
+    except ImportError:  # pragma: no cover
+        raise OptionError("the advisor check needs flexbeam.advisor") from None
+    if not hasattr(_adv, "Advice"):
+        raise OptionError("--check-advisor needs the advisor that returns an Advice (issue 10)")
+    p = plan(spec, out)
+    out = p.out
+    (out / "advisor").mkdir(parents=True, exist_ok=True)
+    tr = _adv.TOL_REL if tol_rel is None else tol_rel
+    ta = _adv.TOL_ABS if tol_abs is None else tol_abs
+    scenes = {}
+    for r in p.runs:
+        scenes.setdefault(r.point, r.task.scene)
+    keys = {}
+    for ip, scene in scenes.items():
+        h = hashlib.sha256(json.dumps({"scene": scene.to_toml(), "tol_rel": tr, "tol_abs": ta,
+                                       "reference": [_adv.REFERENCE_AXIAL, _adv.REFERENCE_BENDING]},
+                                      sort_keys=True).encode()).hexdigest()[:16]
+        keys[ip] = h
+    rows: dict[int, dict] = {}
+    for ip, h in keys.items():
+        try:
+            rows[ip] = json.loads((out / "advisor" / f"{h}.json").read_text(encoding="utf-8"))
+        except (FileNotFoundError, ValueError):
+            pass
+    todo = [ip for ip in keys if ip not in rows]
+    own = None
+    try:
+        if todo:
+            if client is None:
+                client, own = _open_client(workers, scheduler)
+            dd = require_dask()
+            futs = {client.submit(_advisor_task, f"point {ip}", scenes[ip], tr, ta, pure=False): ip
+                    for ip in todo}
+            for fut in dd.as_completed(futs):
+                ip = futs[fut]
+                try:
+                    row = fut.result()
+                except Exception as exc:
+                    row = {"advised_status": "worker-died", "message": f"{type(exc).__name__}: {exc}"}
+                rows[ip] = row
+                _json_dump(out / "advisor" / f"{keys[ip]}.json", row)
+    finally:
+        if own is not None:
+            client.close()
+            own.close()
+    table = []
+    for ip in sorted(keys):
+        row = {**p.points[ip], **{k: rows[ip].get(k) for k in ADVISOR_COLUMNS}}
+        table.append(row)
+    cols = [a.key for a in spec.grid] + list(ADVISOR_COLUMNS)
+    buf = _io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for row in table:
+        w.writerow([_fmt_value(row.get(c)) for c in cols])
+    from flexbeam.io import atomic_write_text
+
+    path = out / "advisor.csv"
+    atomic_write_text(path, buf.getvalue())
+    return path, table
 
 
 # ============================================================================================
@@ -1229,6 +1336,13 @@ def add_parsers(sub: Any, count: Callable, positive_float: Callable) -> None:
     s.add_argument("--retry-failed", action="store_true",
                    help="also rerun runs recorded as error or worker-died")
     s.add_argument("--dry-run", action="store_true", help="validate and list the runs, run nothing")
+    s.add_argument("--check-advisor", action="store_true",
+                   help="then run flexbeam.advise at every grid point and check the advice against "
+                   "F with converged modes (DIR/advisor.csv)")
+    s.add_argument("--tol-rel", type=positive_float("--tol-rel"), metavar="X",
+                   help="advisor tolerance, fraction of the peak deflection (default the advisor's)")
+    s.add_argument("--tol-abs", type=positive_float("--tol-abs"), metavar="M",
+                   help="advisor tolerance in metres (default the advisor's)")
     s.add_argument("--out", required=True, metavar="DIR", help="output directory")
     prog = s.add_mutually_exclusive_group()
     prog.add_argument("--progress", dest="progress", action="store_const", const=True,
@@ -1347,9 +1461,17 @@ def cmd_sweep(args: Any, err: TextIO) -> int:
         bar.close()
     if not args.quiet:
         counts = ", ".join(f"{v} {k}" for k, v in sorted(summary.counts.items()))
+        where = (f"wall {summary.wall_s:.1f} s on {summary.workers} worker(s)" if summary.ran
+                 else "nothing to run")
         print(f"flexbeam: sweep: {len(summary.rows)} rows ({counts}); ran {summary.ran}, "
-              f"{summary.skipped} already done; wall {summary.wall_s:.1f} s on "
-              f"{summary.workers} worker(s) -> {summary.results}", file=err)
+              f"{summary.skipped} already done; {where} -> {summary.results}", file=err)
+    if args.check_advisor:
+        path, table = check_advisor(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                                    tol_rel=args.tol_rel, tol_abs=args.tol_abs)
+        n_ok = sum(1 for r in table if r.get("within") is True)
+        if not args.quiet:
+            print(f"flexbeam: advisor: actual error within the tolerance at {n_ok} of "
+                  f"{len(table)} grid points -> {path}", file=err)
     bad = {k: v for k, v in summary.counts.items() if k != "success"}
     return 0 if not bad.get("missing") else 3
 

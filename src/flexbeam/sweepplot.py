@@ -138,8 +138,8 @@ def plot_sweep(directory: str | os.PathLike, out: str | os.PathLike, *, metric: 
             for m in marks:
                 if kx in m and ky in m:
                     ax.plot(m[kx], m[ky], "o", mfc="none", mec="w", ms=9, mew=1.5)
-                    ax.annotate(m.get("label", ""), (m[kx], m[ky]), color="w", fontsize=7,
-                                xytext=(4, 4), textcoords="offset points")
+                    ax.annotate(m.get("label", ""), (m[kx], m[ky]), color="w", fontsize=6,
+                                xytext=(-12, -12), textcoords="offset points")
             ax.set_title(f"{label(metric_variants[c])}: {metric}", fontsize=9)
             ax.set_xlabel(_fmt_key(kx), fontsize=8)
             ax.set_ylabel(_fmt_key(ky), fontsize=8)
@@ -186,5 +186,72 @@ def plot_sweep(directory: str | os.PathLike, out: str | os.PathLike, *, metric: 
     plt.close(fig)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(out, buf.getvalue())
+    if (d / "advisor.csv").exists() and len(keys) == 2:
+        plot_advisor(d, out.with_name(out.stem + "_advisor.png"), keys, spec.get("marks") or [])
+    return out
+
+
+_LETTERS = {"axial": "a", "inertial": "i", "centrifugal": "c", "coriolis": "k",
+            "foreshortening": "f", "rotary": "r"}
+
+
+def _short_advice(row) -> str:
+    eff = str(row.get("effects") or "")
+    code = "".join(_LETTERS[e] for e in _LETTERS if e in eff.split(";"))
+    na, nb = row.get("n_axial"), row.get("n_bending")
+    return f"{code or '-'}\n{na:g}/{nb:g}" if isinstance(na, float) and isinstance(nb, float) else code
+
+
+def plot_advisor(d: Path, out: Path, keys, marks) -> Path:
+    """DIR/advisor.csv as two maps: actual error / tolerance of the advised configuration (x: not
+    within), and CPU time of the advised run / the reference's, labelled with the advice."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import LogNorm, TwoSlopeNorm
+
+    from flexbeam.io import atomic_write_bytes
+
+    _, rows = read_results(d / "advisor.csv")
+    kx, ky = keys
+    xs = sorted({r[kx] for r in rows})
+    ys = sorted({r[ky] for r in rows})
+    R = np.full((len(ys), len(xs)), np.nan)
+    C = np.full_like(R, np.nan)
+    for r in rows:
+        i, j = ys.index(r[ky]), xs.index(r[kx])
+        a, t = r.get("actual_error"), r.get("tolerance")
+        if isinstance(a, float) and isinstance(t, float) and t > 0 and math.isfinite(a):
+            R[i, j] = max(a / t, 1e-3)
+        c = r.get("cpu_ratio")
+        C[i, j] = c if isinstance(c, float) and c > 0 else np.nan
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 5.2), constrained_layout=True)
+    fin = R[np.isfinite(R)]
+    lo = min(fin.min(), 0.5) if fin.size else 0.01
+    hi = max(fin.max(), 2.0) if fin.size else 10
+    im = a1.pcolormesh(xs, ys, np.log10(R), shading="nearest", cmap="RdYlGn_r",
+                       norm=TwoSlopeNorm(vmin=math.log10(lo), vcenter=0.0, vmax=math.log10(hi)))
+    fig.colorbar(im, ax=a1, label="log10(actual error / tolerance)   (< 0: within)")
+    for r in rows:
+        if r.get("within") not in ("True", "true", True):
+            a1.plot(r[kx], r[ky], "x", color="k", ms=7)
+    im2 = a2.pcolormesh(xs, ys, C, shading="nearest", cmap="viridis",
+                        norm=LogNorm(vmin=np.nanmin(C), vmax=np.nanmax(C)) if np.isfinite(C).any()
+                        else None)
+    fig.colorbar(im2, ax=a2, label="CPU of the advised run / CPU of the reference")
+    for r in rows:
+        a2.text(r[kx], r[ky], _short_advice(r), ha="center", va="center", fontsize=4.5, color="w")
+    for ax in (a1, a2):
+        for m in marks:
+            if kx in m and ky in m:
+                ax.plot(m[kx], m[ky], "o", mfc="none", mec="k", ms=11, mew=1.2)
+        ax.set_xlabel(_fmt_key(kx))
+        ax.set_ylabel(_fmt_key(ky))
+    n_ok = sum(1 for r in rows if r.get("within") in ("True", "true", True))
+    a1.set_title(f"advised configuration vs F (converged modes): within at {n_ok} of {len(rows)}",
+                 fontsize=9)
+    a2.set_title("advice (effects a i c k f r, n_axial/n_bending) and its cost", fontsize=9)
+    buf = _io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
     atomic_write_bytes(out, buf.getvalue())
     return out

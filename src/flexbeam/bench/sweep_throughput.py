@@ -78,7 +78,7 @@ def _sweep(points, work: Path, workers: int) -> tuple[float, float]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m flexbeam.bench.sweep_throughput",
                                  description=__doc__.split("\n\n")[0])
-    ap.add_argument("--runs", type=int, default=24, help="runs per way (default 24)")
+    ap.add_argument("--runs", type=int, default=120, help="runs per way (default 120)")
     ap.add_argument("--cli-runs", type=int, default=8, help="runs of the once-per-point CLI way "
                     "(default 8: each costs a process start)")
     ap.add_argument("--out", default="bench", help="folder of data/sweep_throughput.csv and SWEEP.md")
