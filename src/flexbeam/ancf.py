@@ -529,6 +529,51 @@ class AncfResult:
         }
 
 
+def _rk4_settings(exu, n_steps: int, step: float):
+    """Exudyn's simulation settings of a fixed-step RK44 run with no output files."""
+    ss = exu.SimulationSettings()
+    ti = ss.timeIntegration
+    ti.startTime = 0.0
+    ti.endTime = n_steps * step
+    ti.numberOfSteps = max(n_steps, 1)
+    ti.automaticStepSize = False
+    ti.verboseMode = 0
+    ti.explicit.computeEndOfStepAccelerations = False
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = max(ti.endTime, 1.0)
+    ss.show.statistics = False
+    ss.show.computationTime = False
+    ss.show.globalTimers = False
+    ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+    return ss
+
+
+def _sample_outputs(scene, mesh: "AncfMesh", mbs, cables, Qs: np.ndarray, Vs: np.ndarray,
+                    ref_flat: np.ndarray) -> dict:
+    """Points, centroid, mean axis, energies (Exudyn's) and angular momentum of the samples."""
+    n_ok, nr = len(Qs), mesh.n_rows
+    names = [nm for nm, _ in scene.points]
+    P = mesh.point_matrix([x for _, x in scene.points])
+    pts = {nm: np.empty((n_ok, 2)) for nm in names}
+    cen = np.empty((n_ok, 2))
+    th = np.empty(n_ok)
+    kin, strain, H = np.empty(n_ok), np.empty(n_ok), np.empty(n_ok)
+    ref_th = float(scene.initial.theta)
+    for i in range(n_ok):
+        Q = Qs[i].reshape(nr, 2)
+        V = Vs[i].reshape(nr, 2)
+        xy = P @ Q
+        for j, nm in enumerate(names):
+            pts[nm][i] = xy[j]
+        rc = mesh.centroid(Q)
+        cen[i] = rc
+        ref_th = th[i] = mesh.mean_axis(Q, ref_th, rc)
+        kin[i], strain[i] = exudyn_energies(mbs, cables, Qs[i] - ref_flat, Vs[i])
+        H[i] = mesh.angular_momentum(Q, V)
+    return dict(points=pts, centroid=cen, theta=th, kinetic=kin, strain=strain,
+                angular_momentum=H)
+
+
 def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = None, *,
                   safety: float = DEFAULT_SAFETY, t_end: float | None = None,
                   progress: Callable[[float, float], None] | None = None) -> AncfResult:
@@ -664,20 +709,7 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
     if ltg != [list(range(4 * i, 4 * i + 4)) for i in range(N + 1)]:  # pragma: no cover
         raise SolverError("unexpected Exudyn coordinate layout of the ANCF nodes")
 
-    ss = exu.SimulationSettings()
-    ti = ss.timeIntegration
-    ti.startTime = 0.0
-    ti.endTime = n_steps * step
-    ti.numberOfSteps = max(n_steps, 1)
-    ti.automaticStepSize = False
-    ti.verboseMode = 0
-    ti.explicit.computeEndOfStepAccelerations = False
-    ss.solution.file.write = False
-    ss.solution.sensors.writePeriod = max(ti.endTime, 1.0)
-    ss.show.statistics = False
-    ss.show.computationTime = False
-    ss.show.globalTimers = False
-    ss.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+    ss = _rk4_settings(exu, n_steps, step)
     setup = time.perf_counter() - wall0
     status, message = "success", f"reached t = {ts[-1]:g} s"
     if n_steps > 0:
@@ -707,27 +739,9 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
     keep = np.all(np.isfinite(Qs), axis=1) & np.all(np.isfinite(Vs), axis=1)
     n_ok = int(np.argmin(keep)) if not keep.all() else len(keep)
     ts, Qs, Vs = ts[:n_ok], Qs[:n_ok], Vs[:n_ok]
-    names = [nm for nm, _ in scene.points]
-    P = mesh.point_matrix([x for _, x in scene.points])
-    pts = {nm: np.empty((n_ok, 2)) for nm in names}
-    cen = np.empty((n_ok, 2))
-    th = np.empty(n_ok)
-    kin, strain, H = np.empty(n_ok), np.empty(n_ok), np.empty(n_ok)
-    ref_th = float(scene.initial.theta)
-    for i in range(n_ok):
-        Q = Qs[i].reshape(nr, 2)
-        V = Vs[i].reshape(nr, 2)
-        xy = P @ Q
-        for j, nm in enumerate(names):
-            pts[nm][i] = xy[j]
-        rc = mesh.centroid(Q)
-        cen[i] = rc
-        ref_th = th[i] = mesh.mean_axis(Q, ref_th, rc)
-        kin[i], strain[i] = exudyn_energies(mbs, cables, Qs[i] - ref_flat, Vs[i])
-        H[i] = mesh.angular_momentum(Q, V)
+    out = _sample_outputs(scene, mesh, mbs, cables, Qs, Vs, ref_flat)
     return AncfResult(
-        scene=scene, elements=N, step=step, stability_limit=limit, t=ts, points=pts,
-        centroid=cen, theta=th, kinetic=kin, strain=strain, angular_momentum=H,
+        scene=scene, elements=N, step=step, stability_limit=limit, t=ts, **out,
         work=samples_w[:n_ok], angular_impulse=samples_i[:n_ok], status=status,
         message=message, nsteps=int(st["k"]), cpu_time=cpu, wall_time=wall, setup_time=setup,
         initial_info=info, exudyn_version=exudyn_version() or "", Q=Qs, V=Vs)
