@@ -409,3 +409,17 @@ def test_check_advisor_over_a_grid(client, tmp_path):
     assert again == table
     assert main(["plot-sweep", str(out)]) == 0
     assert (out / "sweep_advisor.png").stat().st_size > 10000
+
+
+def test_parquet_beside_the_csv(client, tmp_path):
+    """With pyarrow installed, results.parquet holds the same table as results.csv."""
+    pq = pytest.importorskip("pyarrow.parquet")
+    out = tmp_path / "sw"
+    sw.run_sweep(_spec(grid=[sw.parse_grid("fac=0.8,1.2")], base_set={"t_end": 2.0}), out,
+                 client=client)
+    cols, rows = sw.read_results(out)
+    table = pq.read_table(out / "results.parquet").to_pydict()
+    assert list(table) == cols
+    for i, row in enumerate(rows):
+        for c in ("fac", "model", "status", "cpu_s", "nfev", "ref_distance", "csv"):
+            assert table[c][i] == row[c], c

@@ -1226,7 +1226,8 @@ def check_advisor(spec: SweepSpec, out: str | os.PathLike, *, workers: int | Non
     """Run the advisor at every grid point of a sweep and check its advice against the advisor's
     own reference (F with converged modes; ``flexbeam.advisor_check.run_case``).
 
-    Writes ``out/advisor.csv`` (one row per grid point: the grid values, the advice, predicted
+    Writes ``out/advisor.csv`` (``advisor_rel<tol_rel>_abs<tol_abs>.csv`` for other tolerances
+    than the advisor's defaults; one row per grid point: the grid values, the advice, predicted
     and actual error, tolerance, whether the actual error is within it, CPU times) and a record
     per point under ``out/advisor/`` (a restarted check runs only the missing points).
     """
@@ -1290,7 +1291,8 @@ def check_advisor(spec: SweepSpec, out: str | os.PathLike, *, workers: int | Non
         w.writerow([_fmt_value(row.get(c)) for c in cols])
     from flexbeam.io import atomic_write_text
 
-    path = out / "advisor.csv"
+    default = tr == _adv.TOL_REL and ta == _adv.TOL_ABS
+    path = out / ("advisor.csv" if default else f"advisor_rel{tr:g}_abs{ta:g}.csv")
     atomic_write_text(path, buf.getvalue())
     return path, table
 
@@ -1379,10 +1381,8 @@ def spec_from_args(args: Any) -> SweepSpec:
                           "--preset NAME")
     if args.model or args.effects:
         spec.models = parse_models(args.model, args.effects)
-        if args.reference is None:
-            spec.reference = parse_reference(
-                None if spec.reference is None or spec.reference.model.label not in
-                [m.label for m in spec.models] else spec.reference.model.label, spec.models)
+        if args.reference is None and spec.reference is None:  # else: the file's reference
+            spec.reference = parse_reference(None, spec.models)
     if args.reference is not None:
         spec.reference = parse_reference(args.reference, spec.models)
     axes = {a.key: a for a in spec.grid}

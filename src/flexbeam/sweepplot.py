@@ -187,8 +187,10 @@ def plot_sweep(directory: str | os.PathLike, out: str | os.PathLike, *, metric: 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out, buf.getvalue())
-    if (d / "advisor.csv").exists() and len(keys) == 2:
-        plot_advisor(d, out.with_name(out.stem + "_advisor.png"), keys, spec.get("marks") or [])
+    if len(keys) == 2:
+        for table in sorted(d.glob("advisor*.csv")):
+            plot_advisor(table, out.with_name(out.stem + "_" + table.stem + ".png"), keys,
+                         spec.get("marks") or [])
     return out
 
 
@@ -203,7 +205,7 @@ def _short_advice(row) -> str:
     return f"{code or '-'}\n{na:g}/{nb:g}" if isinstance(na, float) and isinstance(nb, float) else code
 
 
-def plot_advisor(d: Path, out: Path, keys, marks) -> Path:
+def plot_advisor(table: Path, out: Path, keys, marks) -> Path:
     """DIR/advisor.csv as two maps: actual error / tolerance of the advised configuration (x: not
     within), and CPU time of the advised run / the reference's, labelled with the advice."""
     import matplotlib.pyplot as plt
@@ -211,7 +213,7 @@ def plot_advisor(d: Path, out: Path, keys, marks) -> Path:
 
     from flexbeam.io import atomic_write_bytes
 
-    _, rows = read_results(d / "advisor.csv")
+    _, rows = read_results(table)
     kx, ky = keys
     xs = sorted({r[kx] for r in rows})
     ys = sorted({r[ky] for r in rows})
@@ -247,8 +249,9 @@ def plot_advisor(d: Path, out: Path, keys, marks) -> Path:
         ax.set_xlabel(_fmt_key(kx))
         ax.set_ylabel(_fmt_key(ky))
     n_ok = sum(1 for r in rows if r.get("within") in ("True", "true", True))
-    a1.set_title(f"advised configuration vs F (converged modes): within at {n_ok} of {len(rows)}",
-                 fontsize=9)
+    tol = [r for r in rows if isinstance(r.get("tolerance"), float)]
+    a1.set_title(f"{table.name}: advised configuration vs F (converged modes): within the "
+                 f"tolerance at {n_ok} of {len(rows)}", fontsize=8)
     a2.set_title("advice (effects a i c k f r, n_axial/n_bending) and its cost", fontsize=9)
     buf = _io.BytesIO()
     fig.savefig(buf, format="png", dpi=120)
