@@ -291,7 +291,12 @@ def test_fidelity_preset_tiny_and_plot(tmp_path, capsys):
         assert by[(1.3, 4.0, m)]["ref_distance"] > 10 * by[(1.3, 4.0, "F-noaxial")]["ref_distance"]
     info = json.loads((out / "sweep.json").read_text())
     assert info["finished"] and info["counts"] == {"success": 20} and info["wall_s"] > 0
-    assert main(["plot-sweep", str(out)]) == 0
+    assert main(["plot-sweep", str(out), "--summary"]) == 0
+    table = capsys.readouterr().out
+    sz = [r["ref_distance"] for r in rows if r["model"] == "Sz"]
+    line = next(ln for ln in table.splitlines() if ln.startswith("| Sz |"))
+    assert line.split("|")[2].strip() == f"{np.median(sz):.3g}"
+    assert line.split("|")[3].strip() == f"{max(sz):.3g}"
     png = out / "sweep.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 20000
     # resume: the same command runs nothing

@@ -1362,6 +1362,9 @@ def add_parsers(sub: Any, count: Callable, positive_float: Callable) -> None:
                    "there is a reference, else peak_deflection)")
     p.add_argument("--out", metavar="FIG.png", help="output PNG (default DIR/sweep.png)")
     p.add_argument("--title", help="figure title")
+    p.add_argument("--summary", action="store_true",
+                   help="also print a Markdown table per model (median/max of the metric, share "
+                   "of points below 0.1, 1, 10, median CPU time)")
 
 
 def spec_from_args(args: Any) -> SweepSpec:
@@ -1484,4 +1487,8 @@ def cmd_plot_sweep(args: Any, err: TextIO) -> int:
         raise OptionError(f"--out {str(out)!r} is not allowed: give a file name ending in .png")
     written = plot_sweep(args.dir, out, metric=args.metric, title=args.title)
     print(f"flexbeam: wrote {written}", file=err)
+    if args.summary:
+        from flexbeam.sweepplot import summary_table
+
+        sys.stdout.write(summary_table(args.dir, args.metric))
     return 0

@@ -23,7 +23,7 @@ import numpy as np
 from flexbeam.errors import OptionError
 from flexbeam.sweep import METRICS, read_results
 
-__all__ = ["plot_sweep"]
+__all__ = ["plot_sweep", "summary_table"]
 
 
 def _variants(rows, cols):
@@ -258,3 +258,36 @@ def plot_advisor(table: Path, out: Path, keys, marks) -> Path:
     plt.close(fig)
     atomic_write_bytes(out, buf.getvalue())
     return out
+
+
+def summary_table(directory: str | os.PathLike, metric: str | None = None,
+                  thresholds=(0.1, 1.0, 10.0)) -> str:
+    """A Markdown table per model of DIR/results.csv: median and max of the metric, the share of
+    grid points below each threshold, the median CPU time per run (``plot-sweep --summary``)."""
+    cols, rows = read_results(directory)
+    if metric is None:
+        metric = "ref_distance" if "ref_distance" in cols else "peak_deflection"
+    if metric not in cols:
+        raise OptionError(f"--metric {metric!r}: not a column of the results")
+    rows = [r for r in rows if r.get("role") == "run"]
+    unit = "rad" if "theta" in metric else "m"
+    head = (f"| model | median {metric} [{unit}] | max [{unit}] | "
+            + " | ".join(f"< {t:g} {unit}" for t in thresholds) + " | median CPU per run [ms] | runs |")
+    lines = [head, "|" + "---|" * (5 + len(thresholds))]
+    labels = []
+    for r in rows:
+        if r["model"] not in labels:
+            labels.append(r["model"])
+    for m in labels:
+        vals = [r.get(metric) for r in rows if r["model"] == m]
+        vals = [v for v in vals if isinstance(v, float)]
+        cpu = [r["cpu_s"] for r in rows if r["model"] == m and isinstance(r.get("cpu_s"), float)]
+        n = len(vals)
+        if not n:
+            lines.append(f"| {m} | – | – | " + " | ".join("–" for _ in thresholds)
+                         + f" | – | {len([r for r in rows if r['model'] == m])} |")
+            continue
+        share = " | ".join(f"{sum(v < t for v in vals) / n:.0%}" for t in thresholds)
+        lines.append(f"| {m} | {np.median(vals):.3g} | {max(vals):.3g} | {share} | "
+                     f"{np.median(cpu) * 1e3:.0f} | {n} |")
+    return "\n".join(lines) + "\n"
