@@ -1071,16 +1071,22 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, workers: int | None = 
                 and b in records:
             dists[(a, b)] = {k: v for k, v in ra["ref"].items() if k != "run_id"}
     pending_pairs = {pr for pr in pairs if pr not in dists}
+    involving: dict[str, set] = {}  # run id -> its pending pairs
+    for pr in pending_pairs:
+        for rid in set(pr):
+            involving.setdefault(rid, set()).add(pr)
     tracked: dict[str, dict] = {}
     points_of = {rid: t.scene.point_names for rid, t in tasks.items()}
 
     def resolve(rid: str) -> None:
         """Compute the distances that involve a newly finished run."""
-        for pr in [pr for pr in pending_pairs if rid in pr]:
+        for pr in list(involving.get(rid, ())):
             a, b = pr
             if a not in records or b not in records:
                 continue
             pending_pairs.discard(pr)
+            for x in set(pr):
+                involving[x].discard(pr)
             ta = tracked.get(a) or _load_tracked(out, records[a], points_of[a])
             tb = tracked.get(b) or _load_tracked(out, records[b], points_of[b])
             if ta is None or tb is None:
@@ -1090,9 +1096,8 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, workers: int | None = 
             recs = records[a]
             recs["ref"] = {"run_id": b, **dists[pr]}
             _write_record(out, recs)
-        for key in list(tracked):
-            if not any(key in pr for pr in pending_pairs):
-                del tracked[key]
+        for key in [k for k in tracked if not involving.get(k)]:
+            del tracked[key]
 
     for rid in list(records):
         resolve(rid)
@@ -1137,7 +1142,7 @@ def run_sweep(spec: SweepSpec, out: str | os.PathLike, *, workers: int | None = 
                            "status": "worker-died" if name == "KilledWorker" else "error",
                            "message": f"{name}: {exc}"}
                 trk = rec.pop("_tracked", None)
-                if trk is not None and any(rid in pr for pr in pending_pairs):
+                if trk is not None and involving.get(rid):
                     tracked[rid] = trk
                 records[rid] = rec
                 _write_record(out, rec)
