@@ -186,6 +186,7 @@ def test_fixed_mode_counts_are_kept():
     (dict(tol_rel=0.0, tol_abs=0.0), "both 0"),
     (dict(n_bending=99), "n_bending"),
     (dict(n_axial=-1), "n_axial"),
+    (dict(n_bending=0), "at least 1 bending mode"),
 ])
 def test_bad_input_is_explained(kw, words):
     with pytest.raises(OptionError, match=words):
@@ -216,3 +217,22 @@ def test_cli_simulate_auto_records_the_advice(tmp_path, capsys):
 def test_cli_tolerances_need_auto(tmp_path, capsys):
     code = main(["simulate", "endpulse", "--model", "Sz", "--tol-rel", "0.1", "--out", str(tmp_path / "x.csv")])
     assert code != 0 and "--model auto" in capsys.readouterr().err
+
+
+# --------------------------------------------------------------------------------------------
+# the committed validation report and the README's promise come from the same data
+# --------------------------------------------------------------------------------------------
+def test_committed_validation_report_is_current_and_all_within():
+    from pathlib import Path
+
+    from flexbeam import advisor_check as ac
+
+    root = Path(__file__).resolve().parents[1]
+    rows = json.loads((root / "docs/data/advisor_validation.json").read_text())
+    assert [r["case"] for r in rows] == [c for c, _ in CASES], "re-run python -m flexbeam.advisor_check"
+    assert all(r["within"] for r in rows)
+    assert all(r["actual_error"] <= r["tolerance"] for r in rows)
+    doc = (root / "docs/advisor.md").read_text()
+    assert ac.table(rows) in doc, "docs/advisor.md's table is not the one of the committed data"
+    readme = (root / "README.md").read_text()
+    assert ac.promise(rows) in readme, "README's advisor paragraph is not the one of the committed data"

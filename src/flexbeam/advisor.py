@@ -45,6 +45,7 @@ kept or left out together (a model with part of them is not energy-consistent).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -261,17 +262,15 @@ def _eigs(al, M, K0, K2, geometric=False):
     m = M.shape[0]
     if geometric and np.any(al.Kg[:, :m, :m]):
         idx = np.unique(np.linspace(0, len(al.t) - 1, min(len(al.t), 240)).astype(int))
-        lam = np.empty((idx.size, m))
-        for r, i in enumerate(idx):
-            lam[r] = np.sort(np.linalg.eigvals(np.linalg.solve(M, K0 + w2[i] * K2 + al.Kg[i, :m, :m])).real)
+        Ks = K0[None] + w2[idx, None, None] * K2[None] + al.Kg[idx, :m, :m]
+        lam = np.sort(np.linalg.eigvals(np.linalg.solve(M[None], Ks)).real, axis=1)
         return np.stack([np.interp(al.t, al.t[idx], lam[:, k]) for k in range(m)], axis=1)
     grid = np.linspace(0.0, float(w2.max()), 33) if w2.max() > 0 else np.zeros(1)
-    lam = np.empty((grid.size, M.shape[0]))
-    for i, g in enumerate(grid):
-        lam[i] = np.sort(np.linalg.eigvals(np.linalg.solve(M, K0 + g * K2)).real)
+    Ks = K0[None] + grid[:, None, None] * K2[None]
+    lam = np.sort(np.linalg.eigvals(np.linalg.solve(M[None], Ks)).real, axis=1)
     if grid.size == 1:
         return np.repeat(lam, len(al.t), axis=0)
-    return np.stack([np.interp(w2, grid, lam[:, k]) for k in range(lam.shape[1])], axis=1)
+    return np.stack([np.interp(w2, grid, lam[:, k]) for k in range(m)], axis=1)
 
 
 def _phase_error(al, LE, LR, phi_t):
@@ -391,14 +390,20 @@ def predicted_cpu(scene, n_axial, n_bending, compiled=True, theta_dot_max=0.0):
     beam = scene.beam
     w = [1.0]
     if n_bending:
-        w.append(float(bending_frequencies(beam, n_bending)[-1]))
+        w.append(_top_frequency(beam, "bending", n_bending))
     if n_axial:
-        w.append(float(axial_frequencies(beam, n_axial)[-1]))
+        w.append(_top_frequency(beam, "axial", n_axial))
     w.append(abs(theta_dot_max))
     nfev = NFEV_PER_RAD * scene.t_end * max(w) + 2000.0
     n = 3 + n_axial + n_bending
     per = (EVAL_US0 + EVAL_US2 * n * n) if compiled else NUMPY_EVAL_US
     return nfev * per * 1e-6
+
+
+@functools.lru_cache(maxsize=256)
+def _top_frequency(beam, kind, n):
+    f = bending_frequencies if kind == "bending" else axial_frequencies
+    return float(f(beam, n)[-1])
 
 
 # ------------------------------------------------------------------------------------------------
@@ -440,6 +445,12 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
             nb_min = max(nb_min, int(g.dof[3:]))
         if g.dof.startswith("q"):
             na_min = max(na_min, int(g.dof[1:]))
+    if n_bending is not None and n_bending < nb_min:
+        raise OptionError(f"n_bending = {n_bending}: the advisor needs at least {nb_min} bending "
+                          f"mode{'s' if nb_min != 1 else ''} (the scene's perturbed or loaded modes, and at least one)")
+    if n_axial is not None and n_axial < na_min:
+        raise OptionError(f"n_axial = {n_axial}: the scene perturbs or loads axial mode {na_min}, so it needs at "
+                          f"least {na_min} axial modes")
     nb_ref, na_ref = REFERENCE_BENDING, REFERENCE_AXIAL
     npil = max(pilot_bending or PILOT_BENDING, nb_min)
     pilot_eff = frozenset(EFFECTS) - {"axial"}
@@ -565,8 +576,6 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
 
     # ---- candidates -------------------------------------------------------------------------------
     nb_choices = [n_bending] if n_bending is not None else list(range(nb_min, MAX_BENDING + 1))
-    if n_bending is not None and n_bending < nb_min:
-        raise OptionError(f"n_bending = {n_bending}: the scene needs at least {nb_min} bending modes")
     na_all = [n_axial] if n_axial is not None else [0] + list(range(max(1, na_min), MAX_AXIAL + 1))
     if na_min:
         na_all = [k for k in na_all if k >= na_min]

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .advisor import REFERENCE_AXIAL, REFERENCE_BENDING, TOL_ABS, TOL_REL, advise
+from .advisor import REFERENCE_AXIAL, REFERENCE_BENDING, SAFETY, TOL_ABS, TOL_REL, advise
 from .io import atomic_write_text
 from .scenes import builtin_scene, load_scene
 
@@ -95,19 +95,49 @@ def table(rows) -> str:
                    f"{r['tolerance']:.3g} | {'yes' if r['within'] else '**NO**'} | "
                    f"{r['advised_cpu']:.3g} s / {r['reference_cpu']:.3g} s = {r['cpu_ratio']:.2g} | {r['advice_cpu']:.3g} |")
     n_ok = sum(r["within"] for r in rows)
+    ratios = [r["actual_error"] / r["predicted_error"] for r in rows if r["predicted_error"] > 0]
+    cpu = [r["cpu_ratio"] for r in rows if math.isfinite(r["cpu_ratio"])]
+    budget = [r["advice_cpu"] <= max(0.1 * r["advised_cpu"], 0.2) for r in rows]
+    pc = [r["advised_cpu"] / r["predicted_cpu"] for r in rows if r["predicted_cpu"] > 0]
     out.append("")
-    out.append(f"{n_ok} of {len(rows)} cases within the tolerance.")
+    out.append(f"**{n_ok} of {len(rows)} cases within the tolerance.** Measured / predicted error: median "
+               f"{np.median(ratios):.2g}, largest {max(ratios):.2g} (the advisor accepts a configuration when "
+               f"{SAFETY:g} x its prediction is within the tolerance). CPU of the advised run / the reference's: "
+               f"median {np.median(cpu):.2g}, range {min(cpu):.2g}-{max(cpu):.2g}. Advice within max(0.1 x the "
+               f"advised run, 0.2 s): {sum(budget)} of {len(rows)} cases (the advice CPU includes loading the pilot's "
+               f"compiled kernels on first use in the process). Measured / predicted CPU of the advised run: median "
+               f"{np.median(pc):.2g}, range {min(pc):.2g}-{max(pc):.2g}.")
     return "\n".join(out)
 
 
 BEGIN, END = "<!-- advisor:validation:begin -->", "<!-- advisor:validation:end -->"
+PROMISE_BEGIN, PROMISE_END = "<!-- advisor:promise:begin -->", "<!-- advisor:promise:end -->"
 
 
-def write(rows, doc: Path, data: Path) -> None:
+def promise(rows) -> str:
+    """The README's paragraph on what `--model auto` promises, from the validation rows."""
+    n_ok = sum(r["within"] for r in rows)
+    cpu = [r["cpu_ratio"] for r in rows if math.isfinite(r["cpu_ratio"])]
+    ratios = [r["actual_error"] / r["predicted_error"] for r in rows if r["predicted_error"] > 0]
+    return (f"`--model auto` promises that the tracked points (ends, midpoint, the scene's `[[point]]`s) stay within "
+            f"max({TOL_REL:g} × their peak deflection, {TOL_ABS:g} m) of the first-order model with converged modes "
+            f"(`--tol-rel`, `--tol-abs` to change it). On the {len(rows)} validation scenes of "
+            f"[docs/advisor.md](docs/advisor.md) it held in {n_ok} of {len(rows)}; the measured error was at most "
+            f"{max(ratios):.2g} × the predicted one, and the advised run cost a median {np.median(cpu):.2g} × the "
+            f"reference's CPU (from docs/data/advisor_validation.json, written by `python -m flexbeam.advisor_check`).")
+
+
+def _replace_between(text: str, begin: str, end: str, body: str) -> str:
+    i, j = text.index(begin), text.index(end)
+    return text[: i + len(begin)] + "\n" + body + "\n" + text[j:]
+
+
+def write(rows, doc: Path, data: Path, readme: Path | None = None) -> None:
     atomic_write_text(data, json.dumps(rows, indent=1, default=float) + "\n")
     text = doc.read_text() if doc.exists() else f"{BEGIN}\n{END}\n"
-    i, j = text.index(BEGIN), text.index(END)
-    atomic_write_text(doc, text[: i + len(BEGIN)] + "\n" + table(rows) + "\n" + text[j:])
+    atomic_write_text(doc, _replace_between(text, BEGIN, END, table(rows)))
+    if readme is not None and readme.exists() and PROMISE_BEGIN in readme.read_text():
+        atomic_write_text(readme, _replace_between(readme.read_text(), PROMISE_BEGIN, PROMISE_END, promise(rows)))
 
 
 def main(argv=None) -> int:
@@ -115,6 +145,7 @@ def main(argv=None) -> int:
     ap.add_argument("--cases", nargs="*", help="labels of the cases to run (default: all)")
     ap.add_argument("--doc", default="docs/advisor.md")
     ap.add_argument("--data", default="docs/data/advisor_validation.json")
+    ap.add_argument("--readme", default="README.md", help="README whose advisor paragraph is rewritten ('' for none)")
     args = ap.parse_args(argv)
     rows = []
     t0 = time.perf_counter()
@@ -126,7 +157,7 @@ def main(argv=None) -> int:
         print(f"[{time.perf_counter() - t0:6.0f} s] {label}: {_short(row)} predicted {row['predicted_error']:.3g} "
               f"actual {row['actual_error']:.3g} tol {row['tolerance']:.3g} {'ok' if row['within'] else 'OUTSIDE'}",
               file=sys.stderr, flush=True)
-    write(rows, Path(args.doc), Path(args.data))
+    write(rows, Path(args.doc), Path(args.data), Path(args.readme) if args.readme else None)
     return 0 if all(r["within"] for r in rows) else 1
 
 
