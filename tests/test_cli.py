@@ -61,8 +61,14 @@ def fake_runtime(monkeypatch):
             kwargs["progress"](0.5 * scene.t_end, scene.t_end)
         return queue.pop(0) if queue else FakeResult()
 
-    def advise(scene):
-        return frozenset({"inertial", "rotary"}), ["reason one", "reason two"]
+    def advise(scene, **kwargs):
+        from flexbeam.advisor import Advice
+
+        return Advice(scene=scene.name, effects=frozenset({"inertial", "rotary"}), model_name="{inertial,rotary}",
+                      n_axial=0, n_bending=3, output_foreshortening=False, method="DOP853", tol_rel=0.01,
+                      tol_abs=0.01, tolerance=0.01, peak_deflection=0.1, predicted_error=0.005, predicted_cpu=0.1,
+                      omitted={}, kept={}, truncation={}, tracked_points=("l", "m", "r"),
+                      reasons=("reason one", "reason two"), advice_cpu=0.01)
 
     monkeypatch.setattr(flexbeam, "simulate", simulate, raising=False)
     monkeypatch.setattr(flexbeam, "advise", advise, raising=False)
@@ -166,7 +172,8 @@ def test_simulate_passes_options(tmp_path, capsys, fake_runtime):
     assert scene.name == "endpulse" and scene.t_end == 2.0 and model == "Sz"
     assert kw == {"n_axial": 0, "n_bending": 3, "effects": None, "method": "BDF",
                   "rtol": 1e-7, "atol": 1e-9, "progress": None, "stop_on_invalid": True,
-                  "axial": "quasistatic", "backend": "numpy", "compile_notice": False}
+                  "axial": "quasistatic", "backend": "numpy", "compile_notice": False,
+                  "output_foreshortening": False}
     assert _header(out) == STANDARD
     meta = json.loads((tmp_path / "sub" / "run.meta.json").read_text())
     assert meta["status"] == "success" and meta["rows"] == 11 and meta["partial"] is False
@@ -184,8 +191,9 @@ def test_model_and_effects_and_auto(tmp_path, capsys, fake_runtime):
     assert "using the effects inertial,rotary" in capsys.readouterr().err
     assert main(["simulate", "spinup", "--model", "auto", "--out", out]) == 0
     assert calls[-1][2]["effects"] == frozenset({"inertial", "rotary"})
+    assert calls[-1][2]["n_bending"] == 3 and calls[-1][2]["method"] == "DOP853"
     err = capsys.readouterr().err
-    assert "--model auto: effects inertial,rotary" in err
+    assert "--model auto: {inertial,rotary}, n_axial = 0, n_bending = 3" in err
     assert "reason one" in err and "reason two" in err
 
 
@@ -299,7 +307,8 @@ def test_simulate_model_auto(tmp_path, capsys):
                "--out", str(out)])
     assert rc == 0, capsys.readouterr().err
     assert _header(out)[:10] == STANDARD
-    assert "--model auto: effects" in capsys.readouterr().err
+    assert "--model auto:" in capsys.readouterr().err
+    assert json.loads(out.with_suffix(".meta.json").read_text())["n_bending"] == 2  # fixed by the user
 
 
 def test_simulate_divergence_keeps_previous_result(tmp_path, capsys):
