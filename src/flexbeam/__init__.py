@@ -18,7 +18,7 @@ from .simulate import METHODS, Result, simulate
 __all__ = [
     "EFFECTS", "PRESETS", "METHODS", "Beam", "Model", "Result", "FlexbeamError", "OptionError",
     "ParameterError", "SceneError", "SolverError", "load_model", "modal_integrals", "point_eval",
-    "resolve_effects", "simulate", "advise",
+    "resolve_effects", "simulate", "advise", "linearize",
 ]
 
 
@@ -28,3 +28,11 @@ def advise(scene, **kwargs):
     from .advisor import advise as _advise
 
     return _advise(scene, **kwargs)
+
+
+def linearize(model="Sz", spin_rate=0.0, inputs=("torque",), outputs=("theta_dot", ("deflection", "right")), **kwargs):
+    """A linearised state-space model (A, B, C, D with named states, inputs, outputs) about the
+    steady spin at `spin_rate` [rad/s]: a :class:`flexbeam.linear.LinearModel`. See flexbeam.linear."""
+    from .linear import linearize as _linearize
+
+    return _linearize(model, spin_rate, inputs, outputs, **kwargs)

@@ -205,6 +205,9 @@ def build_parser() -> argparse.ArgumentParser:
     from flexbeam.sweep import add_parsers as _add_sweep_parsers  # sweep, plot-sweep (Dask)
 
     _add_sweep_parsers(sub, _count, _positive_float)
+    from flexbeam.linear import add_parser as _add_campbell_parser  # campbell (linearised models)
+
+    _add_campbell_parser(sub, _count)
     return p
 
 
@@ -614,6 +617,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_crosscheck(args, err)
         if args.command == "animate":
             return _cmd_animate(args, err)
+        if args.command == "campbell":
+            from flexbeam.linear import cmd_campbell
+
+            return cmd_campbell(args, err)
         if args.command in ("sweep", "plot-sweep"):
             from flexbeam import sweep
 
