@@ -267,6 +267,15 @@ def test_bad_input_is_a_clear_option_error(kwargs, match):
         linearize("Sz", n_bending=3, **kwargs)
 
 
+def test_a_lone_input_or_output_needs_no_list():
+    lin = linearize("Sz", 1.0, inputs=("force_y", "right"), outputs=("deflection", "right"), n_bending=2)
+    assert lin.inputs == ("force_y@right",) and lin.outputs == ("deflection@right",)
+    lin2 = linearize("Sz", 1.0, inputs=[("force_y", 100.0)], outputs=["deflection@100"], n_bending=2)
+    np.testing.assert_array_equal(lin.B, lin2.B)
+    np.testing.assert_array_equal(lin.C, lin2.C)
+    assert linearize("Sz", 1.0, inputs="torque", outputs="eta1", n_bending=2).inputs == ("torque",)
+
+
 def test_spin_rate_grid_parsing():
     np.testing.assert_allclose(parse_spin_rates("0:2.5:51")[:3], [0.0, 0.05, 0.1])
     assert parse_spin_rates("0:2.5:51").size == 51
@@ -308,3 +317,18 @@ def test_cli_campbell_bad_input(tmp_path, capsys, argv, match):
     code = main(["campbell", "--model", "Sz", "--n-bending", "2", "--out", str(tmp_path / "c.csv")] + argv)
     assert code == 2
     assert match in capsys.readouterr().err
+
+
+def test_linear_and_control_do_not_import_sympy():
+    import subprocess
+    import sys
+
+    code = ("import sys, flexbeam, flexbeam.linear\n"
+            "lin = flexbeam.linearize('F', 1.0, n_axial=1, n_bending=2)\n"
+            "flexbeam.linear.campbell('Sz', [0.0, 1.5], n_bending=2)\n"
+            "try:\n    lin.to_control()\nexcept flexbeam.OptionError:\n    pass\n"
+            "print('sympy' in sys.modules)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       env={**__import__('os').environ, "FLEXBEAM_BACKEND": "numpy"})
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "False"

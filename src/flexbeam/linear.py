@@ -219,6 +219,21 @@ def _as_model(model, n_axial, n_bending, beam) -> Model:
     return load_model(model, n_axial=n_axial, n_bending=4 if n_bending is None else n_bending, beam=beam)
 
 
+def _as_list(specs, station_kinds, what: str) -> list:
+    """A list of specs; a lone spec ('torque', ('force_y', 5.0), ('deflection', 'right')) is one item."""
+    if specs is None:
+        return []
+    if isinstance(specs, str):
+        return [specs]
+    if (isinstance(specs, tuple) and len(specs) == 2 and isinstance(specs[0], str) and specs[0] in station_kinds
+            and not (isinstance(specs[1], (tuple, list)) or (isinstance(specs[1], str) and "@" in specs[1]))):
+        return [specs]
+    try:
+        return list(specs)
+    except TypeError:
+        raise OptionError(f"{what} = {specs!r} is not allowed: give a list like ['torque', ('force_y', 5.0)]") from None
+
+
 def linearize(model="Sz", spin_rate: float = 0.0, inputs=("torque",), outputs=("theta_dot", ("deflection", "right")),
               *, n_axial=None, n_bending=None, beam=None) -> LinearModel:
     """Linearise a generated model about the steady spin at `spin_rate` Ω [rad/s].
@@ -230,13 +245,8 @@ def linearize(model="Sz", spin_rate: float = 0.0, inputs=("torque",), outputs=("
     """
     mdl = _as_model(model, n_axial, n_bending, beam)
     w = _check_spin_rate(spin_rate)
-    if isinstance(inputs, str) or (isinstance(inputs, tuple) and len(inputs) == 2 and isinstance(inputs[0], str)
-                                   and not isinstance(inputs[1], (str, tuple))):
-        inputs = [inputs]
-    if isinstance(outputs, str) or (isinstance(outputs, tuple) and len(outputs) == 2 and outputs[0] in ("deflection", "axial")
-                                    and not isinstance(outputs[1], tuple)):
-        outputs = [outputs]
-    inputs, outputs = list(inputs), list(outputs)
+    inputs = _as_list(inputs, ("force_x", "force_y", "generalized", "point_moment"), "inputs")
+    outputs = _as_list(outputs, ("deflection", "axial"), "outputs")
     nu0, nud0 = relative_equilibrium(mdl, w)
     n, na = mdl.n, mdl.n_axial
     names = mdl.coordinate_names()
