@@ -104,7 +104,7 @@ def test_f_branch_has_the_G_term():
     # full F (2 axial modes): the axial dofs (stretch q*, Coriolis coupling) shift it only slightly
     dF = campbell(flexbeam.load_model("F", n_axial=2, n_bending=4), W)
     np.testing.assert_allclose(dF.frequency[0], d.frequency[0], rtol=1e-12)
-    np.testing.assert_allclose(dF.frequency, d.frequency, rtol=0.02)
+    np.testing.assert_allclose(dF.frequency, d.frequency, rtol=1e-3)   # measured: 2.0e-4 at most
     assert not np.allclose(dF.frequency[1:], d.frequency[1:], rtol=1e-6)   # ... but they do enter
 
 
