@@ -139,8 +139,8 @@ def test_readme_headlines_come_from_the_committed_report():
     root = Path(__file__).resolve().parents[1]
     results = read_json(root / "bench" / "data" / "results.json")
     readme = (root / "README.md").read_text()
-    assert headlines.BEGIN in readme and headlines.END in readme
-    assert headlines.splice(readme, headlines.render(results)) == readme, \
+    assert headlines.BEGIN in readme and headlines.END in readme and headlines.INTRO_BEGIN in readme
+    assert headlines.splice(readme, headlines.render(results), headlines.render_intro(results)) == readme, \
         "README headlines disagree with bench/data: run python -m flexbeam.bench.headlines"
     assert main_headlines_check(root) == 0
 
@@ -161,6 +161,7 @@ def test_headlines_check_can_fail(tmp_path):
     data = json.loads((root / "bench" / "data" / "results.json").read_text())
     data["baselines"]["target_transport"]["hand_runs"] = [x * 2 for x in data["baselines"]["target_transport"]["hand_runs"]]
     data["baselines"]["target_transport"]["ratio"] *= 2
+    data["baselines"]["target_transport"]["ours_cpu_s"] *= 3
     (tmp_path / "results.json").write_text(json.dumps(data))
     (tmp_path / "README.md").write_text((root / "README.md").read_text())
     assert main_headlines_check(root, data=tmp_path / "results.json", readme=tmp_path / "README.md") == 1

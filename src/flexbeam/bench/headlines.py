@@ -105,13 +105,35 @@ def render(results: dict) -> str:
     return "\n".join(L) + "\n"
 
 
-def splice(readme: str, body: str) -> str:
-    """README text with the section between the markers replaced by `body`."""
-    if BEGIN not in readme or END not in readme:
-        raise ValueError(f"README has no {BEGIN} ... {END} section")
-    head, rest = readme.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    return head + BEGIN + "\n" + body + END + tail
+INTRO_BEGIN = "<!-- bench:intro:begin -->"
+INTRO_END = "<!-- bench:intro:end -->"
+
+
+def render_intro(results: dict) -> str:
+    """The cost sentence of README's introduction (inline)."""
+    t1 = (results.get("baselines") or {}).get("target_transport") or {}
+    rows = (results.get("workprecision") or {}).get("default_method") or []
+    f = next((r for r in rows if r["scene"] == "transport" and r["model"] == "F" and r["is_default"]), None)
+    s = f"the paper's transport maneuver (230 s, 4 bending modes) in {fmt_s(t1['ours_cpu_s'])} of CPU" if t1 else ""
+    if f:
+        s += f" with the simplified zero-order model, {fmt_s(f['cpu_s'])} with the first-order model and {f['n_a']} axial modes"
+    return s
+
+
+def _splice_one(text: str, begin: str, end: str, body: str, sep: str) -> str:
+    if begin not in text or end not in text:
+        raise ValueError(f"README has no {begin} ... {end} section")
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return head + begin + sep + body + end + tail
+
+
+def splice(readme: str, body: str, intro: str | None = None) -> str:
+    """README text with the headline section (and, when given, the intro sentence) replaced."""
+    out = _splice_one(readme, BEGIN, END, body, "\n")
+    if intro is not None and INTRO_BEGIN in out:
+        out = _splice_one(out, INTRO_BEGIN, INTRO_END, intro, "")
+    return out
 
 
 def main(argv=None) -> int:
@@ -127,7 +149,7 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return 2
     old = args.readme.read_text()
-    new = splice(old, render(results))
+    new = splice(old, render(results), render_intro(results))
     if args.check:
         if new != old:
             sys.stdout.writelines(difflib.unified_diff(old.splitlines(True), new.splitlines(True), "README.md", "rendered"))

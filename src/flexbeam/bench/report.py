@@ -770,9 +770,9 @@ def _target_notes(bl, pc):
             s += (f" Where the time goes (per-call table, Sz n_b = 4, compiled): one ODE right-hand side costs "
                   f"{row['numba_ode_rhs_us']:.2f} µs = " + " + ".join(f"{k} {v:.2f}" for k, v in parts.items() if v is not None)
                   + f" + {max(rest, 0.0):.2f} µs for the load profiles, their rotation "
-                  "into the body frame and the copies; the rest of the "
-                  f"{per_o:.2f} µs per evaluation in the run is the DOP853 stage sums, error norm, dense output and "
-                  "the per-step deflection check.")
+                  "into the body frame, the copies and (in this timing loop, which calls the driver's right-hand "
+                  "side through a function pointer) the call overhead; inside the step loop the whole evaluation, "
+                  f"DOP853 stage sums, error norm, dense output and deflection check included, costs {per_o:.2f} µs.")
             ra, la = row.get("numba_rhs_array_us"), row.get("numba_load_projection_array_us")
             if ra is not None and la is not None and row.get("numba_rhs_us") and row.get("numba_load_projection_us"):
                 s += (f" The generated loop kernels are what makes the difference: compiled as NumPy array code "
@@ -785,7 +785,8 @@ def _target_notes(bl, pc):
         out.append(s)
     if t2:
         s = (f"Target 2: (c) needs {t2['c_nsteps']} Radau steps and {t2['c_nfev']} evaluations ({t2['c_njev']} "
-             f"Jacobians): the axial vibration excited by the spin is undamped and has to be resolved at rtol 1e-8, "
+             f"Jacobians) at rtol {t2.get('c_rtol', 1e-8):g}: the axial vibration excited by the spin is undamped and has to "
+             f"be resolved, "
              f"so the implicit method gains nothing from its stability and pays Newton iterations at every step. "
              f"Ours takes {t2['ours_nsteps']} DOP853 steps ({t2['ours_nfev']} evaluations) in compiled code. "
              f"Both carry the same truncation error of F(3, 4) against the reference "
