@@ -13,8 +13,11 @@ The blocks of each file are taken in order:
 Markers, an HTML comment on the line right before a block (use sparingly):
 
 * ``<!-- not-tested: reason -->``: the block is skipped (the reason is required);
-* ``<!-- doc-test: ARGS -->``: ARGS are appended to each ``flexbeam simulate|crosscheck|animate``
-  line of a bash block (e.g. ``--set t_end=5`` to keep the test short).
+* ``<!-- doc-test: ARGS -->`` before a bash block: ARGS are appended to each ``flexbeam simulate``
+  and ``flexbeam crosscheck`` line (e.g. ``--set t_end=5`` to keep the test short);
+* ``<!-- doc-test: replace "OLD" "NEW" [replace "OLD2" "NEW2" ...] -->`` before a python block:
+  the test runs the block with these substitutions (a shorter run of the same code; each OLD
+  must occur in the block, so a marker cannot go stale silently).
 
 New files in docs/ are picked up automatically (glob docs/*.md).
 """
@@ -50,7 +53,10 @@ class Block:
     marker: tuple[str, str] | None
 
     def where(self) -> str:
-        return f"{self.path.relative_to(ROOT)}:{self.line}"
+        try:
+            return f"{self.path.relative_to(ROOT)}:{self.line}"
+        except ValueError:  # a file outside the repository (the parser's own test)
+            return f"{self.path.name}:{self.line}"
 
 
 def blocks(path: Path) -> list[Block]:
@@ -126,6 +132,12 @@ def test_marker_parsing(tmp_path):
     assert _commands(bs[1].code) == ["flexbeam scenes   # list", "pip install x && flexbeam scenes"]
     assert _split(_commands(bs[1].code)[1]) == [["pip", "install", "x"], ["flexbeam", "scenes"]]
     assert _skipped(["pip", "install", "x"]) and not _skipped(["flexbeam", "scenes"])
+    py = Block(md, 1, "python", "run(t_end=20.0, elements=64)\n",
+               ("doc-test", 'replace "t_end=20.0" "t_end=2.0" replace "elements=64" "elements=8"'))
+    assert _substituted(py) == "run(t_end=2.0, elements=8)\n"
+    stale = Block(md, 1, "python", "run()\n", ("doc-test", 'replace "t_end=20.0" "t_end=2.0"'))
+    with pytest.raises(AssertionError, match="not in the block"):
+        _substituted(stale)
 
 
 def _env() -> dict:
@@ -148,7 +160,7 @@ def _run_bash(block: Block, cwd: Path) -> int:
                             "nor a known install/build line: add it to _SKIP in tests/test_docs.py "
                             "or mark the block <!-- not-tested: reason -->")
             args = words[1:]
-            if extra and args and args[0] in ("simulate", "crosscheck", "animate"):
+            if extra and args and args[0] in ("simulate", "crosscheck"):
                 args = args + extra
             proc = subprocess.run([sys.executable, "-m", "flexbeam.cli", *args], cwd=cwd,
                                   env=_env(), capture_output=True, text=True, timeout=600)
@@ -156,6 +168,20 @@ def _run_bash(block: Block, cwd: Path) -> int:
                                           f"with {proc.returncode}:\n{proc.stderr[-3000:]}")
             ran += 1
     return ran
+
+
+def _substituted(block: Block) -> str:
+    """The python block's code with the marker's ``replace "OLD" "NEW"`` substitutions."""
+    code = block.code
+    if not (block.marker and block.marker[0] == "doc-test"):
+        return code
+    words = shlex.split(block.marker[1])
+    if len(words) % 3 or any(w != "replace" for w in words[0::3]):
+        pytest.fail(f"{block.where()}: a python block's marker is 'replace \"OLD\" \"NEW\"' ...")
+    for old, new in zip(words[1::3], words[2::3]):
+        assert old in code, f"{block.where()}: the marker replaces {old!r}, which is not in the block"
+        code = code.replace(old, new)
+    return code
 
 
 def _run_toml(block: Block, cwd: Path) -> None:
@@ -180,8 +206,9 @@ def test_doc_examples_run(path, tmp_path, monkeypatch):
             assert block.marker[1], f"{block.where()}: not-tested needs a reason"
             continue
         if block.lang == "python":
+            code = _substituted(block)
             try:
-                exec(compile(block.code, block.where(), "exec"), namespace)
+                exec(compile(code, block.where(), "exec"), namespace)
             except ModuleNotFoundError as exc:
                 if exc.name in ("exudyn",):
                     pytest.skip(f"{block.where()} needs the optional {exc.name}")
