@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -103,6 +105,9 @@ def test_bad_animation_requests(runs, tmp_path, capsys):
     assert "ending in .gif or .mp4" in capsys.readouterr().err
     with pytest.raises(OptionError, match="raise --speed"):
         build_animation([a], speed=1e-4, fps=20.0)
+    if Path("/proc").is_dir():  # checked before drawing, a clear message
+        assert main(["animate", str(a), "--out", "/proc/x.gif"]) == 2
+        assert "does not accept new files" in capsys.readouterr().err
     lone = tmp_path / "lone.csv"
     lone.write_text(a.read_text())
     with pytest.raises(OptionError, match="no metadata"):

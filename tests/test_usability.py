@@ -75,6 +75,18 @@ def test_out_under_a_file_is_reported_before_the_run(tmp_path, capsys, no_simula
     assert "is not a directory" in capsys.readouterr().err
 
 
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc (Linux)")
+def test_unwritable_plot_is_a_message_not_a_traceback(tmp_path, capsys):
+    from flexbeam.io import write_result
+    from flexbeam.scenes import builtin_scene
+
+    res = flexbeam.simulate(builtin_scene("endpulse", t_end=0.5), "Un", n_bending=1)
+    write_result(res, tmp_path / "r.csv")
+    rc = main(["plot", str(tmp_path / "r.csv"), "--out", "/proc/x.png"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("flexbeam: error: cannot write or read") and "Traceback" not in err
+
+
 def test_missing_parent_directories_are_created(tmp_path, capsys):
     out = tmp_path / "a" / "b" / "r.csv"
     assert main(["simulate", "endpulse", "--model", "Un", "--n-bending", "1", "--set", "t_end=0.5",

@@ -227,14 +227,21 @@ def animate_runs(csvs: Sequence[str | os.PathLike], out: str | os.PathLike, **kw
         except OSError as exc:
             raise OptionError(f"--out {str(out)!r}: cannot create the directory {str(parent)!r}: "
                               f"{exc.strerror}") from None
-    fig, info = build_animation(csvs, **kwargs)
+    try:  # the destination is checked before the frames are drawn
+        fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{out.stem}.", suffix=suffix)
+    except OSError as exc:
+        raise OptionError(f"--out {str(out)!r}: the directory {str(parent)!r} does not accept new "
+                          f"files ({exc.strerror or exc}); choose a writable directory") from None
+    os.close(fd)
+    try:
+        fig, info = build_animation(csvs, **kwargs)
+    except BaseException:
+        os.unlink(tmp)
+        raise
     import matplotlib.pyplot as plt
 
     anim = animation.FuncAnimation(fig, info["update"], frames=info["frames"],
                                    interval=1000.0 / info["fps"], blit=False, repeat=False)
-
-    fd, tmp = tempfile.mkstemp(dir=parent, prefix=f".{out.stem}.", suffix=suffix)
-    os.close(fd)
     try:
         fps = info["fps"]
         writer = (animation.PillowWriter(fps=fps) if suffix == ".gif"

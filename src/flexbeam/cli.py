@@ -637,6 +637,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # e.g. 'flexbeam scenes | head'
         return EXIT_OK
+    except OSError as exc:  # a file that cannot be written or read (no traceback)
+        where = f" {exc.filename!r}" if exc.filename else ""
+        _err(err, f"cannot write or read{where}: {exc.strerror or exc}")
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":  # pragma: no cover
