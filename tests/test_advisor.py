@@ -228,11 +228,11 @@ def test_committed_validation_report_is_current_and_all_within():
     from flexbeam import advisor_check as ac
 
     root = Path(__file__).resolve().parents[1]
-    rows = json.loads((root / "docs/data/advisor_validation.json").read_text())
+    rows, first = ac.load(root / "docs/data/advisor_validation.json")
     assert [r["case"] for r in rows] == [c for c, _ in CASES], "re-run python -m flexbeam.advisor_check"
     assert all(r["within"] for r in rows)
     assert all(r["actual_error"] <= r["tolerance"] for r in rows)
     doc = (root / "docs/advisor.md").read_text()
-    assert ac.table(rows) in doc, "docs/advisor.md's table is not the one of the committed data"
+    assert ac.table(rows, first) in doc, "docs/advisor.md's table is not the one of the committed data"
     readme = (root / "README.md").read_text()
     assert ac.promise(rows) in readme, "README's advisor paragraph is not the one of the committed data"

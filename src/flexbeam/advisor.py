@@ -305,11 +305,10 @@ def _frequency_error(al, M_E, K0_E, K2_E, M_R, K0_R, K2_R, phi_t, geometric_E=Tr
 def _axial_quasistatic(al, I, Pl):
     """(q_load, q_spin): quasi-static axial response to the loads' axial components, and to the spin
     (centrifugal θ̇²Sxψ, Coriolis 2θ̇Mψφη̇, inertial Mψφηθ̈), (n, na) each."""
-    na = I.n_axial
-    n = len(al.t)
     wa2 = np.diag(I.Kpsi)  # mass-normalised cosine modes: Kψ and Mψψ diagonal
-    K44 = wa2[None, :] - al.thd[:, None] ** 2
-    K44 = np.where(K44 > 0, K44, np.inf)  # at or above an axial frequency: no quasi-static answer
+    # at or above an axial frequency there is no quasi-static answer: the huge response that the floor
+    # gives keeps the axial dofs in every advice
+    K44 = np.maximum(wa2[None, :] - al.thd[:, None] ** 2, 1e-12 * wa2[None, :])
     Fq = al.gen_q.copy()
     if Pl is not None:
         Fq += al.bx @ Pl.psi
@@ -317,7 +316,6 @@ def _axial_quasistatic(al, I, Pl):
     Mpf = I.Mpsiphi[:, :nb]
     spin = (al.thd**2)[:, None] * I.Sxpsi[None, :] + 2.0 * al.thd[:, None] * (al.etad @ Mpf.T) \
         + al.thdd[:, None] * (al.eta @ Mpf.T)
-    del n, na
     return Fq / K44, spin / K44
 
 
@@ -456,8 +454,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     pilot_eff = frozenset(EFFECTS) - {"axial"}
     if scene.initial.axial:
         pilot_eff = frozenset(EFFECTS)
-    pilot_scene = scene
-    res = simulate(pilot_scene, effects=pilot_eff, n_axial=na_min if "axial" in pilot_eff else None, n_bending=npil,
+    res = simulate(scene, effects=pilot_eff, n_axial=na_min if "axial" in pilot_eff else None, n_bending=npil,
                    rtol=PILOT_RTOL, atol=PILOT_RTOL, backend=backend)
     compiled = res.backend == "numba"
     w1 = first_bending_frequency(beam)
@@ -485,9 +482,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     Pt, Pl = al.Pt, al.Pl
     phi_t = np.asarray(Pt.phi)  # (np, nb_ref)
     phi_p = phi_t[:, :npil]
-    eta, etad = al.eta, al.etad
-    if eta.shape[1] != npil:
-        raise RuntimeError("pilot mode count mismatch")
+    eta = al.eta
     # the pilot's own deflection of the tracked points (floating frame): u2 = φη, u1 = w_c (+ ψq)
     u2 = eta @ phi_p.T
     Cp = np.asarray(Pt.C)[:, :npil, :npil]

@@ -87,7 +87,7 @@ def _short(row) -> str:
     return s + (" +w_c out" if row["output_foreshortening"] else "")
 
 
-def table(rows) -> str:
+def table(rows, first_advice_cpu=None) -> str:
     out = ["| case | advice | predicted error [m] | actual error [m] | tolerance [m] | within | CPU advised / reference | advice CPU [s] |",
            "|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -104,9 +104,12 @@ def table(rows) -> str:
                f"{np.median(ratios):.2g}, largest {max(ratios):.2g} (the advisor accepts a configuration when "
                f"{SAFETY:g} x its prediction is within the tolerance). CPU of the advised run / the reference's: "
                f"median {np.median(cpu):.2g}, range {min(cpu):.2g}-{max(cpu):.2g}. Advice within max(0.1 x the "
-               f"advised run, 0.2 s): {sum(budget)} of {len(rows)} cases (the advice CPU includes loading the pilot's "
-               f"compiled kernels on first use in the process). Measured / predicted CPU of the advised run: median "
-               f"{np.median(pc):.2g}, range {min(pc):.2g}-{max(pc):.2g}.")
+               f"advised run, 0.2 s): {sum(budget)} of {len(rows)} cases"
+               + (f"; the first advice in a fresh process costs {first_advice_cpu:.2g} s more or less at once, since "
+                  "it imports numba and loads the pilot's compiled kernels (which the advised run in the same process "
+                  "then does not pay again)" if first_advice_cpu is not None else "")
+               + f". Measured / predicted CPU of the advised run: median {np.median(pc):.2g}, range "
+               f"{min(pc):.2g}-{max(pc):.2g}.")
     return "\n".join(out)
 
 
@@ -132,10 +135,16 @@ def _replace_between(text: str, begin: str, end: str, body: str) -> str:
     return text[: i + len(begin)] + "\n" + body + "\n" + text[j:]
 
 
-def write(rows, doc: Path, data: Path, readme: Path | None = None) -> None:
-    atomic_write_text(data, json.dumps(rows, indent=1, default=float) + "\n")
+def load(data: Path) -> tuple[list, float | None]:
+    """(rows, first_advice_cpu) of a validation data file."""
+    d = json.loads(Path(data).read_text())
+    return d["rows"], d.get("first_advice_cpu")
+
+
+def write(rows, doc: Path, data: Path, readme: Path | None = None, first_advice_cpu=None) -> None:
+    atomic_write_text(data, json.dumps({"first_advice_cpu": first_advice_cpu, "rows": rows}, indent=1, default=float) + "\n")
     text = doc.read_text() if doc.exists() else f"{BEGIN}\n{END}\n"
-    atomic_write_text(doc, _replace_between(text, BEGIN, END, table(rows)))
+    atomic_write_text(doc, _replace_between(text, BEGIN, END, table(rows, first_advice_cpu)))
     if readme is not None and readme.exists() and PROMISE_BEGIN in readme.read_text():
         atomic_write_text(readme, _replace_between(readme.read_text(), PROMISE_BEGIN, PROMISE_END, promise(rows)))
 
@@ -149,6 +158,9 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rows = []
     t0 = time.perf_counter()
+    c0 = time.process_time()  # the first advice in this process: imports numba, loads the pilot's kernels
+    advise(builtin_scene("endpulse", t_end=1.0))
+    first = time.process_time() - c0
     for label, build in CASES:
         if args.cases and label not in args.cases:
             continue
@@ -157,7 +169,7 @@ def main(argv=None) -> int:
         print(f"[{time.perf_counter() - t0:6.0f} s] {label}: {_short(row)} predicted {row['predicted_error']:.3g} "
               f"actual {row['actual_error']:.3g} tol {row['tolerance']:.3g} {'ok' if row['within'] else 'OUTSIDE'}",
               file=sys.stderr, flush=True)
-    write(rows, Path(args.doc), Path(args.data), Path(args.readme) if args.readme else None)
+    write(rows, Path(args.doc), Path(args.data), Path(args.readme) if args.readme else None, first)
     return 0 if all(r["within"] for r in rows) else 1
 
 
