@@ -25,6 +25,10 @@ Kinds (SPEC §6):
 ``Table(times, values)``       linear interpolation on ``[times[0], times[-1]]``, zero outside
 ``Scaled(factor, profile)``    ``factor·profile(t)``
 ``Sum(terms)``                 ``Σ term(t)``
+``Slew(value, t0, t1)``        rest-to-rest step: 0 before t0, ``value·(τ − sin 2πτ / 2π)`` with
+                               τ = (t − t0)/(t1 − t0) on [t0, t1), ``value`` after (a cycloidal
+                               slew: rate and acceleration 0 at both ends; ``rate(t)``,
+                               ``acceleration(t)`` in closed form); a reference for controllers
 =============================  ================================================================
 
 Invalid arguments raise :class:`flexbeam.errors.SceneError`; the exception carries the offending
@@ -51,6 +55,7 @@ __all__ = [
     "Table",
     "Scaled",
     "Sum",
+    "Slew",
     "ZERO",
     "as_profile",
 ]
@@ -496,6 +501,87 @@ class Sum(Profile):
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "sum", "terms": [p.to_dict() for p in self.terms]}
+
+
+@dataclass(frozen=True, slots=True)
+class Slew(Profile):
+    """Rest-to-rest cycloidal step from 0 to ``value`` over ``[t0, t1)`` (requires t0 < t1 < inf):
+    ``value·(τ − sin(2πτ)/2π)``, τ = (t − t0)/(t1 − t0); 0 before t0, ``value`` from t1 on.
+    Its rate ``value·(1 − cos 2πτ)/(t1 − t0)`` and acceleration are 0 at both ends."""
+
+    value: float
+    t0: float
+    t1: float
+    kind = "slew"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "value", _real("slew", "value", self.value))
+        object.__setattr__(self, "t0", _real("slew", "t0", self.t0))
+        t1 = _real("slew", "t1", self.t1)
+        if not t1 > self.t0:
+            raise _fail("slew", "t1", self.t1, f"it must be > t0 = {self.t0!r} (the end of the slew)")
+        object.__setattr__(self, "t1", t1)
+
+    def __call__(self, t: float) -> float:
+        if t < self.t0:
+            return 0.0
+        if t >= self.t1:
+            return self.value
+        tau = (t - self.t0) / (self.t1 - self.t0)
+        return self.value * (tau - math.sin(_TWO_PI * tau) / _TWO_PI)
+
+    def rate(self, t: float) -> float:
+        """d/dt of the profile (closed form)."""
+        if t < self.t0 or t >= self.t1:
+            return 0.0
+        d = self.t1 - self.t0
+        return self.value * (1.0 - math.cos(_TWO_PI * (t - self.t0) / d)) / d
+
+    def acceleration(self, t: float) -> float:
+        """d²/dt² of the profile (closed form)."""
+        if t < self.t0 or t >= self.t1:
+            return 0.0
+        d = self.t1 - self.t0
+        return self.value * _TWO_PI * math.sin(_TWO_PI * (t - self.t0) / d) / (d * d)
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        return (self.t0, self.t1)
+
+    @property
+    def support(self) -> tuple[float, float]:
+        return _EMPTY if self.value == 0.0 else (self.t0, math.inf)
+
+    def scaled(self, c: float) -> Profile:
+        return Slew(self.value * _real("scaled", "factor", c), self.t0, self.t1)
+
+    def describe(self) -> str:
+        return f"slew 0 -> {_fmt(self.value)} on [{_fmt(self.t0)}, {_fmt(self.t1)}) s (cycloidal, rest to rest)"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": "slew", "value": self.value, "t0": self.t0, "t1": self.t1}
+
+
+def rate(profile: Profile, t: float) -> float:
+    """d/dt of a profile at t: closed form for Slew, Constant, Scaled, Sum and Table (the slope of
+    the segment, right-sided at a table point), a central difference (h = 1e-6·max(1, |t|)) for
+    the other kinds."""
+    if isinstance(profile, Slew):
+        return profile.rate(t)
+    if isinstance(profile, Constant):
+        return 0.0
+    if isinstance(profile, Scaled):
+        return profile.factor * rate(profile.profile, t)
+    if isinstance(profile, Sum):
+        return sum(rate(p, t) for p in profile.terms)
+    if isinstance(profile, Table):
+        ts = profile.times
+        if t < ts[0] or t >= ts[-1]:
+            return 0.0
+        i = bisect.bisect_right(ts, t)
+        return (profile.values[i] - profile.values[i - 1]) / (ts[i] - ts[i - 1])
+    h = 1e-6 * max(1.0, abs(t))
+    return (profile(t + h) - profile(t - h)) / (2.0 * h)
 
 
 def as_profile(value: Any) -> Profile:

@@ -107,6 +107,7 @@ from flexbeam.profiles import (
     CosineTorque,
     Profile,
     Pulse,
+    Slew,
     SmoothedRampAcceleration,
     Sum,
     Table,
@@ -117,6 +118,7 @@ __all__ = [
     "Initial",
     "PointForce",
     "GeneralizedLoad",
+    "AttitudeController",
     "Scene",
     "couple",
     "BUILTINS",
@@ -135,6 +137,12 @@ __all__ = [
 
 #: Frames of point forces.
 FRAMES = ("inertial", "body")
+#: Controller types, actuators, sensors and derivative sources of [[controller]] tables.
+CONTROLLER_TYPES = ("pd", "pid")
+ACTUATORS = ("torque", "couple", "point_moment")
+SENSORS = ("frame", "tangent")
+DERIVATIVES = ("rate", "difference")
+_MAX_CONTROL_SAMPLES = 10_000_000
 #: Beam parameters overridable in every scene (dotted key -> Beam field).
 BEAM_PARAMETERS = ("length", "mass", "area", "inertia", "youngs_modulus")
 _BEAM_UNITS = {"length": "m", "mass": "kg", "area": "m^2", "inertia": "m^4",
@@ -437,6 +445,133 @@ class GeneralizedLoad:
         return (self.profile,)
 
 
+@dataclass(frozen=True)
+class AttitudeController:
+    """A discrete PD/PID attitude controller (a ``[[controller]]`` table; docs/control.md).
+
+    At each sample instant t_k = k / ``sample_rate`` [Hz] it measures the angle y_k of its
+    ``sensor`` (``"frame"``: the frame angle θ; ``"tangent"``: the tangent angle θ + ∂u₂/∂x at the
+    station ``sensor_x``, a star tracker on the truss), forms e_k = θ_ref(t_k) − y_k with the
+    ``reference`` profile [rad], and holds (zero-order hold) until t_{k+1} the command
+
+        u_k = sat(kp e_k + kd ė_k + ki Σ_{j<=k} T e_j),   |u| <= u_max,
+
+    on its ``actuator``: ``"torque"`` (generalized torque on θ, N m) or ``"couple"`` (end forces
+    ∓u/L along the body y axis, :func:`couple`); ``"point_moment"`` is refused (issue 11 §1).
+    ``derivative = "rate"``: ė_k = θ̇_ref(t_k) − ẏ_k with the sensor's rate from the same shapes
+    (θ̇ + φ'(x)·η̇); ``"difference"``: ė_k = (e_k − e_{k−1}) / T (0 at k = 0).  ``notch``:
+    ``(frequency [rad/s], damping)``, a notch (s² + ω²)/(s² + 2ζωs + ω²) applied to the measured
+    angle and rate (Tustin, prewarped at ω).  The integral of a ``"pid"`` stops while the command
+    saturates in the direction of the error (anti-windup).
+    """
+
+    reference: Profile
+    kp: float
+    kd: float
+    sample_rate: float
+    actuator: str = "torque"
+    sensor: str = "frame"
+    sensor_x: float | str | None = None
+    ki: float = 0.0
+    type: str = "pd"
+    u_max: float = math.inf
+    derivative: str = "rate"
+    notch: tuple[float, float] | None = None
+    actuator_x: float | str | None = None
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        c = _Checks()
+        typ = c.choice("type", self.type, CONTROLLER_TYPES)
+        p = c.profile("reference", self.reference)
+        if p is not None:
+            object.__setattr__(self, "reference", p)
+        for name, unit in (("kp", "N m/rad"), ("kd", "N m s/rad"), ("ki", "N m/(rad s)")):
+            v = c.number(name, getattr(self, name), ge=0.0, unit=unit)
+            if v is not None:
+                object.__setattr__(self, name, v)
+        if typ == "pd" and _is_real(self.ki) and self.ki != 0.0:
+            c.fail("ki", self.ki, "a 'pd' controller has no integral gain: use type = 'pid'")
+        rate = c.number("sample_rate", self.sample_rate, gt=0.0, unit="Hz")
+        if rate is not None:
+            object.__setattr__(self, "sample_rate", rate)
+        u_max = c.number("u_max", self.u_max, gt=0.0, finite=False, unit="N m")
+        if u_max is not None:
+            object.__setattr__(self, "u_max", u_max)
+        act = c.choice("actuator", self.actuator, ACTUATORS)
+        if act == "point_moment":
+            c.fail("actuator", self.actuator, "point moments at a station are not available yet (issue 11, "
+                   "section 1: their virtual work M·δ(θ + ∂u₂/∂x) is not in the generated code); use "
+                   "'torque' (generalized torque on θ) or 'couple' (end forces ±M/L)")
+        elif act is not None and self.actuator_x is not None:
+            c.fail("actuator_x", self.actuator_x, f"the actuator {act!r} has no station (only "
+                   "'point_moment' takes actuator_x)")
+        if self.actuator_x is not None:
+            x = c.position("actuator_x", self.actuator_x, None)
+            if x is not None:
+                object.__setattr__(self, "actuator_x", x)
+        sensor = c.choice("sensor", self.sensor, SENSORS)
+        if sensor == "tangent" and self.sensor_x is None:
+            c.note("sensor_x", "sensor_x is missing: a 'tangent' sensor needs its station sensor_x (m, or "
+                   "'left', 'middle', 'right')")
+        elif sensor == "frame" and self.sensor_x is not None:
+            c.fail("sensor_x", self.sensor_x, "the 'frame' sensor measures the frame angle θ and has no "
+                   "station: use sensor = 'tangent' for the tangent angle at sensor_x")
+        elif self.sensor_x is not None:
+            x = c.position("sensor_x", self.sensor_x, None)
+            if x is not None:
+                object.__setattr__(self, "sensor_x", x)
+        c.choice("derivative", self.derivative, DERIVATIVES)
+        if self.notch is not None:
+            try:
+                w, z = self.notch
+            except (TypeError, ValueError):
+                c.fail("notch", self.notch, "it must be (frequency [rad/s], damping)")
+            else:
+                w = c.number("notch.frequency", w, gt=0.0, unit="rad/s")
+                z = c.number("notch.damping", z, gt=0.0)
+                if w is not None and z is not None:
+                    if rate is not None and w >= math.pi * rate:
+                        c.fail("notch.frequency", w, f"it must be below the Nyquist frequency π·sample_rate = "
+                               f"{math.pi * rate:g} rad/s")
+                    object.__setattr__(self, "notch", (w, z))
+        object.__setattr__(self, "label", str(self.label))
+        c.raise_if_any("controller")
+
+    @property
+    def period(self) -> float:
+        """The sample period T = 1 / sample_rate [s]."""
+        return 1.0 / self.sample_rate
+
+    def describe(self) -> str:
+        sensor = "frame angle" if self.sensor == "frame" else f"tangent angle at x = {self.sensor_x:g} m"
+        gains = f"kp = {self.kp:g}, kd = {self.kd:g}" + (f", ki = {self.ki:g}" if self.type == "pid" else "")
+        return (f"{self.type.upper()} attitude controller ({self.label or 'unnamed'}): {gains}, "
+                f"{self.sample_rate:g} Hz (zero-order hold), {self.actuator} actuator"
+                + (f" |u| <= {self.u_max:g} N m" if math.isfinite(self.u_max) else "")
+                + f", sensor {sensor}, D from the {self.derivative}"
+                + (f", notch at {self.notch[0]:g} rad/s (damping {self.notch[1]:g})" if self.notch else "")
+                + f"; reference {self.reference.describe()}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """The [[controller]] table that rebuilds it."""
+        d: dict[str, Any] = {"type": self.type, "reference": self.reference.to_dict(), "kp": self.kp,
+                             "kd": self.kd}
+        if self.type == "pid":
+            d["ki"] = self.ki
+        d.update(sample_rate=self.sample_rate, actuator=self.actuator, sensor=self.sensor)
+        if self.sensor_x is not None:
+            d["sensor_x"] = self.sensor_x
+        if math.isfinite(self.u_max):
+            d["u_max"] = self.u_max
+        d["derivative"] = self.derivative
+        if self.notch is not None:
+            d["notch"] = {"frequency": self.notch[0], "damping": self.notch[1]}
+        if self.label:
+            d["label"] = self.label
+        return d
+
+
 def _standard_points(beam: Beam) -> tuple[tuple[str, float], ...]:
     half = 0.5 * beam.length
     return (("l", -half), ("m", 0.0), ("r", half))
@@ -462,6 +597,7 @@ class Scene:
     generalized: tuple[GeneralizedLoad, ...] = ()
     params: Mapping[str, Any] = field(default_factory=dict, hash=False)
     window: tuple[float, float] | None = None
+    controllers: tuple[AttitudeController, ...] = ()
 
     def __post_init__(self) -> None:
         c = _Checks()
@@ -538,6 +674,23 @@ class Scene:
             if not isinstance(gl, GeneralizedLoad):
                 c.fail(f"generalized[{i}]", gl, "it must be a GeneralizedLoad")
         object.__setattr__(self, "generalized", gls)
+        ctrls = []
+        for i, ct in enumerate(tuple(self.controllers), start=1):
+            if not isinstance(ct, AttitudeController):
+                c.fail(f"controllers[{i}]", ct, "it must be an AttitudeController")
+                continue
+            kw = {}
+            for key in ("sensor_x", "actuator_x"):
+                v = getattr(ct, key)
+                if v is not None:
+                    x = c.position(f"controllers[{i}].{key}", v, beam)
+                    if x is not None and x != v:
+                        kw[key] = x
+            if t_end is not None and t_end * ct.sample_rate > _MAX_CONTROL_SAMPLES:
+                c.fail(f"controllers[{i}].sample_rate", ct.sample_rate, f"t_end·sample_rate = "
+                       f"{t_end * ct.sample_rate:.3g} samples; at most {_MAX_CONTROL_SAMPLES:.0e}")
+            ctrls.append(dataclasses.replace(ct, **kw) if kw else ct)
+        object.__setattr__(self, "controllers", tuple(ctrls))
 
         if self.window is not None:
             try:
@@ -617,6 +770,8 @@ class Scene:
                          f"{gl.profile.describe()}")
         if not self.point_forces and not self.generalized:
             lines.append("  no loads")
+        for ct in self.controllers:
+            lines.append("  " + ct.describe())
         extra = self.points[3:]
         if extra:
             lines.append("  extra output points: "
@@ -745,6 +900,36 @@ def _build_endpulse(p: Mapping[str, float], beam: Beam) -> Scene:
         beam=beam, t_end=p["t_end"], dt_out=p["dt_out"], point_forces=(force,))
 
 
+def _build_slew(p: Mapping[str, float], beam: Beam) -> Scene:
+    t_slew, wc, zeta, rate = p["t_slew"], p["bandwidth"], p["damping"], p["sample_rate"]
+    _require("slew", p, "t_slew", t_slew > 0.0, "the slew time must be > 0 s")
+    _require("slew", p, "bandwidth", wc > 0.0, "the bandwidth must be > 0 rad/s")
+    _require("slew", p, "damping", zeta >= 0.0, "the damping ratio must be >= 0")
+    _require("slew", p, "sample_rate", rate > 0.0, "the sample rate must be > 0 Hz")
+    _require("slew", p, "u_max", p["u_max"] > 0.0, "the torque limit must be > 0 N m")
+    _require("slew", p, "tangent_sensor", p["tangent_sensor"] in (0.0, 1.0),
+             "it must be 0 (frame angle) or 1 (tangent angle at sensor_x)")
+    _require("slew", p, "notch", p["notch"] >= 0.0, "it must be 0 (no notch) or the notch frequency > 0 rad/s")
+    J = beam.J_s
+    tangent = p["tangent_sensor"] == 1.0
+    ctrl = AttitudeController(
+        Slew(p["angle"], 0.0, t_slew), kp=J * wc * wc, kd=2.0 * zeta * J * wc, sample_rate=rate,
+        actuator="couple", sensor="tangent" if tangent else "frame",
+        sensor_x=p["sensor_x"] if tangent else None, u_max=p["u_max"],
+        notch=(p["notch"], p["notch_damping"]) if p["notch"] > 0.0 else None,
+        label="attitude PD tuned on the rigid body")
+    sensor = f"tangent angle at x = {p['sensor_x']:g} m" if tangent else "frame angle"
+    return Scene(
+        name="slew",
+        description=(f"rest-to-rest slew by {p['angle']:g} rad in {t_slew:g} s (cycloidal reference): a PD "
+                     f"tuned on the rigid body (J_s = {J:g} kg m^2, bandwidth {wc:g} rad/s, damping {zeta:g}; "
+                     f"kp = J_s wc^2, kd = 2 zeta J_s wc) at {rate:g} Hz, end-couple actuator "
+                     f"|u| <= {p['u_max']:g} N m, {sensor}"
+                     + (f", notch at {p['notch']:g} rad/s" if p["notch"] > 0.0 else "")),
+        beam=beam, t_end=p["t_end"], dt_out=p["dt_out"], controllers=(ctrl,),
+        window=(t_slew, p["t_end"]) if t_slew < p["t_end"] else None)
+
+
 def _ro(d: dict) -> Mapping[str, float]:
     return types.MappingProxyType(d)
 
@@ -769,6 +954,12 @@ BUILTINS: Mapping[str, Builtin] = types.MappingProxyType({
         "at rest; dead force F_Y on the right end for 0 <= t < duration",
         _ro({"force": 50.0, "duration": 4.0, "t_end": 20.0, "dt_out": 0.1}),
         _build_endpulse),
+    "slew": Builtin(
+        "closed loop: rest-to-rest 90 deg slew in 60 s by a PD tuned on the rigid body (end couple)",
+        _ro({"angle": math.pi / 2, "t_slew": 60.0, "bandwidth": 0.1, "damping": 0.7,
+             "sample_rate": 10.0, "u_max": 2.0e4, "tangent_sensor": 0.0, "sensor_x": 0.0,
+             "notch": 0.0, "notch_damping": 0.5, "t_end": 120.0, "dt_out": 0.1}),
+        _build_slew),
 })
 
 #: One-line help of every built-in parameter (units in brackets).
@@ -784,6 +975,16 @@ PARAMETER_HELP: Mapping[str, str] = types.MappingProxyType({
     "perturbation": "initial mode-1 end deflection at x = +L/2 [m]",
     "force": "F_Y on the right end [N]",
     "duration": "pulse duration [s]",
+    "angle": "slew angle [rad]",
+    "t_slew": "slew duration [s] (cycloidal rest-to-rest reference)",
+    "bandwidth": "rigid-body bandwidth wc of the PD [rad/s]: kp = J_s wc^2, kd = 2 damping J_s wc",
+    "damping": "damping ratio of the rigid-body PD tuning",
+    "sample_rate": "controller sample rate [Hz] (zero-order hold)",
+    "u_max": "actuator limit |u| <= u_max [N m]",
+    "tangent_sensor": "0: measure the frame angle theta; 1: the tangent angle at sensor_x",
+    "sensor_x": "station of the tangent sensor [m] (with tangent_sensor = 1)",
+    "notch": "notch frequency on the measurement [rad/s] (0: no notch)",
+    "notch_damping": "damping of the notch's poles (its width)",
     "beam.length": "beam length L [m]",
     "beam.mass": "beam mass M_b [kg]",
     "beam.area": "section area F [m^2]",
@@ -991,7 +1192,9 @@ def _apply_override(doc: dict, key: str, value: Any, source: str) -> str:
 # ============================================================================================
 _MISSING = object()
 TOP_KEYS = ("name", "description", "t_end", "dt_out", "window", "beam", "initial", "load",
-            "point")
+            "point", "controller")
+CONTROLLER_KEYS = ("type", "reference", "kp", "kd", "ki", "sample_rate", "actuator", "actuator_x",
+                   "sensor", "sensor_x", "u_max", "derivative", "notch", "label")
 INITIAL_KEYS = ("x", "y", "theta", "vx", "vy", "omega", "bending", "axial")
 LOAD_TYPES = {
     "point_force": ("type", "x", "frame", "fx", "fy", "label"),
@@ -1007,11 +1210,12 @@ PROFILE_KINDS = {
     "table": ("kind", "t", "value", "scale"),
     "scaled": ("kind", "factor", "profile", "scale"),
     "sum": ("kind", "terms", "scale"),
+    "slew": ("kind", "value", "t0", "t1", "scale"),
 }
 _UNITS = {"t_end": "s", "dt_out": "s"}
 
 
-_INDEXED = re.compile(r"^(point_forces|generalized|points|initial\.bending|initial\.axial)"
+_INDEXED = re.compile(r"^(point_forces|generalized|points|controllers|initial\.bending|initial\.axial)"
                       r"\[(\d+)\](.*)$", re.S)
 
 
@@ -1100,7 +1304,8 @@ class _Reader:
                     "pulse": lambda: Pulse(v["value"], v.get("t0", 0.0), v["t1"]),
                     "ramp_acceleration": lambda: SmoothedRampAcceleration(v["V"], v["tau"], v["T_e"]),
                     "cosine_torque": lambda: CosineTorque(v["amplitude"], v["T_e"]),
-                    "table": lambda: Table(v["t"], v["value"])}[kind]
+                    "table": lambda: Table(v["t"], v["value"]),
+                    "slew": lambda: Slew(v["value"], v.get("t0", 0.0), v["t1"])}[kind]
             p = self.build(make, path)
         if p is not None and "scale" in v:
             p = self.build(lambda: p.scaled(v["scale"]), path,
@@ -1211,6 +1416,45 @@ class _Reader:
                     gen_paths.append(path)
         return tuple(forces), tuple(gen), force_paths, gen_paths
 
+    def controllers(self, doc: dict, beam: Beam):
+        entries = self.array(doc.get("controller", []), "controller", "of [[controller]] tables") or []
+        out, paths = [], []
+        for i, e in enumerate(entries):
+            path = f"controller[{i + 1}]"
+            if self.keys(e, path, CONTROLLER_KEYS, f"{path} (a controller)") is None:
+                continue
+            need = ("a controller needs reference (a profile, rad), kp, kd and sample_rate (Hz); "
+                    "see docs/scenes.md")
+            got = {k: self.required(e, k, path, need) for k in ("reference", "kp", "kd", "sample_rate")}
+            if any(v is _MISSING for v in got.values()):
+                continue
+            ref = self.profile(got["reference"], f"{path}.reference")
+            kw = {k: e[k] for k in ("type", "ki", "actuator", "actuator_x", "sensor", "sensor_x", "u_max",
+                                    "derivative", "label") if k in e}
+            if "notch" in e:
+                n = e["notch"]
+                if self.keys(n, f"{path}.notch", ("frequency", "damping"), f"{path}.notch") is None:
+                    continue
+                if "frequency" not in n:
+                    self.c.note(f"{path}.notch.frequency", f"{path}.notch.frequency is missing: a notch needs "
+                                "frequency (rad/s) and optionally damping (default 0.5)")
+                    continue
+                kw["notch"] = (n["frequency"], n.get("damping", 0.5))
+            if isinstance(kw.get("label", ""), str) is False:
+                self.c.fail(f"{path}.label", kw["label"], "it must be a string")
+                kw.pop("label")
+            kw.setdefault("label", f"{path}")
+            ct = self.build(lambda: AttitudeController(ref or ZERO, got["kp"], got["kd"], got["sample_rate"],
+                                                       **kw), path)
+            if ct is None:  # still check the stations on the beam (the Scene would, had it been built)
+                for key in ("sensor_x", "actuator_x"):
+                    if key in e and not self.c.failed(f"{path}.{key}"):
+                        self.c.position(f"{path}.{key}", e[key], beam)
+            elif ref is not None:
+                out.append(ct)
+                paths.append(path)
+        return tuple(out), paths
+
     def points(self, doc: dict):
         entries = self.array(doc.get("point", []), "point", "of [[point]] tables") or []
         out, paths = [], []
@@ -1243,7 +1487,9 @@ class _Reader:
         initial = self.initial(doc)
         forces, gen, force_paths, gen_paths = self.loads(doc, beam or _PAPER)
         points, point_paths = self.points(doc)
-        paths = {"point_forces": force_paths, "generalized": gen_paths, "points": point_paths}
+        ctrls, ctrl_paths = self.controllers(doc, beam or _PAPER)
+        paths = {"point_forces": force_paths, "generalized": gen_paths, "points": point_paths,
+                 "controllers": ctrl_paths}
         t_end_bad = t_end is _MISSING
 
         def where(p: _Problem) -> _Problem:
@@ -1256,7 +1502,7 @@ class _Reader:
             scene = Scene(name=name, description=str(description), beam=beam or _PAPER,
                           t_end=1.0 if t_end_bad else t_end, dt_out=dt_out, points=points,
                           initial=initial or Initial(), point_forces=forces, generalized=gen,
-                          params=params, window=window)
+                          params=params, window=window, controllers=ctrls)
         except SceneError as exc:
             for p in map(where, getattr(exc, "problems", ())):
                 if c.failed(p.path) or (t_end_bad and p.path.split("[")[0] in ("dt_out", "window")) \
@@ -1448,6 +1694,8 @@ def scene_to_document(scene: Scene) -> dict[str, Any]:
     extra = scene.points[3:]
     if extra:
         doc["point"] = [{"name": n, "x": x} for n, x in extra]
+    if scene.controllers:
+        doc["controller"] = [ct.to_dict() for ct in scene.controllers]
     return doc
 
 

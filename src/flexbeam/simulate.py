@@ -117,6 +117,7 @@ class Result:
     compile_time: float = 0.0
     output_foreshortening: bool = False
     advice: dict | None = None
+    control: object = None  #: a flexbeam.control.ControlRecord for closed-loop runs
 
     @property
     def ok(self) -> bool:
@@ -138,6 +139,9 @@ class Result:
         cols["omega"] = self.nud[:, 2]
         for i, nm in enumerate(self.model.coordinate_names()[3:]):
             cols[nm] = self.nu[:, 3 + i]
+        if self.control is not None:  # the held commands (zero-order hold, right-continuous)
+            for nm, v in self.control.held(self.t).items():
+                cols["u_" + nm] = v
         return cols
 
     def meta(self) -> dict:
@@ -167,6 +171,8 @@ class Result:
             "warnings": [{"t": t, "message": m} for t, m in self.warnings],
             "output_foreshortening": self.output_foreshortening,
             **({"advice": self.advice} if self.advice is not None else {}),
+            **({"controllers": list(self.control.controllers), "control_samples": int(len(self.control.t))}
+               if self.control is not None else {}),
         }
 
 
@@ -183,6 +189,7 @@ class _Loads:
         self.forces = pf
         self.np = len(pf)
         self.gen = [(model.dof_index(g.dof), g.profile) for g in scene.generalized]
+        self.act = None  # held controller commands (flexbeam.control.Actuation), closed loop only
 
     def evaluate(self, t):
         """(fb, fi, generalized vector) at time t."""
@@ -200,18 +207,22 @@ class _Loads:
         return fb, fi, g
 
     def __call__(self, t, nu):
-        if self.np == 0 and not self.gen:
+        if self.np == 0 and not self.gen and self.act is None:
             return None
         fb, fi, g = self.evaluate(t)
         if self.np:
             g = g + self.model.load_projection(nu, self.P, fb, fi)
+        if self.act is not None:
+            g = g + self.act.generalized(nu)
         return g
 
     def jacobian(self, t, nu):
+        JA = self.act.jacobian(nu) if self.act is not None else None
         if self.np == 0:
-            return None
+            return JA
         fb, fi, _ = self.evaluate(t)
-        return self.model.load_jacobian(nu, self.P, fb, fi)
+        J = self.model.load_jacobian(nu, self.P, fb, fi)
+        return J if JA is None else J + JA
 
 
 def initial_state(scene, model: Model) -> np.ndarray:
@@ -375,6 +386,8 @@ def simulate(
     axial="dynamic",
     compile_notice=True,
     output_foreshortening=False,
+    controller=None,
+    sample_rate=None,
 ) -> Result:
     """Integrate `model` on `scene` and return a :class:`Result` (never raises on divergence).
 
@@ -393,6 +406,11 @@ def simulate(
     axial inertia, so the stiff axial modes leave the integration); compile_notice: say on stderr
     when the numba backend compiles the model (only when that takes over 1 s, i.e. on its first
     use on this machine; flexbeam.progress.CompileNotice).
+    controller: closed loop (docs/control.md). None: the scene's ``[[controller]]`` tables (if any);
+    a callable ``f(t, measurement) -> {actuator: command}`` (flexbeam.control.Measurement; actuators
+    'torque', 'couple') called at t_k = k / ``sample_rate`` [Hz], its commands held until t_{k+1};
+    a flexbeam.scenes.AttitudeController (or a list of them); False: open loop. The sample instants
+    are edges of the integration (the integrator restarts there), so the zero-order hold is exact.
     """
     if isinstance(scene, str):
         from .scenes import load_scene
@@ -451,11 +469,31 @@ def simulate(
         nu_eq, _, _ = _QSRHS(mdl, loads, na).condense(0.0, yr)
         y0 = y0.copy()
         y0[3:3 + na] = nu_eq[3:3 + na]
-    run = _Run(scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid, qs)
+    loop = None
+    run_scene = scene
+    if controller is not None or scene.controllers:
+        from .control import ClosedLoop
+
+        nr = mdl.n - qs
+        loop = ClosedLoop.build(scene, mdl, controller, sample_rate, t_final, (nr, 3 + mdl.n_axial - qs))
+    elif sample_rate is not None:
+        raise OptionError("sample_rate applies to controller=f only (this run has no controller)")
+    if loop is not None:
+        keep = [i for i in range(mdl.n) if not 3 <= i < 3 + qs]
+        bad = loop.start(np.concatenate([y0[:mdl.n][keep], y0[mdl.n:][keep]]))
+        loads.act = loop.act
+        run_scene = loop.act.augmented_scene(scene)
+        reason += (f"; closed loop: {len(loop.digitals)} controller(s), integrated between {len(loop.instants) + 1} "
+                   "sample instants with the held commands (zero-order hold) as constant loads")
+    run = _Run(run_scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid, qs)
     for w in model_warnings:
         run.warn(0.0, w)
+    if loop is not None:
+        run.attach(loop)
+        if bad:
+            run.status, run.message = "failed", bad
     if backend_used is None:
-        backend_used = _choose_backend(backend, scene, mdl)
+        backend_used = _choose_backend(backend, run_scene, mdl)
     compile_time = 0.0
     if backend_used == "numba":
         from . import fast
@@ -465,11 +503,15 @@ def simulate(
         # compile (or load from the disk cache) with this run's argument types, outside the timing
         what = f"model {mdl.name} (n_axial={mdl.n_axial}, n_bending={mdl.n_bending})"
         with CompileNotice(what, enabled=None if compile_notice else False, cache=str(fast.cache_dir())):
-            compile_time = fast.warm_up(mdl, scene, qs, method == "DOP853")
+            compile_time = fast.warm_up(mdl, run_scene, qs, method == "DOP853")
+        if loop is not None:
+            loop.act.bind_compiled(fast.loads(run_scene, mdl))
     cpu0, wall0 = time.process_time(), time.perf_counter()
     if qs:
         y0 = run.reduce(y0)
-    if backend_used == "numba" and method == "DOP853":
+    if run.status != "success":
+        run.first_samples(y0)
+    elif backend_used == "numba" and method == "DOP853":
         run.integrate_numba(y0)
     else:
         run.integrate_scipy(y0, jacobian, compiled=backend_used == "numba")
@@ -510,6 +552,7 @@ def simulate(
         status=run.status, message=run.message, nfev=run.nfev, njev=run.njev, nlu=run.nlu, nsteps=run.nsteps,
         cpu_time=cpu, wall_time=wall, warnings=sorted(run.warnings), backend=backend_used, compile_time=compile_time,
         output_foreshortening=bool(output_foreshortening and "foreshortening" not in mdl.effects),
+        control=loop.record() if loop is not None else None,
     )
 
 
@@ -574,7 +617,30 @@ class _Run:
         self.L = L
         bps = [b for b in scene.breakpoints() if 0 < b < t_final]
         self.edges = [0.0] + bps + [t_final]
+        self.loop = None
         self._last_progress = time.monotonic()
+
+    def attach(self, loop):
+        """Closed loop: the sample instants become edges of the integration."""
+        self.loop = loop
+        merged = sorted(set(self.edges[1:-1]) | set(loop.instants))
+        edges = [0.0]
+        for e in merged:  # a breakpoint within round-off of a sample instant is the instant
+            if e - edges[-1] <= 1e-12 * max(1.0, e) and e in loop.due:
+                edges[-1] = e
+            elif e - edges[-1] > 1e-12 * max(1.0, e):
+                edges.append(e)
+        self.edges = edges + [self.t_final]
+
+    def sample(self, t, y):
+        """At the start of a segment: the controllers due at t (False when the run must stop)."""
+        if self.loop is None or t <= 0.0:
+            return True
+        bad = self.loop.at(t, y)
+        if bad:
+            self.status, self.message = "failed", bad
+            return False
+        return True
 
     def warn(self, t, msg):
         self.warnings.append((float(t), msg))
@@ -664,8 +730,12 @@ class _Run:
         else:
             cond = _QSRHS(mdl, self.loads, self.qs).condense_full
         for i in range(self.k):
+            if self.loop is not None:
+                self.loop.hold_at(float(self.ts[i]))
             nu, nud = cond(float(self.ts[i]), np.ascontiguousarray(self.Y[i]))
             Y[i, :n], Y[i, n:] = nu, nud
+        if self.loop is not None:
+            self.loop.restore()
         self.Y = Y
 
     # -- engine 1: SciPy's solvers step by step (any method; analytic Jacobian for implicit ones) -------
@@ -681,6 +751,8 @@ class _Run:
             for a, b in zip(self.edges[:-1], self.edges[1:]):
                 if b <= a:
                     continue
+                if not self.sample(a, y):
+                    break
                 rhs.t_hi = np.nextafter(b, -np.inf)
                 kw = dict(rtol=self.rtol, atol=self.atol, max_step=self.max_step)
                 if self.method in IMPLICIT:
@@ -732,6 +804,8 @@ class _Run:
         L = self.L
         codes = {3: "step size too small", 5: "too many steps"}
         for a, b in zip(self.edges[:-1], self.edges[1:]):
+            if not self.sample(a, y):
+                break
             while t < b and self.status == "success":
                 te = min(b, t + chunk)
                 if b - te < 1e-9 * max(1.0, b):
