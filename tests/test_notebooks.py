@@ -22,7 +22,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 NB_DIR = ROOT / "notebooks"
 NOTEBOOKS = sorted(NB_DIR.glob("*.ipynb"))
-EXPECTED = {"01_terms.ipynb", "02_models.ipynb", "03_effects.ipynb"}
+EXPECTED = {"01_terms.ipynb", "02_models.ipynb", "03_effects.ipynb", "04_control.ipynb"}
 
 CELL_KEYS = {
     "code": {"cell_type", "id", "metadata", "source", "outputs", "execution_count"},
