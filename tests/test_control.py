@@ -172,19 +172,31 @@ def test_numpy_and_numba_closed_loop_agree():
 
 
 def test_pid_difference_and_quasistatic_axial():
+    # a PID with the backward-difference derivative on F with quasi-static axial dofs (no saturation)
     ct = AttitudeController(Slew(0.5, 0.0, 20.0), kp=8e4, kd=8e5, ki=2e3, type="pid", sample_rate=5.0,
-                            actuator="torque", derivative="difference", u_max=1e4)
-    sc = builtin_scene("freespin", fac=0.0, perturbation=0.0, t_end=40.0)
+                            actuator="torque", derivative="difference", label="pid")
+    sc = builtin_scene("freespin", fac=0.0, perturbation=0.0, t_end=40.0, dt_out=0.2)
     r = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, controller=ct, axial="quasistatic", backend="numpy")
-    assert r.ok
-    sig = r.control.signals[ct.label or "controller[1]"]
-    e = sig["error"]
-    d = np.diff(e) * 5.0
-    # the recorded command is the PID law with the backward-difference derivative
-    I = np.cumsum(e) / 5.0
-    u = np.clip(8e4 * e[1:] + 8e5 * d + 2e3 * I[1:], -1e4, 1e4)
-    assert np.allclose(sig["command"][1:], u, rtol=1e-9, atol=1e-6) or (np.abs(sig["command"]) >= 1e4).any()
+    assert r.ok, r.message
+    sig = r.control.signals["pid"]
+    assert np.allclose(sig["t"], r.t[:-1])
+    # the measured angle is the run's frame angle at the instants; the command is the PID law of the errors
+    assert np.abs(sig["measured"] - r.nu[:-1, 2]).max() < 1e-12
+    ref = np.array([Slew(0.5, 0.0, 20.0)(t) for t in sig["t"]])
+    e = ref - r.nu[:-1, 2]
+    d = np.concatenate([[0.0], np.diff(e) * 5.0])
+    u = 8e4 * e + 8e5 * d + 2e3 * np.cumsum(e) / 5.0
+    assert np.abs(sig["command"] - u).max() < 1e-9 * np.abs(u).max()
+    assert np.abs(r.columns()["u_torque"][:-1] - u).max() < 1e-9 * np.abs(u).max()
     assert abs(r.nu[-1, 2] - 0.5) < 2e-2
+    assert np.abs(r.nu[:, 3:5]).max() > 0.0   # the quasi-static stretch is reconstructed
+
+
+def test_controller_must_keep_its_actuators():
+    sc = builtin_scene("freespin", fac=0.0, t_end=2.0)
+    with pytest.raises(OptionError, match="return the same actuators"):
+        flexbeam.simulate(sc, "Sz", controller=lambda t, m: {"torque": 1.0} if t < 1 else {"couple": 1.0},
+                          sample_rate=2.0, backend="numpy")
 
 
 # -- scene format and bad input ----------------------------------------------------------------
