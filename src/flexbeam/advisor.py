@@ -690,8 +690,10 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     if okin:
         omitted.pop("foreshortening (output kinematics)", None)
         kept["foreshortening (output kinematics)"] = group_err["foreshortening (output kinematics)"]
-    reasons.append(f"{nb} bending modes: the static response of modes {nb + 1}..{nb_ref} is predicted at "
-                   f"{trunc_b:.3g} m" + (f"; {na} axial modes: the axial modes left out {trunc_a:.3g} m" if na else ""))
+    reasons.append(f"{nb} bending modes: leaving out modes {nb + 1}..{nb_ref} is predicted to move the tracked points "
+                   f"by {trunc_b:.3g} m (their static response, their share of w_c and of the loads' moment, the "
+                   "frequency shift of the kept modes)"
+                   + (f"; {na} axial modes: the axial modes left out {trunc_a:.3g} m" if na else ""))
     reasons.append(f"method: {method_reason}")
     reasons.append(f"predicted CPU {cost:.3g} s (cost model: evaluations ∝ t_end × highest frequency kept; "
                    f"{len(cands)} configurations compared)")
