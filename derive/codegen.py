@@ -191,10 +191,17 @@ def indent(lines, n=4):
 
 INTEGRAL_ARGS = ("Mb", "J0", "Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G", "Kpsi", "Kphi")
 POINT_ARGS = ("xP", "psiP", "phiP", "C")
-POINT_FROM = {"xP": "P.x", "psiP": "P.psi", "phiP": "P.phi", "C": "P.C"}
+POINT_FROM = {"xP": "P.x", "psiP": "P.psi", "phiP": "P.phi", "C": "P.C", "dphiP": "P.dphi"}
+#: the point-set arrays of the point-moment kernels (the slopes φ'(x_j) instead of C(x_j))
+MOMENT_ARGS = ("xP", "psiP", "phiP", "dphiP")
+MOMENT_CHECK = [
+    "m = np.asarray(m, dtype=float)",
+    "if m.shape != (P.x.shape[0],):",
+    "    raise ValueError(f'm must have shape (n_points,) = {(P.x.shape[0],)}, got {m.shape}')",
+]
 
 
-def function(name, state, doc, body_pre, outputs, assign, ret, axial, kind="I", extra=(), post=()):
+def function(name, state, doc, body_pre, outputs, assign, ret, axial, kind="I", extra=(), post=(), data=None, checks=None):
     """Assemble one generated function as a pure-array kernel ``_name`` and a checked wrapper.
 
     The kernel takes the state arrays and the modal integrals (kind "I") or the point-set
@@ -205,7 +212,8 @@ def function(name, state, doc, body_pre, outputs, assign, ret, axial, kind="I", 
     """
     exprs = [e for _, e in outputs]
     cse, printed, ops_before, ops_after = cse_lines(exprs)
-    data = INTEGRAL_ARGS if kind == "I" else POINT_ARGS
+    if data is None:
+        data = INTEGRAL_ARGS if kind == "I" else POINT_ARGS
     kargs = list(state) + list(data) + [k for k, _ in extra]
     body = ["na, nb = Mpsipsi.shape[0], Mphiphi.shape[0]" if kind == "I" else "na, nb = psiP.shape[1], phiP.shape[1]"]
     body += ["n = 3 + na + nb", "iq, ie = slice(3, 3 + na), slice(3 + na, n)"]
@@ -222,8 +230,8 @@ def function(name, state, doc, body_pre, outputs, assign, ret, axial, kind="I", 
     wargs = [*state] + ([f"I.{a}" for a in data] if kind == "I" else [POINT_FROM[a] for a in data]) + [w.split("=", 1)[1] if w.startswith("@") else w for _, w in extra]
     wsig = ", ".join(list(state) + (["I"] if kind == "I" else ["P"]) + [w[1:].split("=")[0] for _, w in extra if w.startswith("@")])
     wrapper = [f"def {name}({wsig}):", f'    """{doc.strip()}"""']
-    checks = _state_check(state, axial, kind)
-    if extra:
+    checks = _state_check(state, axial, kind) + list(checks or [])
+    if extra and extra[0][0] == "bx":
         checks += [
             "if b.shape != (P.x.shape[0], 2):",
             "    raise ValueError(f'b must have shape (n_points, 2) = {(P.x.shape[0], 2)}, got {b.shape}')",
@@ -419,6 +427,23 @@ SYMPY_VERSION = "{sp.__version__}"
     )
     parts.append(src)
     parts.append(LOAD_WRAPPERS)
+
+    # -- point moments -----------------------------------------------------------------------------------
+    mom = {}
+    for t in deriv.select(effects, source="moment"):
+        mom.setdefault(t.row, []).append(t.coeff * t.form)
+    Mrows = {r: add(v, None) for r, v in mom.items()}
+    outs = [(f"F[{SLICE[r]}]", Mrows[r]) for r in rows if r in Mrows]
+    src, ops["load_projection_moment"] = function(
+        "load_projection_moment", ["nu"],
+        "Generalized forces of point moments m (n_points,) [N m, counter-clockwise] at the points of P, shape (n,).",
+        lambda ex: state_lines(ex, ["nu"]) + ["F = np.zeros(n)"], outs, lambda t, c: f"{t} = {c}", "F", axial, "P",
+        (("m", "@m=m"),), data=MOMENT_ARGS, checks=MOMENT_CHECK,
+    )
+    parts.append(src)
+    blocks = [("F", r, None, Mrows[r]) for r in rows if r in Mrows]
+    parts.append(loops.loop_kernel("load_projection_moment", ["nu", *MOMENT_ARGS, "m"], "P",
+                                   "generalized forces of point moments m.", blocks, ["F"]))
 
     # -- point kinematics ------------------------------------------------------------------------------
     pk = {}

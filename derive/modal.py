@@ -173,3 +173,6 @@ by = sp.MatrixSymbol("by", n_p, 1)
 Cbx = sp.MatrixSymbol("Cbx", n_b, n_b)
 Cby = sp.MatrixSymbol("Cby", n_b, n_b)
 ones = sp.MatrixSymbol("onesP", n_p, 1)
+#: point moments: φ'(x_j) (np×nb) and the moments m_j (np×1) [N m], positive counter-clockwise
+dphiP = sp.MatrixSymbol("dphiP", n_p, n_b)
+mP = sp.MatrixSymbol("m", n_p, 1)

@@ -44,7 +44,7 @@ class Term:
     row:    'x', 'y', 'theta', 'q' or 'eta'
     coeff:  scalar SymPy expression in the rigid-body quantities (θ̇, θ̈, ẍ_b, ...)
     form:   modal expression (a scalar, a 1×1 or column matrix expression)
-    source: 'inertia', 'strain', 'load' (point forces), 'kinetic', 'position'
+    source: 'inertia', 'strain', 'load' (point forces), 'moment' (point moments), 'kinetic', 'position'
     monomial: the field monomial it came from, for documentation
     """
 
@@ -131,6 +131,28 @@ class VirtualWork:
         A = b.rotation(b.jets["theta"][0])
         drb = (A.T * dr).applyfunc(self._trig)
         return self.truncate(bxs * drb[0] + bys * drb[1]), (bxs, bys)
+
+    def point_moment_density(self):
+        """m δφ at a material point on the axis: the virtual work of a point moment m.
+
+        A moment acts on the cross-section. Its rotation φ is the angle of the material line
+        a = ∂r/∂y (the section, normal to the axis in Euler-Bernoulli kinematics), so that
+        δφ = (a × δa)/|a|² with δa = Σ_s ∂a/∂s δs, the variations of every coordinate and
+        field. Foreshortening does not enter: w_c does not depend on y, so a = A(θ)(−w2', 1).
+        |a|² = 1 + w2'² and 1/|a|² = 1 − (|a|² − 1) + O(ε⁴); truncated at O(ε²) this leaves
+        δφ = δθ + δw2' (the higher terms, −w2'² δw2', are O(ε³)).
+        """
+        b = self.beam
+        ms = sp.Symbol("m_z", real=True)
+        # ∂r/∂y of the position (ρ0 = (x, 0) there: the section's thickness enters through u1 only)
+        # plus the reference direction A(θ) e_y of the material line
+        a = b.to_symbols(b.position().diff(y) + b.rotation(b.functions["theta"]) * sp.Matrix([0, 1]))
+        da = sp.Matrix([sum(sp.diff(comp, b.jets[n][0]) * b.variations[n] for n in RIGID + FIELDS) for comp in a])
+        cross = self._trig(a[0] * da[1] - a[1] * da[0])
+        d2 = self._trig((a.T * a)[0, 0])
+        if self.truncate(d2 - 1, 1) != 0:
+            raise modal.IntegrationError(f"|a|^2 - 1 has terms below O(eps^2): {d2 - 1}")
+        return self.truncate(ms * cross * (2 - d2)), ms
 
     def point_position(self):
         """Body-frame position ρ0 + u of a material point on the axis (y = 0), truncated."""
@@ -293,6 +315,26 @@ class VirtualWork:
             terms.append(Term(row, coeff, form, tags, "load", str(tm)))
         return terms
 
+    def integrate_point_moments(self):
+        """Generalized forces of point moments m_j at stations x_j, summed over a point set."""
+        dens, ms = self.point_moment_density()
+        terms = []
+        for tm in sp.Add.make_args(dens):
+            coeff, k, m, factors, var = self.split(tm)
+            if k or m or factors or var is None or not coeff.has(ms):
+                raise modal.IntegrationError(f"unexpected point-moment term {tm}")
+            coeff = coeff.subs(ms, 1)
+            row = ROW_OF_VARIATION[var]
+            weight = WEIGHT_OF_VARIATION.get(var)
+            if weight is None and row == "theta":
+                form = modal.ones.T * modal.mP  # Σ_j m_j
+            elif weight == "dphi":
+                form = modal.dphiP.T * modal.mP  # Σ_j φ'(x_j)ᵀ m_j
+            else:
+                raise modal.IntegrationError(f"unexpected point-moment term {tm} (variation {var})")
+            terms.append(Term(row, coeff, form, frozenset(), "moment", str(tm)))
+        return terms
+
     def point_kinematics(self):
         """Body-frame coordinates (x_j + u1, u2) of a point set, as terms of rows 'u1', 'u2'."""
         rb = self.point_position()
@@ -312,7 +354,7 @@ class VirtualWork:
     def derive(self) -> Derivation:
         strain, potential = self.integrate_strain()
         terms = self.integrate_inertia() + strain + potential + self.integrate_kinetic()
-        terms += self.integrate_point_loads() + self.point_kinematics()
+        terms += self.integrate_point_loads() + self.integrate_point_moments() + self.point_kinematics()
         return Derivation(terms)
 
 

@@ -321,6 +321,25 @@ def load_projection(nu, x_j, psi_j, phi_j, C_j, b, effects):
     return Fv
 
 
+def load_projection_moment(nu, dphi_j, m, effects):
+    """Generalized forces of point moments m (np,) [N m] at stations with slopes dphi_j (np, nb).
+
+    Virtual work m_j (delta theta + delta u2'(x_j)) = m_j (delta theta + phi'(x_j) delta eta):
+    the moment turns the cross-section, whose angle is theta + u2' in every model (foreshortening
+    changes u1 along the axis only, not the section's direction; no axial term).
+    """
+    eff = _effect_set(effects)
+    dphi_j = np.asarray(dphi_j, dtype=float)
+    m = np.asarray(m, dtype=float)
+    nb = dphi_j.shape[1]
+    na = (len(nu) - 3 - nb)
+    _check_axial(eff, na)
+    Fv = np.zeros(len(nu))
+    Fv[2] = m.sum()                                       # F_theta = sum m_j (no arm)
+    Fv[3 + na:] = dphi_j.T @ m                            # F_eta = sum phi'(x_j)^T m_j
+    return Fv
+
+
 def point_positions(nu, x_j, psi_j, phi_j, C_j, effects):
     """Inertial positions r_j = r0 + A (x_j + u1_j, u2_j), shape (np, 2)."""
     eff = _effect_set(effects)

@@ -381,3 +381,56 @@ def test_shape_checks_give_clear_errors():
     Sz = module(gen.PRESETS["Sz"])
     with pytest.raises(ValueError, match="no axial dofs"):
         Sz.mass_matrix(np.zeros(8), I)
+
+
+# -- point moments (issue 11 §1) -----------------------------------------------------------------
+
+@pytest.mark.parametrize("effects", ALL_SETS, ids=lambda s: gen.MODULES[s])
+def test_point_moment_equals_handwritten(effects):
+    """load_projection_moment and its loop kernel _load_projection_moment_into (run as plain
+    Python, output pre-filled with NaN) equal the hand-written m (δθ + φ'(x_j) δη), at several
+    mode and point counts."""
+    rng = np.random.default_rng(13)
+    mod = module(effects)
+    for n_modes, npts in ((1, 1), (3, 4), (5, 2)):
+        na, nb = sizes(effects, n_modes)
+        n = 3 + na + nb
+        nu = rng.standard_normal(n)
+        P = random_points(rng, na, nb, npts)
+        m = rng.standard_normal(npts)
+        ref = hw.load_projection_moment(nu, P.dphi, m, effects)
+        assert rel(mod.load_projection_moment(nu, P, m), ref) < 1e-12
+        F = np.full(n, np.nan)
+        assert mod._load_projection_moment_into(nu, P.x, P.psi, P.phi, P.dphi, m, F) is None
+        assert rel(F, ref) < 1e-12
+
+
+@pytest.mark.parametrize("preset", ["Un", "Sz", "F"])
+def test_point_moment_is_the_limit_of_a_force_couple(preset):
+    """Physics, independent of the moment's own derivation: a couple of body-transverse forces
+    ±m/(2δ) at x_0 ± δ (generated load_projection_body on the real mode shapes) tends to the
+    point moment at x_0 as δ → 0, with an O(δ²) error (halving δ quarters it)."""
+    mod = importlib.import_module("flexbeam_generated." + {"Un": "eom_ar", "Sz": "eom_acr", "F": "eom_aickfr"}[preset])
+    beam = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
+    na, nb = (2 if "axial" in mod.EFFECTS else 0), 4
+    n = 3 + na + nb
+    nu = np.zeros(n)
+    nu[2] = 0.7  # any frame angle: the moment does not depend on it
+    x0, m = 1.3, 2.5
+    Pm = point_eval(beam, np.array([x0]), na, nb)
+    Fm = mod.load_projection_moment(nu, Pm, np.array([m]))
+    assert Fm[2] == pytest.approx(m) and np.allclose(Fm[:2], 0.0)
+    errs = []
+    for d in (0.02, 0.01):
+        P = point_eval(beam, np.array([x0 - d, x0 + d]), na, nb)
+        b = np.array([[0.0, -m / (2 * d)], [0.0, m / (2 * d)]])
+        errs.append(np.max(np.abs(mod.load_projection_body(nu, P, b) - Fm)) / np.max(np.abs(Fm)))
+    assert errs[1] < 1e-3
+    assert 3.0 < errs[0] / errs[1] < 5.0
+
+
+def test_point_moment_shape_error_is_clear():
+    mod = module(frozenset())
+    P = random_points(np.random.default_rng(1), 0, 2, 3)
+    with pytest.raises(ValueError, match=r"m must have shape \(n_points,\) = \(3,\)"):
+        mod.load_projection_moment(np.zeros(5), P, np.zeros(2))
