@@ -258,13 +258,30 @@ def test_to_control():
     (dict(spin_rate=1.0, inputs=[("force_y", 120.0)]), "station x = 120 m is off the beam"),
     (dict(spin_rate=1.0, outputs=["deflection@-101"]), "station x = -101 m is off the beam"),
     (dict(spin_rate=1.0, outputs=["deflection"]), "needs a station"),
-    (dict(spin_rate=1.0, inputs=[("point_moment", 0.0)]), "issue 11"),
+    (dict(spin_rate=1.0, inputs=[("point_moment", 150.0)]), "station x = 150 m is off the beam"),
+    (dict(spin_rate=1.0, inputs=["point_moment"]), "needs a station"),
     (dict(spin_rate=1.0, inputs=["generalized@eta7"]), "has the coordinates"),
     (dict(spin_rate=1.0, outputs=[("axial", 0.0)]), "no axial dofs"),
 ])
 def test_bad_input_is_a_clear_option_error(kwargs, match):
     with pytest.raises(OptionError, match=match):
         linearize("Sz", n_bending=3, **kwargs)
+
+
+def test_point_moment_input_is_the_limit_of_a_force_couple():
+    """B of ('point_moment', x) (generated load_projection_moment) equals the limit of a couple of
+    body forces ±1/(2d) at x ± d, (B(force_y@x+d) - B(force_y@x-d))/(2d), to O(d²) (at rest, where
+    the moment arm has no axial stretch)."""
+    x0 = 37.0
+    lin = linearize("F", 0.0, inputs=[("point_moment", x0)], outputs=["theta_dot"], n_bending=3, n_axial=1)
+    assert lin.inputs == ("point_moment@37",)
+    errs = []
+    for d in (0.5, 0.25):
+        pair = linearize("F", 0.0, inputs=[("force_y", x0 - d), ("force_y", x0 + d)], outputs=["theta_dot"],
+                         n_bending=3, n_axial=1)
+        Bc = (pair.B[:, 1] - pair.B[:, 0]) / (2 * d)
+        errs.append(np.max(np.abs(Bc - lin.B[:, 0])) / np.max(np.abs(lin.B[:, 0])))
+    assert errs[1] < 1e-3 and 3.0 < errs[0] / errs[1] < 5.0
 
 
 def test_a_lone_input_or_output_needs_no_list():

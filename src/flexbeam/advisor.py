@@ -429,6 +429,9 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         scene = load_scene(scene)
     tol_rel = _check_tol("tol_rel", tol_rel)
     tol_abs = _check_tol("tol_abs", tol_abs)
+    if getattr(scene, "point_moments", ()):
+        raise OptionError(f"scene {scene.name!r} has point moments ([[load]] type = 'point_moment'): the advisor "
+                          "does not model them yet (it would ignore them); choose --model and --n-bending yourself")
     if tol_rel == 0 and tol_abs == 0:
         raise OptionError("tol_rel and tol_abs are both 0: no model but the reference meets that; give a tolerance > 0")
     for nm, v, hi in (("n_axial", n_axial, MAX_AXIAL), ("n_bending", n_bending, MAX_BENDING)):

@@ -386,6 +386,10 @@ class AncfLoads:
 
     def __init__(self, scene, mesh: AncfMesh):
         self.mesh = mesh
+        if getattr(scene, "point_moments", ()):
+            raise OptionError(f"scene {scene.name!r} has point moments ([[load]] type = 'point_moment'): the ANCF "
+                              "reference does not apply them yet; compare with a pair of opposite body-frame "
+                              "point forces ±M/(2d) at x ± d instead")
         self.point = []  # (rows, S, frame, fx, fy)
         for pf in scene.point_forces:
             rows, S, _ = mesh.locate(pf.x)

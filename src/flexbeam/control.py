@@ -38,9 +38,9 @@ __all__ = ["ACTUATORS", "Measurement", "PDController", "ControlRecord"]
 
 #: actuators a controller may command (runtime)
 ACTUATORS = ("torque", "couple")
-_POINT_MOMENT = ("point moments at a station are not available yet (issue 11, section 1: their virtual work "
-                 "M·δ(θ + ∂u₂/∂x) is not in the generated code); use 'torque' (generalized torque on θ) or "
-                 "'couple' (end forces ±M/L)")
+_POINT_MOMENT = ("point-moment actuators of a controller are not available yet (issue 11, section 1: the "
+                 "[[load]] type 'point_moment' and the linearize input ('point_moment', x) exist, the closed-loop "
+                 "actuator does not); use 'torque' (generalized torque on θ) or 'couple' (end forces ±M/L)")
 
 
 @dataclass(frozen=True, eq=False)

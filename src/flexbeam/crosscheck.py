@@ -88,6 +88,9 @@ BALANCE_STEP = 0.01
 
 def _model_loads(scene, model):
     """[(kind, ...)] of the scene's loads for the model's balance (see _model_balance)."""
+    if getattr(scene, "point_moments", ()):
+        raise OptionError(f"scene {scene.name!r} has point moments ([[load]] type = 'point_moment'): the "
+                          "crosscheck (ANCF reference and energy balance) does not handle them yet")
     gen = [(model.dof_index(g.dof), g.profile) for g in scene.generalized]
     return list(scene.point_forces), gen
 

@@ -82,6 +82,14 @@ def compile_loads(scene, model):
     for g in scene.generalized:
         gen_dof.append(model.dof_index(g.dof))
         channels.append((g.profile, len(gen_dof) - 1, 2))
+    # point moments: their generalized forces do not depend on the state (m (e_theta + phi'(x)^T),
+    # the generated load_projection_moment), so each enters as generalized channels on theta and
+    # the eta dofs with the profile scaled by the unit projection
+    for pm in getattr(scene, "point_moments", ()):
+        unit = model.load_projection_moment(np.zeros(model.n), model.points([pm.x]), [1.0])
+        for k in np.flatnonzero(unit):
+            gen_dof.append(int(k))
+            channels.append((pm.moment.scaled(float(unit[k])), len(gen_dof) - 1, 2))
     terms, tab_t, tab_v, start = [], [], [], [0]
     for prof, _, _ in channels:
         _flatten(prof, 1.0, terms, tab_t, tab_v)

@@ -22,8 +22,8 @@ state (δθ' = δθ̇).  All states, inputs and outputs are *deviations* from th
 
 Inputs: ``"torque"`` (a generalized torque on θ [N m]), ``("force_x", x)`` / ``("force_y", x)``
 (a body-frame point force [N] at the material station x, the generated ``load_projection_body``),
-``("generalized", dof)`` (a generalized load on a coordinate).  ``("point_moment", x)`` is not
-available yet (it needs the derive work of issue 11, section 1).  Outputs: ``("deflection", x)``
+``("generalized", dof)`` (a generalized load on a coordinate), ``("point_moment", x)`` (a moment
+[N m] on the cross-section at x, the generated ``load_projection_moment``: e_θ + φ'(x)ᵀ).  Outputs: ``("deflection", x)``
 (transverse displacement v = φ(x)·η in the rotating frame [m]), ``("axial", x)`` (axial
 displacement ψ(x)·δq [m]), ``"theta"``, ``"theta_dot"``, modal coordinates (``"eta1"``, ``"q2"``)
 and their rates (``"eta1_dot"``).  Stations: a number in [−L/2, L/2] or 'left'/'middle'/'right';
@@ -168,13 +168,13 @@ def _input_vector(model: Model, nu0: np.ndarray, spec) -> tuple[str, np.ndarray]
         g[k] = 1.0
         return f"generalized@{model.coordinate_names()[k]}", g
     if kind == "point_moment":
-        raise OptionError(
-            f"input {spec!r}: point moments at a station are not available yet: their virtual work "
-            "M·δ(θ + ∂u₂/∂x) is not in the generated code and cannot be expressed exactly through the "
-            "existing point-force projection (issue 11, section 1: derive work). Use 'torque' (on θ) or "
-            "point forces ('force_x'/'force_y', x) for now")
+        if arg is None:
+            raise OptionError(f"input {spec!r} needs a station: ('point_moment', x) or 'point_moment@x' with x in [-L/2, L/2]")
+        x, label = _station(model, arg, f"input {spec!r}")
+        P = model.points([x])
+        return f"point_moment@{label}", np.asarray(model.module.load_projection_moment(nu0, P, np.ones(1)), float)
     raise OptionError(f"unknown input {spec!r}: inputs are 'torque', ('force_x', x), ('force_y', x), "
-                      "('generalized', dof) (and ('point_moment', x) once issue 11 section 1 is done)")
+                      "('point_moment', x), ('generalized', dof)")
 
 
 # -- the equilibrium ---------------------------------------------------------------------------

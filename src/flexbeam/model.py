@@ -159,6 +159,10 @@ class Model:
     def point_positions(self, nu, P: PointEval):
         return self.module.point_positions(np.asarray(nu, float), P)
 
+    def load_projection_moment(self, nu, P: PointEval, m):
+        """Generalized forces of point moments m (n_points,) [N m] at the points of P (generated)."""
+        return self.module.load_projection_moment(np.asarray(nu, float), P, np.asarray(m, float))
+
     def load_projection(self, nu, P: PointEval, fb, fi):
         return self.module.load_projection(np.asarray(nu, float), P, np.asarray(fb, float), np.asarray(fi, float))
 

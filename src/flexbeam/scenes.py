@@ -66,6 +66,11 @@ Top level::
     dof = "eta1"
     profile = {kind = "table", t = [0.0, 1.0, 2.0], value = [0.0, 5.0, 0.0]}
 
+    [[load]]
+    type = "point_moment"        # x (m or "left"/"middle"/"right"), moment (profile, N·m,
+    x = 0.0                      # counter-clockwise) on the cross-section: a wheel or a CMG
+    moment = 10.0
+
     [[point]]                    # extra output points (columns x<name>, y<name>)
     name = "q1"
     x = 50.0
@@ -422,6 +427,32 @@ class PointForce:
 
 
 @dataclass(frozen=True)
+class PointMoment:
+    """A moment ``moment(t)`` [N m, counter-clockwise] on the cross-section at the material point
+    ``x`` [m] (the reaction of a wheel or a CMG on the truss; issue 11 §1). Its virtual work is
+    M·δ(θ + ∂u₂/∂x at x): F_θ = M, F_η = φ'(x)ᵀ M (docs/derivation.md)."""
+
+    x: float  #: or 'left' / 'middle' / 'right', resolved by the Scene from its beam
+    moment: Profile
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        c = _Checks()
+        x = c.position("x", self.x, None)
+        if x is not None:
+            object.__setattr__(self, "x", x)
+        p = c.profile("moment", self.moment)
+        if p is not None:
+            object.__setattr__(self, "moment", p)
+        object.__setattr__(self, "label", str(self.label))
+        c.raise_if_any("point moment")
+
+    @property
+    def profiles(self) -> tuple[Profile]:
+        return (self.moment,)
+
+
+@dataclass(frozen=True)
 class GeneralizedLoad:
     """A load acting directly on one generalized coordinate (``x``, ``y`` [N], ``theta`` [N·m],
     ``q<k>``, ``eta<k>`` [generalized force of the mass-normalised mode k])."""
@@ -500,9 +531,9 @@ class AttitudeController:
             object.__setattr__(self, "u_max", u_max)
         act = c.choice("actuator", self.actuator, ACTUATORS)
         if act == "point_moment":
-            c.fail("actuator", self.actuator, "point moments at a station are not available yet (issue 11, "
-                   "section 1: their virtual work M·δ(θ + ∂u₂/∂x) is not in the generated code); use "
-                   "'torque' (generalized torque on θ) or 'couple' (end forces ±M/L)")
+            c.fail("actuator", self.actuator, "point-moment actuators of a controller are not available yet "
+                   "(issue 11, section 1: the [[load]] type 'point_moment' exists, the closed-loop actuator "
+                   "does not); use 'torque' (generalized torque on θ) or 'couple' (end forces ±M/L)")
         elif act is not None and self.actuator_x is not None:
             c.fail("actuator_x", self.actuator_x, f"the actuator {act!r} has no station (only "
                    "'point_moment' takes actuator_x)")
@@ -598,6 +629,7 @@ class Scene:
     params: Mapping[str, Any] = field(default_factory=dict, hash=False)
     window: tuple[float, float] | None = None
     controllers: tuple[AttitudeController, ...] = ()
+    point_moments: tuple[PointMoment, ...] = ()
 
     def __post_init__(self) -> None:
         c = _Checks()
@@ -674,6 +706,14 @@ class Scene:
             if not isinstance(gl, GeneralizedLoad):
                 c.fail(f"generalized[{i}]", gl, "it must be a GeneralizedLoad")
         object.__setattr__(self, "generalized", gls)
+        pms = []
+        for i, pm in enumerate(tuple(self.point_moments), start=1):
+            if not isinstance(pm, PointMoment):
+                c.fail(f"point_moments[{i}]", pm, "it must be a PointMoment")
+                continue
+            x = c.position(f"point_moments[{i}].x", pm.x, beam)
+            pms.append(pm if x is None or x == pm.x else dataclasses.replace(pm, x=x))
+        object.__setattr__(self, "point_moments", tuple(pms))
         ctrls = []
         for i, ct in enumerate(tuple(self.controllers), start=1):
             if not isinstance(ct, AttitudeController):
@@ -715,6 +755,8 @@ class Scene:
             out.extend(pf.profiles)
         for gl in self.generalized:
             out.extend(gl.profiles)
+        for pm in self.point_moments:
+            out.extend(pm.profiles)
         return tuple(out)
 
     def breakpoints(self) -> tuple[float, ...]:
@@ -768,7 +810,10 @@ class Scene:
         for gl in self.generalized:
             lines.append(f"  generalized load on {gl.dof} ({gl.label or 'unnamed'}): "
                          f"{gl.profile.describe()}")
-        if not self.point_forces and not self.generalized:
+        for pm in self.point_moments:
+            lines.append(f"  point moment at x = {pm.x:g} m ({pm.label or 'unnamed'}): "
+                         f"{pm.moment.describe()}")
+        if not self.point_forces and not self.generalized and not self.point_moments:
             lines.append("  no loads")
         for ct in self.controllers:
             lines.append("  " + ct.describe())
@@ -1201,6 +1246,7 @@ LOAD_TYPES = {
     "couple": ("type", "moment", "label"),
     "torque": ("type", "profile", "label"),
     "generalized": ("type", "dof", "profile", "label"),
+    "point_moment": ("type", "x", "moment", "label"),
 }
 PROFILE_KINDS = {
     "constant": ("kind", "value", "scale"),
@@ -1215,7 +1261,7 @@ PROFILE_KINDS = {
 _UNITS = {"t_end": "s", "dt_out": "s"}
 
 
-_INDEXED = re.compile(r"^(point_forces|generalized|points|controllers|initial\.bending|initial\.axial)"
+_INDEXED = re.compile(r"^(point_forces|generalized|point_moments|points|controllers|initial\.bending|initial\.axial)"
                       r"\[(\d+)\](.*)$", re.S)
 
 
@@ -1360,6 +1406,8 @@ class _Reader:
         gen: list[GeneralizedLoad] = []
         force_paths: list[str] = []
         gen_paths: list[str] = []
+        self.moments: list[PointMoment] = []
+        self.moment_paths: list[str] = []
         for i, e in enumerate(entries):
             path = f"load[{i + 1}]"
             if not isinstance(e, dict):
@@ -1395,6 +1443,17 @@ class _Reader:
                 if pf is not None:
                     forces.append(pf)
                     force_paths.append(path)
+            elif typ == "point_moment":
+                x = self.required(e, "x", path, "a point_moment needs x (m, or 'left', 'middle', "
+                                  "'right')")
+                m = self.required(e, "moment", path, "a point_moment needs a moment profile (N m)")
+                m = None if m is _MISSING else self.profile(m, f"{path}.moment")
+                if x is _MISSING:
+                    continue
+                pm = self.build(lambda: PointMoment(x, m or ZERO, str(label)), path)
+                if pm is not None:
+                    self.moments.append(pm)
+                    self.moment_paths.append(path)
             elif typ == "couple":
                 m = self.required(e, "moment", path, "a couple needs a moment profile (N m)")
                 m = None if m is _MISSING else self.profile(m, f"{path}.moment")
@@ -1489,7 +1548,7 @@ class _Reader:
         points, point_paths = self.points(doc)
         ctrls, ctrl_paths = self.controllers(doc, beam or _PAPER)
         paths = {"point_forces": force_paths, "generalized": gen_paths, "points": point_paths,
-                 "controllers": ctrl_paths}
+                 "controllers": ctrl_paths, "point_moments": self.moment_paths}
         t_end_bad = t_end is _MISSING
 
         def where(p: _Problem) -> _Problem:
@@ -1502,7 +1561,8 @@ class _Reader:
             scene = Scene(name=name, description=str(description), beam=beam or _PAPER,
                           t_end=1.0 if t_end_bad else t_end, dt_out=dt_out, points=points,
                           initial=initial or Initial(), point_forces=forces, generalized=gen,
-                          params=params, window=window, controllers=ctrls)
+                          params=params, window=window, controllers=ctrls,
+                          point_moments=tuple(self.moments))
         except SceneError as exc:
             for p in map(where, getattr(exc, "problems", ())):
                 if c.failed(p.path) or (t_end_bad and p.path.split("[")[0] in ("dt_out", "window")) \
@@ -1688,6 +1748,11 @@ def scene_to_document(scene: Scene) -> dict[str, Any]:
         entry = {"type": "generalized", "dof": gl.dof, "profile": gl.profile.to_dict()}
         if gl.label:
             entry["label"] = gl.label
+        loads.append(entry)
+    for pm in scene.point_moments:
+        entry = {"type": "point_moment", "x": pm.x, "moment": pm.moment.to_dict()}
+        if pm.label:
+            entry["label"] = pm.label
         loads.append(entry)
     if loads:
         doc["load"] = loads

@@ -189,6 +189,9 @@ class _Loads:
         self.forces = pf
         self.np = len(pf)
         self.gen = [(model.dof_index(g.dof), g.profile) for g in scene.generalized]
+        pm = list(getattr(scene, "point_moments", ()))
+        self.moments = [p.moment for p in pm]
+        self.Pm = model.points([p.x for p in pm]) if pm else None
         self.act = None  # held controller commands (flexbeam.control.Actuation), closed loop only
 
     def evaluate(self, t):
@@ -204,10 +207,12 @@ class _Loads:
         g = np.zeros(self.n)
         for k, prof in self.gen:
             g[k] += prof(t)
+        if self.moments:  # point moments: state-independent generalized forces (generated projection)
+            g += self.model.load_projection_moment(np.zeros(self.n), self.Pm, [m(t) for m in self.moments])
         return fb, fi, g
 
     def __call__(self, t, nu):
-        if self.np == 0 and not self.gen and self.act is None:
+        if self.np == 0 and not self.gen and not self.moments and self.act is None:
             return None
         fb, fi, g = self.evaluate(t)
         if self.np:
