@@ -390,7 +390,7 @@ def test_docs_sweep_file(tmp_path):
     assert spec.marks[0]["beam.mass"] == 600.0
 
 
-def test_check_advisor_over_a_grid(client, tmp_path):
+def test_check_advisor_over_a_grid(tmp_path):
     """--check-advisor's table holds, per grid point, what flexbeam.advisor_check.run_case gives
     for that point's scene (advice, predicted and actual error, tolerance); plot-sweep draws it."""
     from flexbeam.advisor_check import run_case
@@ -398,8 +398,8 @@ def test_check_advisor_over_a_grid(client, tmp_path):
     spec = _spec(grid=[sw.parse_grid("fac=0.5,1.3"), sw.parse_grid("T_e=4")],
                  base_set={"t_end": 6.0})
     out = tmp_path / "sw"
-    sw.run_sweep(spec, out, client=client)
-    path, table = sw.check_advisor(spec, out, client=client)
+    sw.run_sweep(spec, out, workers=2)
+    path, table = sw.check_advisor(spec, out, workers=2)
     assert path == out / "advisor.csv" and len(table) == 2
     direct = run_case("x", builtin_scene("spinup", fac=1.3, T_e=4.0, t_end=6.0))
     row = next(r for r in table if r["fac"] == 1.3)
@@ -410,7 +410,7 @@ def test_check_advisor_over_a_grid(client, tmp_path):
     # last bits differ
     for k in ("tolerance", "predicted_error", "actual_error"):
         assert row[k] == pytest.approx(direct[k], rel=1e-6), k
-    _, again = sw.check_advisor(spec, out, client=client)  # resumed: from the records
+    _, again = sw.check_advisor(spec, out, workers=2)  # resumed: from the records
     assert again == table
     assert main(["plot-sweep", str(out)]) == 0
     assert (out / "sweep_advisor.png").stat().st_size > 10000
