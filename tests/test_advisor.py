@@ -236,3 +236,8 @@ def test_committed_validation_report_is_current_and_all_within():
     assert ac.table(rows, first) in doc, "docs/advisor.md's table is not the one of the committed data"
     readme = (root / "README.md").read_text()
     assert ac.promise(rows) in readme, "README's advisor paragraph is not the one of the committed data"
+
+
+def test_closed_loop_scenes_are_refused_not_misjudged():
+    with pytest.raises(OptionError, match="closed loop"):
+        advise(builtin_scene("slew"))

@@ -429,6 +429,10 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         scene = load_scene(scene)
     tol_rel = _check_tol("tol_rel", tol_rel)
     tol_abs = _check_tol("tol_abs", tol_abs)
+    if getattr(scene, "controllers", ()):
+        raise OptionError(f"scene {scene.name!r} has controllers ([[controller]]): the advisor estimates the errors "
+                          "from the scene's open-loop loads and does not model a closed loop yet; choose --model and "
+                          "--n-bending yourself (docs/control.md)")
     if getattr(scene, "point_moments", ()):
         raise OptionError(f"scene {scene.name!r} has point moments ([[load]] type = 'point_moment'): the advisor "
                           "does not model them yet (it would ignore them); choose --model and --n-bending yourself")
