@@ -108,6 +108,14 @@ def _count(name: str):
     return conv
 
 
+def _add_tolerance_args(p: argparse.ArgumentParser, when: str = "") -> None:
+    """The advisor's tolerance options (flexbeam advise, simulate --model auto)."""
+    p.add_argument("--tol-rel", type=float, default=None, metavar="X",
+                   help=f"{when}error allowed as a fraction of the peak deflection of the tracked points (default 0.01)")
+    p.add_argument("--tol-abs", type=float, default=None, metavar="M",
+                   help=f"{when}error allowed in metres (default 0.01); the larger of the two counts")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="flexbeam", description="Rigid-flexible dynamics of a free-free beam in "
                 "large planar motion: simulate scenes, list them, plot results.")
@@ -144,11 +152,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scene parameter (repeatable), e.g. --set fac=1.2, "
                    "--set t_end=600, --set beam.mass=700, --set load[1].fy.t1=4")
-    s.add_argument("--tol-rel", type=float, default=None, metavar="X",
-                   help="with --model auto: error allowed as a fraction of the peak deflection of the "
-                   "tracked points (default 0.01)")
-    s.add_argument("--tol-abs", type=float, default=None, metavar="M",
-                   help="with --model auto: error allowed in metres (default 0.01); the larger of the two counts")
+    _add_tolerance_args(s, "with --model auto: ")
     s.add_argument("--output-foreshortening", action="store_true",
                    help="for a model without foreshortening: output points with the kinematic shortening w_c "
                    "(--model auto sets it when only the output needs it)")
@@ -172,9 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     ad.add_argument("scene", metavar="SCENE", help="built-in scene name or path of a .toml scene file")
     ad.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a scene parameter (repeatable), as for simulate")
-    ad.add_argument("--tol-rel", type=float, default=None, metavar="X",
-                    help="error allowed as a fraction of the peak deflection of the tracked points (default 0.01)")
-    ad.add_argument("--tol-abs", type=float, default=None, metavar="M", help="error allowed in metres (default 0.01)")
+    _add_tolerance_args(ad)
     ad.add_argument("--n-axial", type=_count("--n-axial"), metavar="N", help="fix the number of axial modes")
     ad.add_argument("--n-bending", type=_count("--n-bending"), metavar="N", help="fix the number of bending modes")
     ad.add_argument("--backend", choices=("auto", "numpy", "numba"), default="auto", help="backend of the pilot run")
