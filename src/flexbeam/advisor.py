@@ -163,7 +163,7 @@ def _check_tol(name, v):
 class _Along:
     """Samples of the pilot run and of the scene's loads on them."""
 
-    def __init__(self, scene, res, nb_ref, na_ref):
+    def __init__(self, scene, res, I, nb_ref, na_ref):
         beam = scene.beam
         self.beam = beam
         mdl = res.model
@@ -187,7 +187,6 @@ class _Along:
         n = len(t)
         bx = np.zeros((n, len(pf)))
         by = np.zeros((n, len(pf)))
-        self.body_sum = np.zeros(n)  # |Σ body-frame forces|: they turn with the frame
         c, s = np.cos(self.theta), np.sin(self.theta)
         for j, p in enumerate(pf):
             fx = np.array([p.fx(tt) for tt in t])
@@ -202,13 +201,14 @@ class _Along:
             if p.frame == "body":
                 fbx += bx[:, j]
                 fby += by[:, j]
-        self.body_sum = np.hypot(fbx, fby)
+        self.body_sum = np.hypot(fbx, fby)  # |Σ body-frame forces|: they turn with the frame
         self.bx, self.by = bx, by
         # quasi-static response of the pilot's modes to the current loads (diagonal stiffness)
         npil = self.np_
-        Ip = modal_integrals(beam, 0, npil)
+        d = slice(0, npil)
         Qp = self.by @ np.asarray(self.Pl.phi)[:, :npil] if pf else np.zeros((n, npil))
-        Kd = np.diag(Ip.Kphi)[None, :] + (self.thd**2)[:, None] * (np.diag(Ip.G) - 1.0 - np.diag(Ip.Rphiphi))[None, :]
+        Kd = np.diag(I.Kphi)[None, d] + (self.thd**2)[:, None] * (
+            np.diag(I.G) - np.diag(I.Mphiphi) - np.diag(I.Rphiphi))[None, d]
         # geometric stiffness of the loads' axial components through the foreshortening (the C-term
         # of F_η = φᵀb_y − C(x)η b_x): K_g(t) = Σ_j b_x,j C(x_j), nb_ref x nb_ref
         self.Kg = np.einsum("tj,jik->tik", bx, np.asarray(self.Pl.C)) if pf else np.zeros((n, nb_ref, nb_ref))
@@ -485,7 +485,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
             advice_cpu=time.process_time() - cpu0, pilot={"status": res.status, "cpu": res.cpu_time}, candidates=0)
 
     I = modal_integrals(beam, na_ref, nb_ref)
-    al = _Along(scene, res, nb_ref, na_ref)
+    al = _Along(scene, res, I, nb_ref, na_ref)
     Pt, Pl = al.Pt, al.Pl
     phi_t = np.asarray(Pt.phi)  # (np, nb_ref)
     phi_p = phi_t[:, :npil]
