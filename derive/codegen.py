@@ -298,7 +298,7 @@ uses only NumPy operations numba can compile (flexbeam's optional compiled backe
 import numpy as np
 
 EFFECTS = frozenset({sorted(effects)!r})
-SOURCE_HASH = "{source_hash}"
+CONTENT_HASH = "{source_hash}"  # sha256 of this file with both stamps replaced by the placeholder (derive/__main__.py)
 SYMPY_VERSION = "{sp.__version__}"
 '''
     parts.append(doc)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -164,3 +165,20 @@ def test_runtime_never_imports_sympy():
 def test_unknown_monomial_fails_loudly():
     with pytest.raises(modal.IntegrationError):
         modal.integrate(2, 0, (modal.Factor("w1", 0), modal.Factor("w2", 0)), None)
+
+
+def test_model_files_carry_their_own_content_hash():
+    """Each model file and driver is stamped with the hash of its own text (placeholder in place of
+    the stamp), so an unrelated edit of derive/ leaves unchanged models (and numba's cache) alone."""
+    import hashlib
+
+    gen_dir = Path(__file__).resolve().parents[1] / "generated"
+    files = sorted(gen_dir.glob("eom_*.py")) + sorted(gen_dir.glob("fast_*.py"))
+    assert len(files) >= 128
+    for p in files[::9]:
+        text = p.read_text()
+        m = re.search(r"content hash ([0-9a-f]{16})", text)
+        assert m, p.name
+        h = m.group(1)
+        blank = text.replace(h, derive_main.CONTENT)
+        assert hashlib.sha256(blank.encode()).hexdigest()[:16] == h, f"{p.name}: stale or edited by hand"

@@ -622,7 +622,7 @@ def _gen_hash(effects: frozenset) -> str:
     import flexbeam_generated as gen
 
     mod = importlib.import_module("flexbeam_generated." + gen.MODULES[frozenset(effects)])
-    return str(getattr(mod, "SOURCE_HASH", ""))
+    return str(getattr(mod, "CONTENT_HASH", ""))
 
 
 def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
