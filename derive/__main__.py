@@ -24,6 +24,7 @@ from pathlib import Path
 import sympy as sp
 
 from . import codegen, drivers
+from .beam import DESCRIPTIONS, FLOATING
 from .virtual_work import EFFECTS, VirtualWork
 
 HERE = Path(__file__).resolve().parent
@@ -72,12 +73,14 @@ def stamp(text: str) -> str:
 def render(progress=True) -> dict[str, str]:
     """All generated files as {relative path: text}."""
     t0 = time.perf_counter()
-    deriv = VirtualWork().derive()
+    derivs = {d.name: VirtualWork(description=d).derive() for d in DESCRIPTIONS}
+    deriv = derivs[FLOATING.name]
     t_derive = time.perf_counter() - t0
     h = source_hash()
     hdr = header(h)
     files = {}
     registry = []
+    configs = {}  # description name -> [(effects, module)] of the descriptions other than FLOATING
     sets = codegen.all_effect_sets()
     ops_all = {}
     for i, eff in enumerate(sets):
@@ -90,9 +93,16 @@ def render(progress=True) -> dict[str, str]:
         files[f"{drivers.driver_name(name)}.py"] = stamp(drivers.driver_module(name, text, module_header()))
         registry.append((eff, name))
         ops_all[name] = ops
+        for d in DESCRIPTIONS:
+            if d is FLOATING:
+                continue
+            hname = d.prefix + name.split("_", 1)[1]
+            htext, _ = codegen.generate_module(derivs[d.name], eff, CONTENT, module_header(), description=d)
+            files[f"{hname}.py"] = stamp(htext)
+            configs.setdefault(d.name, []).append((eff, hname))
     if progress:
         print(file=sys.stderr)
-    files["__init__.py"] = init_module(registry, h, hdr)
+    files["__init__.py"] = init_module(registry, h, hdr, configs)
     files["terms.py"] = terms_module(deriv, h, hdr)
     t_total = time.perf_counter() - t0
     if progress:
@@ -100,7 +110,7 @@ def render(progress=True) -> dict[str, str]:
     return files
 
 
-def init_module(registry, h, hdr) -> str:
+def init_module(registry, h, hdr, configs=None) -> str:
     lines = [
         '"""Generated flexbeam models, one module per effect set.',
         "",
@@ -120,6 +130,17 @@ def init_module(registry, h, hdr) -> str:
     lines += ["}", "MODULES = {"]
     for eff, name in registry:
         lines.append(f"    frozenset({sorted(eff)!r}): {name!r},")
+    lines += ["}"]
+    lines += ["#: the beam descriptions (derive.beam.Description): geometry, attachment, basis requirements",
+              "DESCRIPTIONS = {"]
+    for d in DESCRIPTIONS:
+        lines.append(f"    {d.name!r}: {{'geometry': {d.geometry!r}, 'attachment': {d.attachment!r}, 'basis': {d.basis!r}}},")
+    lines += ["}", "#: models of the other descriptions: {description: {effects: module}}", "CONFIGURATIONS = {"]
+    for cname, reg in sorted((configs or {}).items()):
+        lines.append(f"    {cname!r}: {{")
+        for eff, name in reg:
+            lines.append(f"        frozenset({sorted(eff)!r}): {name!r},")
+        lines.append("    },")
     lines += ["}", ""]
     return "\n".join(lines)
 
@@ -166,7 +187,7 @@ def write(files: dict[str, str], out: Path) -> None:
             fh.write(text)
         os.replace(tmp, path)
     keep = set(files)
-    for pattern in ("eom_*.py", "fast_*.py"):
+    for pattern in ("eom_*.py", "fast_*.py"):  # eom_hub_* included
         for stale in out.glob(pattern):
             if stale.name not in keep:
                 stale.unlink()

@@ -114,3 +114,60 @@ class FloatingBeam:
         u2x = w2x
         eps = u1x + sp.Rational(1, 2) * (u1x**2 + u2x**2)
         return sp.Rational(1, 2) * E * eps**2, E, (w1x, w2x, w2xx)
+
+
+# -- the beam description: geometry, attachment, basis -------------------------------------------
+@dataclass(frozen=True)
+class Description:
+    """One description of a beam for the derivation: where it sits, what it is attached to, and
+    what its modal basis must satisfy.
+
+    geometry:   the body coordinate x of a material point of the undeformed axis. Enters the
+                derivation only through the moments of the mass (∫γ x^k dV) and through the
+                lower limit of the foreshortening integral w_c(x) = −½ ∫_root^x w2'² dξ.
+    attachment: 'free' — a free-free beam whose frame floats at its instantaneous centroid
+                (SPEC §1): the centroid constraint makes ∫γ x dV = ∫γ ψ dV = ∫γ φ dV = 0, and the
+                mean of w_c is neglected (the paper's model, equations (25)-(26));
+                'clamped' — a beam whose root is clamped to a rigid hub; the frame is the hub's
+                (r0 the hub centre, θ its angle): those moments are real terms (S0, Spsi, Sphi,
+                Cmean) and the hub's own mass Mh and inertia Jh about its centre enter the rigid rows.
+    basis:      what the runtime's shapes ψ, φ must satisfy for the derivation to hold (checked by
+                the runtime, flexbeam.modes.Basis): the attachment's constraints and nothing else —
+                the mass and stiffness integrals are general symmetric matrices, so free-free modes,
+                load-adapted (attachment) shapes added to them, or clamped-free modes all fit.
+    Several appendages on one hub are one clamped description each, mounted at an angle α_k:
+    the frame of appendage k is the hub frame turned by α_k, so its equations are this
+    description's with θ + α_k in place of θ (assembled by the runtime, flexbeam.hub).
+    """
+
+    name: str
+    geometry: str
+    attachment: str
+    basis: str
+    #: module-name prefix of the generated models of this description ("eom_", "eom_hub_")
+    prefix: str
+
+    def __post_init__(self):
+        if self.attachment not in ("free", "clamped"):
+            raise ValueError(f"unknown attachment {self.attachment!r}: 'free' or 'clamped'")
+
+    @property
+    def clamped(self) -> bool:
+        return self.attachment == "clamped"
+
+
+FLOATING = Description(
+    name="floating",
+    geometry="x ∈ [−L/2, L/2] from the centroid of the undeformed beam; w_c from the left end x = −L/2",
+    attachment="free",
+    basis="∫γ ψ dV = ∫γ φ dV = 0 (centroid); free-free modes, optionally with load-adapted shapes",
+    prefix="eom_",
+)
+HUB = Description(
+    name="hub",
+    geometry="x ∈ [r, r + L] from the hub centre, r the hub radius; w_c from the root x = r",
+    attachment="clamped",
+    basis="ψ(r) = φ(r) = φ'(r) = 0 (clamped root); clamped-free modes",
+    prefix="eom_hub_",
+)
+DESCRIPTIONS = (FLOATING, HUB)

@@ -11,13 +11,14 @@ stay symbols of symbolic size, so the code works for any number of modes.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import sympy as sp
 from sympy.matrices.expressions.matexpr import MatrixExpr
 
 from . import loops, modal
-from .beam import RIGID
+from .beam import FLOATING, RIGID
 from .printer import ONE, ModalPrinter, ops_count
 from .virtual_work import EFFECTS, Derivation
 
@@ -190,6 +191,8 @@ def indent(lines, n=4):
 
 
 INTEGRAL_ARGS = ("Mb", "J0", "Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G", "Kpsi", "Kphi")
+#: a clamped description's kernels take the hub's integrals too (derive.modal.HUB_INTEGRALS)
+HUB_ARGS = INTEGRAL_ARGS + ("S0", "Spsi", "Sphi", "Cmean", "Mh", "Jh")
 POINT_ARGS = ("xP", "psiP", "phiP", "C")
 POINT_FROM = {"xP": "P.x", "psiP": "P.psi", "phiP": "P.phi", "C": "P.C", "dphiP": "P.dphi"}
 #: the point-set arrays of the point-moment kernels (the slopes φ'(x_j) instead of C(x_j))
@@ -201,7 +204,8 @@ MOMENT_CHECK = [
 ]
 
 
-def function(name, state, doc, body_pre, outputs, assign, ret, axial, kind="I", extra=(), post=(), data=None, checks=None):
+def _function(name, state, doc, body_pre, outputs, assign, ret, axial, kind="I", extra=(), post=(), data=None, checks=None,
+             idata=None):
     """Assemble one generated function as a pure-array kernel ``_name`` and a checked wrapper.
 
     The kernel takes the state arrays and the modal integrals (kind "I") or the point-set
@@ -213,7 +217,7 @@ def function(name, state, doc, body_pre, outputs, assign, ret, axial, kind="I", 
     exprs = [e for _, e in outputs]
     cse, printed, ops_before, ops_after = cse_lines(exprs)
     if data is None:
-        data = INTEGRAL_ARGS if kind == "I" else POINT_ARGS
+        data = (idata or INTEGRAL_ARGS) if kind == "I" else POINT_ARGS
     kargs = list(state) + list(data) + [k for k, _ in extra]
     body = ["na, nb = Mpsipsi.shape[0], Mphiphi.shape[0]" if kind == "I" else "na, nb = psiP.shape[1], phiP.shape[1]"]
     body += ["n = 3 + na + nb", "iq, ie = slice(3, 3 + na), slice(3 + na, n)"]
@@ -268,8 +272,17 @@ def block_target(row, col):
     return f"M[{SLICE[row]}, {SLICE[col]}]"
 
 
-def generate_module(deriv: Derivation, effects, source_hash: str, header: str) -> tuple[str, dict]:
+def generate_module(deriv: Derivation, effects, source_hash: str, header: str, description=FLOATING) -> tuple[str, dict]:
+    """Text of the model module of one effect set of one beam description (and its op counts).
+
+    The free beam's modules (derive.beam.FLOATING) also carry the numba loop kernels of the compiled
+    drivers; a clamped description's (derive.beam.HUB) are NumPy models assembled per appendage by
+    flexbeam.hub and take the hub integrals (HUB_ARGS) too.
+    """
     effects = frozenset(effects)
+    hub = description.clamped
+    iargs = HUB_ARGS if hub else INTEGRAL_ARGS
+    function = functools.partial(_function, idata=iargs)
     axial = "axial" in effects
     B = equation_blocks(deriv, effects)
     rows = [r for r in ROWS if axial or r != "q"]
@@ -279,18 +292,22 @@ def generate_module(deriv: Derivation, effects, source_hash: str, header: str) -
     ops = {}
     parts = []
 
+    what = ("Equations of motion of the free-free beam in the floating frame at its instantaneous centroid:" if not hub else
+            "Equations of motion of one beam clamped at its root x = r to a rigid hub, in the hub frame\n"
+            "(x_b, y_b the hub centre, theta the hub angle; for an appendage mounted at angle alpha, pass\n"
+            "theta + alpha: flexbeam.hub assembles several). Rows x, y, theta include the hub's own Mh, Jh:")
     doc = f'''"""Generated flexbeam model: {title}. Effects: {eff_list}.
 
 {header}
 
-Equations of motion of the free-free beam in the floating frame at its instantaneous centroid:
+{what}
 
     M(nu) nu'' + K(theta') nu = Q(nu, nu') + F_ext
 
 State order: nu = (x_b [m], y_b [m], theta [rad], q_1..q_na, eta_1..eta_nb); q, eta are the
 modal coordinates of the mass-normalised axial and bending modes [m*sqrt(kg)]; nud = d(nu)/dt.
 n = 3 + na + nb with na = I.Mpsipsi.shape[0] (must be 0 without the axial effect) and
-nb = I.Mphiphi.shape[0]. I: flexbeam.modes.ModalIntegrals, P: flexbeam.modes.PointEval.
+nb = I.Mphiphi.shape[0]. I: flexbeam.modes.ModalIntegrals{' (+ hub Mh, Jh: flexbeam.hub)' if hub else ''}, P: flexbeam.modes.PointEval.
 Only terms whose effects are all in EFFECTS are in this file (SPEC §4).
 Each function `name` checks shapes and calls its kernel `_name`, which takes plain arrays and
 uses only NumPy operations numba can compile (flexbeam's optional compiled backend).
@@ -346,7 +363,8 @@ SYMPY_VERSION = "{sp.__version__}"
     parts.append(src)
     blocks = [("M", r, c, e) for (r, c), e in sorted(B.M.items(), key=lambda kv: (ROWS.index(kv[0][0]), ROWS.index(kv[0][1])))]
     blocks += [("f", r, None, e) for r, e in f_rows.items() if not _is_zero(e)]
-    parts.append(loops.loop_kernel("rhs", ["nu", "nud", *INTEGRAL_ARGS], "I", "M and f of M nu'' = f.", blocks, ["M", "f"]))
+    if not hub:
+        parts.append(loops.loop_kernel("rhs", ["nu", "nud", *INTEGRAL_ARGS], "I", "M and f of M nu'' = f.", blocks, ["M", "f"]))
 
     # -- residual Jacobians --------------------------------------------------------------------------
     pos = {"x": sp.Symbol("x_b", real=True), "y": sp.Symbol("y_b", real=True), "theta": sp.Symbol("theta", real=True), "q": modal.q, "eta": modal.eta}
@@ -410,7 +428,8 @@ SYMPY_VERSION = "{sp.__version__}"
     )
     parts.append(src)
     blocks = [("F", r, None, Lrows[r]) for r in rows if r in Lrows]
-    parts.append(loops.loop_kernel("load_projection_body", ["nu", *POINT_ARGS, "bx", "by"], "P",
+    if not hub:
+        parts.append(loops.loop_kernel("load_projection_body", ["nu", *POINT_ARGS, "bx", "by"], "P",
                                    "generalized forces of point forces with body components (bx, by).", blocks, ["F"]))
     outs = []
     for r in rows:
@@ -442,7 +461,8 @@ SYMPY_VERSION = "{sp.__version__}"
     )
     parts.append(src)
     blocks = [("F", r, None, Mrows[r]) for r in rows if r in Mrows]
-    parts.append(loops.loop_kernel("load_projection_moment", ["nu", *MOMENT_ARGS, "m"], "P",
+    if not hub:
+        parts.append(loops.loop_kernel("load_projection_moment", ["nu", *MOMENT_ARGS, "m"], "P",
                                    "generalized forces of point moments m.", blocks, ["F"]))
 
     # -- point kinematics ------------------------------------------------------------------------------

@@ -57,6 +57,18 @@ Kpsi = sp.MatrixSymbol("Kpsi", n_a, n_a)
 Kphi = sp.MatrixSymbol("Kphi", n_b, n_b)
 INTEGRALS = (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
 
+# Integrals that the centroid constraint sets to zero for the free beam and that are real terms
+# for a beam clamped to a hub (derive.beam.HUB): the zeroth and first moments of the mass, the mean
+# of the foreshortening, and the hub's own mass and inertia about its centre.
+S0 = sp.Symbol("S0", real=True)  # ∫γ x dV
+Spsi = sp.MatrixSymbol("Spsi", 1, n_a)  # ∫γ ψ dV
+Sphi = sp.MatrixSymbol("Sphi", 1, n_b)  # ∫γ φ dV
+Cmean = sp.MatrixSymbol("Cmean", n_b, n_b)  # ∫γ C dV
+Mh, Jh = sp.symbols("Mh Jh", nonnegative=True)  # hub mass [kg], hub inertia about its centre [kg m²]
+HUB_INTEGRALS = (S0, Spsi, Sphi, Cmean, Mh, Jh)
+#: basis → zeroth moment ∫γ b dV (a row), clamped attachment only
+ZERO_MOMENT = {"psi": Spsi, "phi": Sphi}
+
 #: modal basis of each field, and the vector it multiplies
 FIELD_BASIS = {"w1": ("psi", "q"), "w2": ("phi", "eta"), "w2p": ("dphi", "eta")}
 #: (basis, basis, y power) → Gram-type integral ∫γ y^m aᵀ b dV; (a, b) order matters
@@ -100,8 +112,21 @@ def wc_first_moment(order: int):
     return -(etad.T * G * etad) - eta.T * G * etadd
 
 
-def integrate(k: int, m: int, factors: tuple[Factor, ...], weight: str | None):
+def wc_mean(order: int):
+    """∫γ d^k w_c/dt^k dV as a 1×1 matrix expression (clamped attachment: a real term)."""
+    if order == 0:
+        return sp.Rational(-1, 2) * eta.T * Cmean * eta
+    if order == 1:
+        return -(eta.T * Cmean * etad)
+    return -(etad.T * Cmean * etad) - eta.T * Cmean * etadd
+
+
+def integrate(k: int, m: int, factors: tuple[Factor, ...], weight: str | None, clamped: bool = False):
     """∫γ x^k y^m (weightᵀ) Π factors dV.
+
+    clamped: the attachment of derive.beam.Description — False for the free beam at its centroid
+    (the zeroth moments vanish, the mean of w_c is neglected), True for a beam clamped to a hub
+    (they are the integrals S0, Spsi, Sphi, Cmean).
 
     weight: None for a rigid row (result 1×1, or a scalar for no fields), or the basis of the
     variation ('psi' for δw1, 'phi' for δw2, 'dphi' for δw2', 'C' for δw_c = −ηᵀC δη), in which
@@ -118,25 +143,25 @@ def integrate(k: int, m: int, factors: tuple[Factor, ...], weight: str | None):
     if weight == "C" or wc:
         if (weight == "C" and (wc or modal)) or (wc and (modal or len(wc) > 1 or weight)) or m:
             raise IntegrationError(f"no modal integral for {key}: w_c beyond first order")
-        if k == 0:
+        if k == 0 and not clamped:
             return 0  # mean of w_c: neglected (NEGLECTED['mean_wc'])
-        if k != 1:
+        if k > 1:
             raise IntegrationError(f"no modal integral for {key}")
-        if weight == "C":  # ∫γ x (−ηᵀ C δη) dV → row η: −G η
-            return -(G * eta)
-        return wc_first_moment(wc[0].order)
+        if weight == "C":  # ∫γ x^k (−ηᵀ C δη) dV → row η: −G η (k = 1), −Cmean η (k = 0)
+            return -((G if k else Cmean) * eta)
+        return wc_first_moment(wc[0].order) if k else wc_mean(wc[0].order)
 
     bases = ([weight] if weight else []) + [FIELD_BASIS[f.field][0] for f in modal]
     if len(bases) == 0:
         if m:
             raise IntegrationError(f"no modal integral for {key}")
-        return {0: Mb, 1: 0, 2: J0}.get(k) if k <= 2 else _fail(key)
+        return {0: Mb, 1: S0 if clamped else 0, 2: J0}.get(k) if k <= 2 else _fail(key)
     if len(bases) == 1:
         if m or k > 1:
             _fail(key)
-        if k == 0:
+        if k == 0 and not clamped:
             return 0  # centroid constraint: ∫γ ψ dV = ∫γ φ dV = 0
-        row = FIRST_MOMENT.get(bases[0])
+        row = (ZERO_MOMENT if k == 0 else FIRST_MOMENT).get(bases[0])
         if row is None:
             _fail(key)
         if weight:

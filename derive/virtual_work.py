@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from . import modal
-from .beam import FIELD_ORDER, FIELDS, RIGID, FloatingBeam, x, y
+from .beam import FIELD_ORDER, FIELDS, FLOATING, RIGID, Description, FloatingBeam, x, y
 
 EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
 ORDER = 2  # truncation order in ε
@@ -75,10 +75,13 @@ class Derivation:
 
 
 class VirtualWork:
-    """Forms and integrates the virtual work of a :class:`FloatingBeam`."""
+    """Forms and integrates the virtual work of a :class:`FloatingBeam` with a
+    :class:`derive.beam.Description` (default: the free beam at its centroid, the paper's model)."""
 
-    def __init__(self, beam: FloatingBeam | None = None):
+    def __init__(self, beam: FloatingBeam | None = None, description: Description = FLOATING):
         self.beam = beam or FloatingBeam()
+        self.description = description
+        self.clamped = description.clamped
         self.eps = sp.Symbol("epsilon", positive=True)
         b = self.beam
         self.field_symbols = {}  # symbol -> (field, time-derivative order)
@@ -195,6 +198,8 @@ class VirtualWork:
             tags.add("rotary")
         if source == "inertia":
             deg_rate = sp.degree(coeff, th[1]) if coeff.has(th[1]) else 0
+            if row in ("x", "y", "theta") and not factors:
+                deg_rate = 0  # rigid-body terms (a hub appendage's centripetal S0 θ̇²) belong to every model
             if deg_rate >= 2:
                 tags.add("centrifugal")
             elif deg_rate == 1:
@@ -202,7 +207,7 @@ class VirtualWork:
             if coeff.has(th[2]) and (row in ("q", "eta") or factors):
                 tags.add("inertial")
             accel = [f for f in factors if f.order == 2]
-            if row == "theta" and accel:
+            if row in ("x", "y", "theta") and accel:  # x, y: only with a clamped root (Sphi, Spsi)
                 tags.add("inertial")
             if row in ("q", "eta") and any(ROW_OF_VARIATION[f.field] != row for f in accel):
                 tags.add("inertial")
@@ -219,24 +224,42 @@ class VirtualWork:
                 raise modal.IntegrationError(f"inertia term without a variation: {tm}")
             row = ROW_OF_VARIATION[var]
             weight = WEIGHT_OF_VARIATION.get(var)
-            form = modal.integrate(k, m, factors, weight)
+            form = modal.integrate(k, m, factors, weight, self.clamped)
             if form == 0:
                 continue
             tags = self.effects_of(row, coeff, m, factors, var, "inertia")
             terms.append(Term(row, coeff, form, tags, "inertia", str(tm)))
-        return terms
+        return terms + self.hub_inertia()
+
+    def hub_inertia(self):
+        """The rigid hub of a clamped description: its d'Alembert forces Mh r̈0 and moment Jh θ̈
+        about its centre (r0 is the hub centre), in the rigid rows; none for the free beam."""
+        if not self.clamped:
+            return []
+        r = self.rigid
+        return [Term("x", r["x_b"][2], modal.Mh, frozenset(), "inertia", "hub: Mh x_b_tt"),
+                Term("y", r["y_b"][2], modal.Mh, frozenset(), "inertia", "hub: Mh y_b_tt"),
+                Term("theta", r["theta"][2], modal.Jh, frozenset(), "inertia", "hub: Jh theta_tt")]
+
+    def hub_kinetic(self):
+        if not self.clamped:
+            return []
+        r = self.rigid
+        half = sp.Rational(1, 2)
+        return [Term("", half * (r["x_b"][1] ** 2 + r["y_b"][1] ** 2), modal.Mh, frozenset(), "kinetic", "hub: Mh v0^2/2"),
+                Term("", half * r["theta"][1] ** 2, modal.Jh, frozenset(), "kinetic", "hub: Jh theta_t^2/2")]
 
     def integrate_kinetic(self):
         """Kinetic energy T = ½∫γ vᵀv dV as terms (row '')."""
         terms = []
         for tm in sp.Add.make_args(self.kinetic_density()):
             coeff, k, m, factors, var = self.split(tm)
-            form = modal.integrate(k, m, factors, None)
+            form = modal.integrate(k, m, factors, None, self.clamped)
             if form == 0:
                 continue
             tags = self.kinetic_effects(coeff, m, factors)
             terms.append(Term("", coeff, form, tags, "kinetic", str(tm)))
-        return terms
+        return terms + self.hub_kinetic()
 
     def kinetic_effects(self, coeff, m, factors):
         """Effects of a kinetic-energy term: the term whose variation produces them."""
