@@ -1,0 +1,515 @@
+"""A rigid hub with cantilevered appendages (issue 13): the generated hub models, assembled.
+
+Each appendage k is one beam clamped at its root x = r (the hub radius) to the hub, mounted at the
+angle α_k. Its equations are the generated model of the clamped description (derive.beam.HUB,
+``flexbeam_generated.eom_hub_<letters>``) in the appendage's own frame — the hub frame turned by
+α_k — so they are evaluated with θ + α_k in place of the hub angle θ. The rows x_b, y_b (inertial
+components of the hub centre) and θ (moments about the hub centre) of all appendages add up; the
+hub's own mass and inertia enter once (they are passed with the first appendage). The
+deformation rows are each appendage's own.
+
+Coordinates: ν = (x_b, y_b, θ, q⁽¹⁾, η⁽¹⁾, q⁽²⁾, η⁽²⁾, …) — the hub centre [m], the hub angle [rad],
+then each appendage's axial and bending modal coordinates (clamped-free modes, mass-normalised).
+
+Hub motion:
+- ``prescribed``: the hub centre is fixed and θ(t), θ̇(t), θ̈(t) are given (rheonomic: θ is not an
+  unknown). Only the deformation rows are integrated, M_dd z̈ = f_d − M_dθ θ̈; the torque the drive
+  must supply is the θ row's residual (column ``torque``).
+- ``free``: the hub and its appendages float; a torque profile on the hub drives them.
+
+The runtime uses NumPy and SciPy's solve_ivp (the compiled backend's DOP853 driver is generated for
+the free beam only). It never imports SymPy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+import numbers
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import flexbeam_generated as _gen
+
+from .errors import OptionError, ParameterError, SolverError
+from .model import EFFECTS, resolve_effects
+from .modes import Basis, Beam, modal_integrals, point_eval
+
+__all__ = ["Hub", "Appendage", "HubScene", "KaneSpinUp", "ConstantRate", "HubModel", "HubResult",
+           "load_hub_model", "simulate_hub"]
+
+DESCRIPTION = "hub"
+
+
+def _real(name: str, value, *, ge: float | None = None, gt: float | None = None, unit: str = "") -> float:
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(float(value))
+    if ok and ge is not None:
+        ok = float(value) >= ge
+    if ok and gt is not None:
+        ok = float(value) > gt
+    if not ok:
+        need = "a finite number" + (f" >= {ge:g}" if ge is not None else "") + (f" > {gt:g}" if gt is not None else "")
+        raise ParameterError(f"{name} = {value!r}{' ' + unit if unit else ''} is not physical: it must be {need}")
+    return float(value)
+
+
+# --------------------------------------------------------------------------------------------
+# prescribed hub angle
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class KaneSpinUp:
+    """Kane, Ryan & Banerjee (1987)'s spin-up: θ(t) = (Ω_s/T_s)(t²/2 + (T_s/2π)²(cos(2πt/T_s) − 1))
+    for t < T_s, then Ω_s (t − T_s/2); θ̇ rises smoothly from 0 to Ω_s, θ̈ = (Ω_s/T_s)(1 − cos 2πt/T_s)."""
+
+    omega_s: float = 6.0  #: final spin rate Ω_s [rad/s]
+    t_s: float = 15.0  #: spin-up time T_s [s]
+
+    def __post_init__(self):
+        object.__setattr__(self, "omega_s", _real("omega_s", self.omega_s, unit="rad/s"))
+        object.__setattr__(self, "t_s", _real("t_s", self.t_s, gt=0.0, unit="s"))
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        """(θ, θ̇, θ̈) at time t."""
+        W, T = self.omega_s, self.t_s
+        if t < T:
+            a = 2.0 * math.pi / T
+            th = (W / T) * (0.5 * t * t + (math.cos(a * t) - 1.0) / (a * a))
+            thd = (W / T) * (t - math.sin(a * t) / a)
+            thdd = (W / T) * (1.0 - math.cos(a * t))
+            return th, thd, thdd
+        return W * (t - 0.5 * T), W, 0.0
+
+    def edges(self):
+        return (self.t_s,)
+
+    def describe(self) -> str:
+        return f"Kane's spin-up to {self.omega_s:g} rad/s in {self.t_s:g} s"
+
+
+@dataclass(frozen=True)
+class ConstantRate:
+    """θ(t) = θ0 + Ω t (a hub turning at a constant rate)."""
+
+    omega: float
+    theta0: float = 0.0
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        return self.theta0 + self.omega * t, self.omega, 0.0
+
+    def edges(self):
+        return ()
+
+    def describe(self) -> str:
+        return f"constant rate {self.omega:g} rad/s"
+
+
+# --------------------------------------------------------------------------------------------
+# scene
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Hub:
+    """The rigid hub: radius r (the appendages' roots), mass and inertia about its centre."""
+
+    radius: float = 0.0  #: r [m]
+    mass: float = 0.0  #: [kg]
+    inertia: float = 0.0  #: about the hub centre [kg m²]
+
+    def __post_init__(self):
+        for name, unit in (("radius", "m"), ("mass", "kg"), ("inertia", "kg m^2")):
+            object.__setattr__(self, name, _real(f"hub.{name}", getattr(self, name), ge=0.0, unit=unit))
+
+
+@dataclass(frozen=True)
+class Appendage:
+    """One beam clamped to the hub at radius r, pointing along the hub axis turned by ``angle``."""
+
+    beam: Beam
+    angle: float = 0.0  #: mount angle α [rad] from the hub's x axis
+    label: str = ""
+
+    def __post_init__(self):
+        if not isinstance(self.beam, Beam):
+            raise OptionError(f"appendage beam must be a flexbeam.modes.Beam, got {type(self.beam).__name__}")
+        object.__setattr__(self, "angle", _real("appendage angle", self.angle, unit="rad"))
+
+
+@dataclass(frozen=True)
+class HubScene:
+    """A hub with appendages, its motion (prescribed angle, or free with a hub torque) and outputs."""
+
+    name: str
+    description: str
+    hub: Hub
+    appendages: tuple
+    t_end: float
+    dt_out: float
+    motion: object = None  #: prescribed angle (KaneSpinUp, ConstantRate, any callable t -> (θ, θ̇, θ̈)); None: free hub
+    torque: object = None  #: free hub: a torque profile on the hub (flexbeam.profiles), N m
+    params: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not isinstance(self.hub, Hub):
+            raise OptionError(f"hub must be a flexbeam.hub.Hub, got {type(self.hub).__name__}")
+        apps = tuple(self.appendages)
+        if not apps:
+            raise OptionError("a hub scene needs at least one [[appendage]]")
+        for a in apps:
+            if not isinstance(a, Appendage):
+                raise OptionError(f"appendages must be flexbeam.hub.Appendage, got {type(a).__name__}")
+        object.__setattr__(self, "appendages", apps)
+        object.__setattr__(self, "t_end", _real("t_end", self.t_end, gt=0.0, unit="s"))
+        dt = _real("dt_out", self.dt_out, gt=0.0, unit="s")
+        if dt > self.t_end:
+            raise ParameterError(f"dt_out = {dt:g} s is longer than t_end = {self.t_end:g} s: choose dt_out <= t_end")
+        object.__setattr__(self, "dt_out", dt)
+        if self.motion is not None and self.torque is not None:
+            raise OptionError("a hub is either prescribed (motion) or free with a torque, not both: drop one")
+        if self.motion is not None and not callable(self.motion):
+            raise OptionError("hub motion must be a prescribed angle: callable t -> (theta, theta_dot, theta_ddot)")
+
+    @property
+    def prescribed(self) -> bool:
+        return self.motion is not None
+
+    def output_times(self) -> np.ndarray:
+        n = int(math.floor(self.t_end / self.dt_out + 1e-9))
+        t = np.arange(n + 1) * self.dt_out
+        return t if abs(t[-1] - self.t_end) < 1e-9 * self.t_end else np.append(t, self.t_end)
+
+
+def kane_beam() -> Beam:
+    """Kane et al. (1987)'s beam: L = 10 m, ρA = 1.2 kg/m, EA = 2.8e7 N, EI = 1.4e4 N m²."""
+    return Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
+
+
+def kane_scene(omega_s: float = 6.0, t_s: float = 15.0, t_end: float = 20.0, dt_out: float = 0.05,
+               beam: Beam | None = None, radius: float = 0.0) -> HubScene:
+    """Kane's spin-up benchmark: one cantilever on a hub of radius 0 with the prescribed angle
+    :class:`KaneSpinUp`."""
+    beam = beam or kane_beam()
+    return HubScene(
+        name="kane",
+        description=(f"Kane, Ryan & Banerjee (1987): cantilever (L = {beam.length:g} m) clamped to a hub of radius "
+                     f"{radius:g} m, prescribed spin-up to Omega_s = {omega_s:g} rad/s in T_s = {t_s:g} s"),
+        hub=Hub(radius=radius), appendages=(Appendage(beam, 0.0, "beam"),), t_end=t_end, dt_out=dt_out,
+        motion=KaneSpinUp(omega_s, t_s))
+
+
+# --------------------------------------------------------------------------------------------
+# model
+# --------------------------------------------------------------------------------------------
+class _Integrals:
+    """The modal integrals of one appendage plus the hub's Mh, Jh (attributes read by the generated code)."""
+
+    def __init__(self, I, Mh: float, Jh: float):
+        for f in dataclasses.fields(I):
+            setattr(self, f.name, getattr(I, f.name))
+        self.Mh, self.Jh = float(Mh), float(Jh)
+
+
+class HubModel:
+    """The assembled equations M(ν) ν̈ = f(ν, ν̇) + F of a hub with appendages for one effect set."""
+
+    def __init__(self, effects, name: str, hub: Hub, appendages, n_axial: int, n_bending: int):
+        self.effects = frozenset(effects)
+        self.name = name
+        self.hub = hub
+        self.appendages = tuple(appendages)
+        self.n_axial, self.n_bending = n_axial, n_bending
+        try:
+            modname = _gen.CONFIGURATIONS[DESCRIPTION][self.effects]
+        except (AttributeError, KeyError):
+            raise OptionError("the generated hub models are missing: run `make derive`") from None
+        self.module = importlib.import_module("flexbeam_generated." + modname)
+        self.basis = Basis(family="clamped-free", root=hub.radius)
+        self.integrals = []
+        for k, a in enumerate(self.appendages):
+            I = modal_integrals(a.beam, n_axial, n_bending, basis=self.basis)
+            self.integrals.append(_Integrals(I, hub.mass if k == 0 else 0.0, hub.inertia if k == 0 else 0.0))
+        nk = n_axial + n_bending
+        self.n = 3 + nk * len(self.appendages)
+        #: indices of appendage k's local coordinates (x_b, y_b, θ, q, η) in ν
+        self.index = [np.r_[0:3, 3 + k * nk: 3 + (k + 1) * nk] for k in range(len(self.appendages))]
+        self.tips = [point_eval(a.beam, (hub.radius + a.beam.length,), n_axial, n_bending, basis=self.basis)
+                     for a in self.appendages]
+
+    def coordinate_names(self) -> list[str]:
+        names = ["x_b", "y_b", "theta"]
+        many = len(self.appendages) > 1
+        for k in range(len(self.appendages)):
+            sfx = f"_{k + 1}" if many else ""
+            names += [f"q{i + 1}{sfx}" for i in range(self.n_axial)] + [f"eta{i + 1}{sfx}" for i in range(self.n_bending)]
+        return names
+
+    def _local(self, k, v, angle):
+        vk = np.asarray(v, float)[self.index[k]].copy()
+        if angle:
+            vk[2] += self.appendages[k].angle
+        return vk
+
+    def rhs(self, nu, nud):
+        """(M, f) of M ν̈ = f (no external loads), assembled over the appendages."""
+        M = np.zeros((self.n, self.n))
+        f = np.zeros(self.n)
+        for k, I in enumerate(self.integrals):
+            Mk, fk = self.module.rhs(self._local(k, nu, True), self._local(k, nud, False), I)
+            ix = self.index[k]
+            M[np.ix_(ix, ix)] += Mk
+            f[ix] += fk
+        return M, f
+
+    def energy(self, nu, nud) -> float:
+        T = U = 0.0
+        for k, I in enumerate(self.integrals):
+            nuk, nudk = self._local(k, nu, True), self._local(k, nud, False)
+            T += float(self.module.kinetic_energy(nuk, nudk, I))
+            U += float(self.module.potential_energy(nuk, I))
+        return T + U
+
+    def angular_momentum(self, nu, nud) -> float:
+        """About the hub centre: row θ of M times ν̇ [kg m²/s] (the hub centre at rest)."""
+        M, _ = self.rhs(nu, nud)
+        return float(M[2] @ np.asarray(nud, float))
+
+    def tip(self, k, nu):
+        """Tip of appendage k in its mount frame: (axial, transverse) displacement [m] from (r + L, 0)."""
+        nuk = self._local(k, nu, True)
+        r = self.module.point_positions(nuk, self.tips[k])[0]
+        c, s = math.cos(nuk[2]), math.sin(nuk[2])
+        dx, dy = r[0] - nuk[0], r[1] - nuk[1]
+        u = c * dx + s * dy - (self.hub.radius + self.appendages[k].beam.length)
+        v = -s * dx + c * dy
+        return u, v
+
+    def frequencies(self, spin_rate: float = 0.0, prescribed: bool = True) -> np.ndarray:
+        """Natural frequencies [rad/s] of the deformation about the steady spin (prescribed hub):
+        eigenvalues of M_dd⁻¹ K_dd(θ̇) with K from the generated stiffness (or of the whole system
+        with a free hub at rest, spin_rate = 0, prescribed = False)."""
+        n = self.n
+        nud = np.zeros(n)
+        nud[2] = spin_rate
+        nu = np.zeros(n)
+        M, _ = self.rhs(nu, nud)
+        K = np.zeros((n, n))
+        for k, I in enumerate(self.integrals):
+            ix = self.index[k]
+            K[np.ix_(ix, ix)] += self.module.stiffness(self._local(k, nud, False), I)
+        d = slice(3, n) if prescribed else slice(0, n)
+        lam = np.linalg.eigvals(np.linalg.solve(M[d, d], K[d, d])).real
+        lam = np.sort(lam)
+        return np.sqrt(np.clip(lam, 0.0, None))
+
+    def __repr__(self) -> str:
+        eff = ",".join(e for e in EFFECTS if e in self.effects) or "none"
+        return (f"HubModel({self.name!r}, effects={eff}, appendages={len(self.appendages)}, "
+                f"n_axial={self.n_axial}, n_bending={self.n_bending}, hub r={self.hub.radius:g} m)")
+
+
+def load_hub_model(scene_or_hub, model="F", *, effects=None, n_axial=None, n_bending=None, appendages=None) -> HubModel:
+    """A :class:`HubModel` for a :class:`HubScene` (or a :class:`Hub` with ``appendages``)."""
+    if isinstance(scene_or_hub, HubScene):
+        hub, apps = scene_or_hub.hub, scene_or_hub.appendages
+    else:
+        hub, apps = scene_or_hub, appendages
+    eff, name = resolve_effects(model, effects)
+    from .modes import _check_count
+
+    if "axial" in eff:
+        n_axial = 2 if n_axial is None else _check_count("n_axial", n_axial)
+    else:
+        if n_axial not in (None, 0):
+            raise OptionError(f"n_axial = {n_axial!r} but model {name} has no axial dofs (effect 'axial' is off): "
+                              "omit n_axial or set it to 0")
+        n_axial = 0
+    n_bending = 4 if n_bending is None else _check_count("n_bending", n_bending)
+    if n_bending < 1:
+        raise OptionError("a hub model needs n_bending >= 1")
+    return HubModel(eff, name, hub, apps, n_axial, n_bending)
+
+
+# --------------------------------------------------------------------------------------------
+# simulation
+# --------------------------------------------------------------------------------------------
+@dataclass
+class HubResult:
+    """Trajectory of a hub run (the same bookkeeping as flexbeam.simulate.Result)."""
+
+    scene: HubScene
+    model: HubModel
+    method: str
+    rtol: float
+    atol: float
+    t: np.ndarray
+    nu: np.ndarray
+    nud: np.ndarray
+    tips: np.ndarray  #: (n_t, n_appendages, 2) tip (u, v) in each appendage's mount frame [m]
+    torque: np.ndarray  #: the hub torque (prescribed: what the drive supplies; free: the applied one) [N m]
+    energy: np.ndarray
+    status: str = "success"
+    message: str = ""
+    nfev: int = 0
+    njev: int = 0
+    nlu: int = 0
+    nsteps: int = 0
+    cpu_time: float = 0.0
+    wall_time: float = 0.0
+    warnings: list = field(default_factory=list)
+    backend: str = "numpy"
+    method_reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "success"
+
+    def columns(self) -> dict:
+        """t, theta, theta_dot, tip_u, tip_v (first appendage; tip_u_k, tip_v_k for the others), torque,
+        energy, then the modal coordinates."""
+        cols = {"t": self.t, "theta": self.nu[:, 2], "theta_dot": self.nud[:, 2]}
+        for k in range(self.tips.shape[1]):
+            sfx = "" if k == 0 else f"_{k + 1}"
+            cols["tip_u" + sfx] = self.tips[:, k, 0]
+            cols["tip_v" + sfx] = self.tips[:, k, 1]
+        cols["torque"] = self.torque
+        cols["energy"] = self.energy
+        if not self.scene.prescribed:
+            cols["xc"], cols["yc"] = self.nu[:, 0], self.nu[:, 1]
+        for i, nm in enumerate(self.model.coordinate_names()[3:]):
+            cols[nm] = self.nu[:, 3 + i]
+        return cols
+
+    def meta(self) -> dict:
+        sc, m = self.scene, self.model
+        return {
+            "status": self.status, "message": self.message, "scene": sc.name, "params": dict(sc.params),
+            "configuration": "hub", "model": m.name,
+            "effects": [e for e in EFFECTS if e in m.effects], "n_axial": m.n_axial, "n_bending": m.n_bending,
+            "appendages": len(m.appendages), "hub": dataclasses.asdict(sc.hub),
+            "motion": sc.motion.describe() if hasattr(sc.motion, "describe") else ("free" if sc.motion is None else "prescribed"),
+            "basis": m.basis.describe(), "method": self.method, "method_reason": self.method_reason,
+            "backend": self.backend, "rtol": self.rtol, "atol": self.atol, "nfev": self.nfev, "njev": self.njev,
+            "nlu": self.nlu, "nsteps": self.nsteps, "cpu_time": self.cpu_time, "wall_time": self.wall_time,
+            "t_reached": float(self.t[-1]) if len(self.t) else 0.0,
+            "warnings": [{"t": t, "message": msg} for t, msg in self.warnings], "output_foreshortening": False,
+        }
+
+
+HUB_METHODS = ("DOP853", "RK45", "Radau", "BDF", "LSODA")
+
+
+def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, effects=None, method=None,
+                 rtol=None, atol=None, progress=None, max_deflection: float | None = None, **ignored) -> HubResult:
+    """Integrate a hub scene; never raises on divergence (status 'diverged', partial result kept).
+
+    max_deflection: stop when a tip deflection |v| exceeds it [m] (default: the appendage length,
+    beyond which the small-deformation models mean nothing)."""
+    from scipy.integrate import solve_ivp
+
+    unsupported = {k: v for k, v in ignored.items() if v not in (None, False, "auto", "dynamic", True)}
+    if unsupported:
+        raise OptionError(f"option(s) {', '.join(sorted(unsupported))} are not available for hub scenes yet "
+                          "(the hub runtime is NumPy + SciPy only, dynamic axial dofs)")
+    if not isinstance(scene, HubScene):
+        raise OptionError(f"simulate_hub needs a flexbeam.hub.HubScene, got {type(scene).__name__}")
+    m = model if isinstance(model, HubModel) else load_hub_model(scene, model, effects=effects, n_axial=n_axial,
+                                                                  n_bending=n_bending)
+    if method is None:
+        method, reason = "DOP853", "default for hub scenes (explicit; the axial modes set the step when integrated)"
+    else:
+        reason = "chosen by the user"
+    if method not in HUB_METHODS:
+        raise OptionError(f"method {method!r} is unknown: choose one of {', '.join(HUB_METHODS)}")
+    rtol = 1e-8 if rtol is None else _real("rtol", rtol, gt=0.0)
+    atol = rtol if atol is None else _real("atol", atol, gt=0.0)
+    limit = max_deflection if max_deflection is not None else max(a.beam.length for a in m.appendages)
+    n, d = m.n, slice(3, m.n)
+    nd = n - 3
+    counters = {"nfev": 0}
+    prescribed = scene.prescribed
+
+    def full_state(t, y):
+        nu, nud = np.zeros(n), np.zeros(n)
+        if prescribed:
+            th, thd, thdd = scene.motion(t)
+            nu[2], nud[2] = th, thd
+            nu[d], nud[d] = y[:nd], y[nd:]
+            return nu, nud, thdd
+        nu[:], nud[:] = y[:n], y[n:]
+        return nu, nud, None
+
+    def applied_torque(t):
+        return float(scene.torque.value(t)) if scene.torque is not None else 0.0
+
+    def deriv(t, y):
+        counters["nfev"] += 1
+        nu, nud, thdd = full_state(t, y)
+        M, f = m.rhs(nu, nud)
+        if prescribed:
+            acc = np.linalg.solve(M[d, d], f[d] - M[d, 2] * thdd)
+            return np.concatenate([y[nd:], acc])
+        f[2] += applied_torque(t)
+        acc = np.linalg.solve(M, f)
+        return np.concatenate([y[n:], acc])
+
+    def diverged(t, y):
+        nu, _, _ = full_state(t, y)
+        return limit - max(abs(m.tip(k, nu)[1]) for k in range(len(m.appendages)))
+
+    diverged.terminal = True
+    t_out = scene.output_times()
+    y0 = np.zeros(2 * (nd if prescribed else n))
+    edges = [0.0] + [e for e in getattr(scene.motion or scene.torque, "edges", lambda: ())() if 0.0 < e < scene.t_end] + [scene.t_end]
+    c0, w0 = time.process_time(), time.perf_counter()
+    ts, ys, status, message = [], [], "success", ""
+    nsteps = njev = nlu = 0
+    y = y0
+    try:
+        for a, b in zip(edges[:-1], edges[1:]):
+            sel = t_out[(t_out >= a) & (t_out <= b)]
+            if ts and len(sel) and sel[0] <= ts[-1][-1]:
+                sel = sel[1:]
+            sol = solve_ivp(deriv, (a, b), y, method=method, rtol=rtol, atol=atol, events=diverged,
+                            dense_output=True)
+            nsteps += max(len(sol.t) - 1, 0)
+            njev += getattr(sol, "njev", 0) or 0
+            nlu += getattr(sol, "nlu", 0) or 0
+            sel = sel[sel <= sol.t[-1]]
+            if len(sel):
+                ts.append(sel)
+                ys.append(sol.sol(sel).T)
+            if sol.status == 1:
+                status, message = "diverged", (f"tip deflection exceeded {limit:g} m at t = {sol.t[-1]:.6g} s: "
+                                               f"model {m.name} diverges (the zero-order models do above the first "
+                                               "bending frequency)")
+                break
+            if sol.status != 0:
+                status, message = "failed", f"integrator: {sol.message}"
+                break
+            y = sol.y[:, -1]
+            if progress is not None:
+                progress(b, scene.t_end)
+    except np.linalg.LinAlgError as exc:
+        status, message = "failed", f"singular mass matrix ({exc}): check the hub and appendage data"
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    T = np.concatenate(ts) if ts else np.zeros(0)
+    Y = np.concatenate(ys) if ys else np.zeros((0, len(y0)))
+    NU, NUD, TIPS, TQ, EN = (np.zeros((len(T), n)), np.zeros((len(T), n)), np.zeros((len(T), len(m.appendages), 2)),
+                             np.zeros(len(T)), np.zeros(len(T)))
+    for i, (t, yy) in enumerate(zip(T, Y)):
+        nu, nud, thdd = full_state(t, yy)
+        NU[i], NUD[i] = nu, nud
+        for k in range(len(m.appendages)):
+            TIPS[i, k] = m.tip(k, nu)
+        if prescribed:  # the drive torque: residual of the θ row, M[θ]·ν̈ − f_θ
+            M, f = m.rhs(nu, nud)
+            acc = np.zeros(n)
+            acc[2] = thdd
+            acc[d] = np.linalg.solve(M[d, d], f[d] - M[d, 2] * thdd)
+            TQ[i] = M[2] @ acc - f[2]
+        else:
+            TQ[i] = applied_torque(t)
+        EN[i] = m.energy(nu, nud)
+    return HubResult(scene, m, method, rtol, atol, T, NU, NUD, TIPS, TQ, EN, status, message,
+                     counters["nfev"], njev, nlu, nsteps, cpu, wall, [], "numpy", reason)
