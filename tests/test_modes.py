@@ -400,3 +400,235 @@ def test_option_validation():
         point_eval(BEAM, [0.0, 150.0], 1, 1)
     with pytest.raises(ParameterError):
         modal_integrals("beam", 1, 1)
+
+
+# ==================================================================================== Basis
+# The runtime basis (flexbeam.modes.Basis): the default is the plain free-free basis above,
+# bit-identical; the clamped-free family (a beam clamped at x = r to a hub, issue 13) is checked
+# against closed forms and multiprecision evaluations of the textbook cantilever modes.
+from flexbeam.modes import (  # noqa: E402
+    Basis,
+    basis_axial_modes,
+    basis_bending_modes,
+    basis_frequencies,
+    cantilever_frequencies,
+    cantilever_roots,
+    clamped_axial_frequencies,
+    clamped_axial_modes,
+    clamped_bending_modes,
+)
+
+#: Kane, Ryan & Banerjee's beam (issue 13): L = 10 m, ρA = 1.2 kg/m, EA = 2.8e7 N, EI = 1.4e4 N m²
+KANE = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
+ROOT = 0.5  # a hub radius r [m], so that x = r .. r + L differs from x̄
+CLAMPED = Basis("clamped-free", root=ROOT)
+
+
+def _mp_cantilever_root(mpmath, i):
+    # 1 + cos β cosh β = 0 in the well-scaled form cos β + sech β = 0
+    return mpmath.findroot(lambda s: mpmath.cos(s) + mpmath.sech(s), (i - 0.5) * mpmath.pi)
+
+
+def test_basis_default_and_validation():
+    assert Basis() == Basis("free-free", (), 0.0) and hash(Basis()) == hash(Basis())
+    assert Basis().is_default and not CLAMPED.is_default
+    assert Basis.load_adapted([0.0, -1.0]).stations == (("moment", -1.0), ("moment", 0.0))
+    assert Basis(stations=(("moment", 1.0), ("moment", 1.0))).stations == (("moment", 1.0),)
+    assert CLAMPED.domain(KANE) == (ROOT, ROOT + 10.0)
+    assert Basis().domain(KANE) == (-5.0, 5.0)
+    with pytest.raises(OptionError, match="family 'pinned' is unknown"):
+        Basis("pinned")
+    with pytest.raises(OptionError, match="only for family 'clamped-free'"):
+        Basis(root=1.0)
+    with pytest.raises(ParameterError, match="hub radius"):
+        Basis("clamped-free", root=-1.0)
+    with pytest.raises(OptionError, match="free-free family only"):
+        Basis("clamped-free", stations=(("moment", 1.0),))
+    with pytest.raises(OptionError, match="kind 'torque' is unknown"):
+        Basis(stations=(("torque", 1.0),))
+    with pytest.raises(OptionError, match="pair"):
+        Basis(stations=(1.0,))
+    with pytest.raises(OptionError, match="basis must be"):
+        modal_integrals(KANE, 0, 2, basis="clamped")
+    # the default basis is the same cache entry, and the integrals record their basis
+    I = modal_integrals(KANE, 2, 3)
+    assert modal_integrals(KANE, 2, 3, basis=Basis()) is I and I.basis == Basis()
+    assert I.S0 == 0.0 and I.Spsi.shape == (2,) and I.Sphi.shape == (3,)
+    assert np.abs(I.Sphi).max() < 1e-13 * math.sqrt(KANE.mass)
+    assert np.abs(I.Spsi).max() < 1e-13 * math.sqrt(KANE.mass)
+    assert point_eval(KANE, [0.0], 1, 2).basis == Basis()
+
+
+def test_cantilever_roots_published_and_multiprecision():
+    mpmath = pytest.importorskip("mpmath")
+    beta = cantilever_roots(40)
+    # Blevins, Formulas for natural frequency and mode shape, table 8-1
+    np.testing.assert_allclose(beta[:5], [1.87510407, 4.69409113, 7.85475744, 10.99554073,
+                                          14.13716839], rtol=0, atol=1e-8)
+    with mpmath.workdps(40):
+        for i in (1, 2, 3, 7, 20, 40):
+            assert abs(float(_mp_cantilever_root(mpmath, i)) - beta[i - 1]) <= 1e-13 * beta[i - 1]
+    # asymptotically β_i → (2i − 1)π/2; roots increasing, none missed
+    assert np.abs(beta[20:] - (np.arange(21, 41) - 0.5) * np.pi).max() < 1e-13 * beta[-1]
+    grid = np.linspace(0.1, beta[-1] + 1.0, 200001)
+    f = np.cos(grid) + 1.0 / np.cosh(grid)
+    assert np.count_nonzero(np.diff(np.sign(f)) != 0) == 40
+
+
+def test_clamped_frequencies_closed_forms():
+    nb, na = 12, 6
+    I = modal_integrals(KANE, na, nb, basis=CLAMPED)
+    # Kane's beam: ω_1 = 1.8751² sqrt(EI/(ρA L⁴)) = 3.80 rad/s (issue 13)
+    EI, rhoA, Lk = 1.4e4, 1.2, 10.0
+    w1 = 1.8751041**2 * math.sqrt(EI / (rhoA * Lk**4))
+    assert cantilever_frequencies(KANE, 1)[0] == pytest.approx(w1, rel=1e-7)
+    assert round(w1, 2) == 3.80
+    w = np.sqrt(scipy.linalg.eigh(I.Kphi, I.Mphiphi, eigvals_only=True))
+    np.testing.assert_allclose(w, cantilever_roots(nb) ** 2 * math.sqrt(EI / (rhoA * Lk**4)),
+                               rtol=1e-10)
+    # axial: ω_i = (2i − 1)π/(2L) sqrt(EA/ρA)
+    wa = np.sqrt(scipy.linalg.eigh(I.Kpsi, I.Mpsipsi, eigvals_only=True))
+    ref = (2 * np.arange(1, na + 1) - 1) * np.pi / (2 * Lk) * math.sqrt(2.8e7 / rhoA)
+    np.testing.assert_allclose(wa, ref, rtol=1e-10)
+    np.testing.assert_allclose(clamped_axial_frequencies(KANE, na), ref, rtol=1e-13)
+    fr = basis_frequencies(KANE, na, nb, CLAMPED)
+    np.testing.assert_allclose(fr["bending"], w, rtol=1e-10)
+    np.testing.assert_allclose(fr["axial"], ref, rtol=1e-13)
+
+
+@pytest.mark.parametrize("nb", [12, 40])
+def test_clamped_orthonormal_and_diagonal_stiffness(nb):
+    I = modal_integrals(KANE, 8, nb, basis=CLAMPED)
+    assert I.basis == CLAMPED
+    assert np.abs(I.Mphiphi - np.eye(nb)).max() < 1e-11
+    assert np.abs(I.Mpsipsi - np.eye(8)).max() < 1e-12
+    assert rel_offdiag(I.Kphi) < 1e-10
+    np.testing.assert_allclose(np.diag(I.Kphi), cantilever_frequencies(KANE, nb) ** 2, rtol=1e-10)
+    # the same by an own global Gauss rule, on [r, r + L]
+    x, w = gauss(ROOT, ROOT + KANE.length, 600)
+    phi = clamped_bending_modes(KANE, nb, x, root=ROOT)
+    gF = KANE.density * KANE.area
+    assert np.abs(weighted_gram(phi, gF * w) - np.eye(nb)).max() < 1e-11
+    d2 = clamped_bending_modes(KANE, nb, x, deriv=2, root=ROOT)
+    assert rel_offdiag(weighted_gram(d2, KANE.EI * w)) < 1e-10
+
+
+def test_clamped_boundary_conditions_40_modes():
+    n = 40
+    Lk = KANE.length
+    amp = 2.0 / math.sqrt(KANE.mass)
+    k = cantilever_roots(n) / Lk
+    ends = [ROOT, ROOT + Lk]
+    vals = [clamped_bending_modes(KANE, n, ends, deriv=d, root=ROOT) for d in range(4)]
+    for d in range(4):
+        assert np.all(np.isfinite(vals[d]))
+    # root: φ(r) = φ'(r) = 0 ; free tip: φ'' = φ''' = 0 ; tip value +2/sqrt(M_b) (sign convention)
+    assert np.abs(vals[0][0] / amp).max() < 1e-13
+    assert np.abs(vals[1][0] / (amp * k)).max() < 1e-13
+    assert np.abs(vals[2][1] / (amp * k**2)).max() < 1e-12
+    assert np.abs(vals[3][1] / (amp * k**3)).max() < 1e-12
+    np.testing.assert_allclose(vals[0][1], amp, rtol=1e-12)
+    # the curvature at the root is 2 k² (printed form: φ'' = k²(cosh + cos − σ(sinh + sin)))
+    np.testing.assert_allclose(np.abs(vals[2][0]), 2 * k**2 / math.sqrt(KANE.mass), rtol=1e-12)
+    psi = clamped_axial_modes(KANE, n, ends, root=ROOT)
+    dpsi = clamped_axial_modes(KANE, n, ends, deriv=1, root=ROOT)
+    assert np.abs(psi[0]).max() == 0.0
+    assert np.abs(dpsi[1]).max() < 1e-12 * np.abs(dpsi[0]).max()
+    # dispatch through the basis
+    np.testing.assert_array_equal(basis_bending_modes(KANE, n, ends, 1, CLAMPED), vals[1])
+    np.testing.assert_array_equal(basis_axial_modes(KANE, 3, ends, 0, CLAMPED),
+                                  clamped_axial_modes(KANE, 3, ends, root=ROOT))
+
+
+def test_clamped_modes_match_multiprecision_printed_form():
+    """The textbook form cosh − cos − σ(sinh − sin), evaluated in 120 digits (40 modes: it
+    cancels ~e^β/2 ≈ 1e53 against σ e^β/2, so 50 digits would not do)."""
+    mpmath = pytest.importorskip("mpmath")
+    n = 40
+    Lk = KANE.length
+    xb = np.array([0.0, 0.37, 2.5, 5.0, 7.77, 9.9, 10.0])
+    amp = 1.0 / math.sqrt(KANE.mass)
+    mine = [clamped_bending_modes(KANE, n, xb + ROOT, deriv=d, root=ROOT) for d in (0, 1, 2)]
+    with mpmath.workdps(120):
+        for i in (1, 2, 3, 10, 25, 40):
+            b = _mp_cantilever_root(mpmath, i)
+            s = (mpmath.cosh(b) + mpmath.cos(b)) / (mpmath.sinh(b) + mpmath.sin(b))
+            tip = mpmath.cosh(b) - mpmath.cos(b) - s * (mpmath.sinh(b) - mpmath.sin(b))
+            sgn = 1 if tip > 0 else -1
+            kk = b / Lk
+            for j, xx in enumerate(xb):
+                z = kk * mpmath.mpf(float(xx))
+                refs = [mpmath.cosh(z) - mpmath.cos(z) - s * (mpmath.sinh(z) - mpmath.sin(z)),
+                        kk * (mpmath.sinh(z) + mpmath.sin(z) - s * (mpmath.cosh(z) - mpmath.cos(z))),
+                        kk**2 * (mpmath.cosh(z) + mpmath.cos(z) - s * (mpmath.sinh(z) + mpmath.sin(z)))]
+                for d in range(3):
+                    ref = float(refs[d]) * sgn * amp
+                    assert abs(mine[d][j, i - 1] - ref) < 1e-12 * amp * float(kk) ** d, (i, xx, d)
+
+
+def test_clamped_first_moments_closed_forms():
+    mpmath = pytest.importorskip("mpmath")
+    na, nb = 5, 20
+    I = modal_integrals(KANE, na, nb, basis=CLAMPED)
+    gF = KANE.density * KANE.area
+    Lk, r = KANE.length, ROOT
+    assert I.S0 == pytest.approx(gF * ((r + Lk) ** 2 - r**2) / 2, rel=1e-13)
+    assert I.J0 == pytest.approx(gF * ((r + Lk) ** 3 - r**3) / 3, rel=1e-13)
+    # ∫ψ_i dx̄ = sqrt(2/M_b) 2L/((2i − 1)π)
+    i = np.arange(1, na + 1)
+    np.testing.assert_allclose(I.Spsi, gF * math.sqrt(2 / KANE.mass) * 2 * Lk / ((2 * i - 1) * np.pi),
+                               rtol=1e-12)
+    # ∫ (cosh z − cos z − σ(sinh z − sin z)) dx̄ = 2σ/k (using cos β cosh β = −1)
+    ref = []
+    with mpmath.workdps(40):
+        for j in range(1, nb + 1):
+            b = _mp_cantilever_root(mpmath, j)
+            s = (mpmath.cosh(b) + mpmath.cos(b)) / (mpmath.sinh(b) + mpmath.sin(b))
+            tip = mpmath.cosh(b) - mpmath.cos(b) - s * (mpmath.sinh(b) - mpmath.sin(b))
+            ref.append(float((1 if tip > 0 else -1) * 2 * s * Lk / b))
+    np.testing.assert_allclose(I.Sphi, gF * np.array(ref) / math.sqrt(KANE.mass), rtol=1e-11)
+    # first moments about the hub centre, by an own rule
+    x, w = gauss(r, r + Lk, 600)
+    np.testing.assert_allclose(I.Sxphi, (gF * w * x) @ clamped_bending_modes(KANE, nb, x, root=r),
+                               rtol=0, atol=1e-12 * math.sqrt(KANE.mass) * (r + Lk))
+    np.testing.assert_allclose(I.Sxpsi, (gF * w * x) @ clamped_axial_modes(KANE, na, x, root=r),
+                               rtol=0, atol=1e-12 * math.sqrt(KANE.mass) * (r + Lk))
+
+
+def test_clamped_G_and_Cmean_by_parts():
+    """G = ∫γF x C dx with C(x) = ∫_r^x φ'ᵀφ' (root-based) equals ∫ T̂ φ'ᵀφ' dx with
+    T̂(x) = ∫_x^{r+L} γF ξ dξ = γF((r + L)² − x²)/2 (integration by parts; T̂(tip) = C(r) = 0);
+    likewise Cmean = ∫ γF (r + L − x) φ'ᵀφ' dx."""
+    nb = 20
+    I = modal_integrals(KANE, 0, nb, basis=CLAMPED)
+    gF = KANE.density * KANE.area
+    tip = ROOT + KANE.length
+    x, w = gauss(ROOT, tip, 600)
+    d = clamped_bending_modes(KANE, nb, x, deriv=1, root=ROOT)
+    G_ref = weighted_gram(d, w * gF * (tip**2 - x**2) / 2)
+    C_ref = weighted_gram(d, w * gF * (tip - x))
+    assert np.abs(I.G - G_ref).max() < 1e-12 * np.abs(G_ref).max()
+    assert np.abs(I.Cmean - C_ref).max() < 1e-12 * np.abs(C_ref).max()
+    # mode 1 of Kane's beam stiffens: G_11 > 0 (rotation raises the frequency)
+    assert I.G[0, 0] > 0
+
+
+def test_clamped_point_eval():
+    nb, na = 6, 2
+    xs = [ROOT, ROOT + 3.3, ROOT + KANE.length]
+    P = point_eval(KANE, xs, na, nb, basis=CLAMPED)
+    assert P.basis == CLAMPED
+    assert np.all(P.C[0] == 0.0)  # C(r) = 0: lower limit at the root
+    np.testing.assert_array_equal(P.phi, clamped_bending_modes(KANE, nb, xs, root=ROOT))
+    np.testing.assert_array_equal(P.psi, clamped_axial_modes(KANE, na, xs, root=ROOT))
+    x, w = gauss(ROOT, xs[1], 300)
+    d = clamped_bending_modes(KANE, nb, x, deriv=1, root=ROOT)
+    ref = weighted_gram(d, w)
+    assert np.abs(P.C[1] - ref).max() < 1e-12 * np.abs(ref).max()
+    I = modal_integrals(KANE, na, nb, basis=CLAMPED)
+    np.testing.assert_allclose(P.C[2], I.Rphiphi / (KANE.density * KANE.inertia), rtol=0,
+                               atol=1e-12 * np.abs(P.C[2]).max())
+    with pytest.raises(ParameterError, match=r"\[r, r \+ L\]"):
+        point_eval(KANE, [0.0], na, nb, basis=CLAMPED)  # x = 0 is inside the hub
+    with pytest.raises(OptionError, match="deriv"):
+        clamped_bending_modes(KANE, 2, [ROOT], deriv=4, root=ROOT)

@@ -39,6 +39,17 @@ growing with the highest wavenumber); C(x) at the quadrature nodes is integrated
 Gauss rule on [panel start, node], so G and Cmean follow their definitions (the closed form
 G = ∫ T̂ φ'ᵀφ' dx, T̂ = γF(L²/4 − x²)/2, is left to the tests as an independent check).
 Converged to ~1e-14 relative for 60 modes of either family.
+
+Bases (:class:`Basis`)
+----------------------
+Everything above is the default ``Basis()`` (plain free-free modes); its results are unchanged,
+bit for bit.  ``Basis("clamped-free", root=r)``: a beam clamped at x = r to a rigid hub, the frame
+is the hub frame, x ∈ [r, r + L], x̄ = x − r; cantilever bending modes (β_i roots of
+1 + cos β cosh β = 0, 1.8751, 4.6941, ...; decaying-exponential form, stable for any number of
+modes, tip positive) and axial modes sqrt(2/M_b) sin((2i − 1)π x̄/2L); C(x) = ∫_r^x φ'ᵀφ' dξ
+(C(r) = 0), moments about the hub centre.  ``Basis(stations=(("moment", x_s), ...))``: free-free
+with load-adapted (static-correction) shapes for point moments at the stations, see
+:func:`basis_bending_modes`.  :class:`ModalIntegrals` and :class:`PointEval` record their basis.
 """
 
 from __future__ import annotations
@@ -46,7 +57,7 @@ from __future__ import annotations
 import functools
 import math
 import numbers
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -54,6 +65,16 @@ from flexbeam.errors import OptionError, ParameterError
 
 __all__ = [
     "Beam",
+    "Basis",
+    "FAMILIES",
+    "cantilever_roots",
+    "cantilever_frequencies",
+    "clamped_axial_frequencies",
+    "clamped_axial_modes",
+    "clamped_bending_modes",
+    "basis_axial_modes",
+    "basis_bending_modes",
+    "basis_frequencies",
     "ModalIntegrals",
     "PointEval",
     "MAX_MODES",
@@ -138,6 +159,120 @@ class Beam:
         return self.mass * self.length**2 / 12.0
 
 
+
+# --------------------------------------------------------------------------------------------
+# Basis: which assumed shapes (runtime description shared with derive/'s beam description)
+# --------------------------------------------------------------------------------------------
+#: Mode families of :class:`Basis`.
+FAMILIES = ("free-free", "clamped-free")
+#: Kinds of load stations a basis can be adapted to.
+STATION_KINDS = ("moment",)
+
+
+@dataclass(frozen=True)
+class Basis:
+    """The assumed shapes of a model (frozen and hashable: a cache key).
+
+    * ``family = "free-free"`` (default): floating frame at the centroid, body coordinate
+      x ∈ [−L/2, L/2]; free-free bending modes and cos axial modes (module docstring).
+      ``stations`` (tuple of (kind, x), kind "moment") adds one load-adapted (static-correction)
+      shape per station, see :func:`basis_bending_modes`; ``Basis()`` is the plain modal basis.
+    * ``family = "clamped-free"``: root clamped to a rigid hub at x = ``root`` (hub radius r, m),
+      frame = hub frame, body coordinate x ∈ [r, r + L], x̄ = x − r; cantilever bending modes and
+      axial modes sin((2i−1)π x̄/2L) (:func:`clamped_bending_modes`, :func:`clamped_axial_modes`).
+      No stations (yet).
+
+    Stations are kept sorted and unique.  Positions are checked against the beam when integrals
+    are made (:func:`modal_integrals`), since the basis does not know the beam.
+    """
+
+    family: str = "free-free"
+    stations: tuple = ()
+    root: float = 0.0  #: clamped-free only: hub radius r [m] (x of the root)
+
+    def __post_init__(self) -> None:
+        if self.family not in FAMILIES:
+            raise OptionError(f"basis family {self.family!r} is unknown: choose one of "
+                              f"{', '.join(repr(f) for f in FAMILIES)}")
+        root = self.root
+        if isinstance(root, bool) or not isinstance(root, numbers.Real) or not math.isfinite(root) \
+                or root < 0.0:
+            raise ParameterError(f"basis root = {root!r} m is not allowed: the hub radius must be a "
+                                 "finite number >= 0")
+        if self.family == "free-free" and root != 0.0:
+            raise OptionError(f"basis root = {root!r} m is only for family 'clamped-free' (the hub "
+                              "radius); the free-free frame is at the centroid: leave root at 0")
+        object.__setattr__(self, "root", float(root))
+        try:
+            raw = tuple(self.stations)
+        except TypeError:
+            raise OptionError(f"basis stations = {self.stations!r} must be a tuple of (kind, x) "
+                              "pairs, e.g. (('moment', 0.0),)") from None
+        out = set()
+        for st in raw:
+            ok = isinstance(st, (tuple, list)) and len(st) == 2
+            if ok:
+                kind, x = st
+                ok = isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x)
+            if not ok:
+                raise OptionError(f"basis station {st!r} must be a pair (kind, x) with x a finite "
+                                  "position in m, e.g. ('moment', 0.0)")
+            if kind not in STATION_KINDS:
+                raise OptionError(f"basis station kind {kind!r} is unknown: supported kinds are "
+                                  f"{', '.join(repr(k) for k in STATION_KINDS)}")
+            out.add((str(kind), float(x) + 0.0))  # + 0.0: -0.0 -> 0.0
+        if out and self.family != "free-free":
+            raise OptionError(f"load-adapted stations are implemented for the free-free family "
+                              f"only, not for {self.family!r}: drop the stations")
+        object.__setattr__(self, "stations", tuple(sorted(out, key=lambda t: (t[1], t[0]))))
+
+    @classmethod
+    def load_adapted(cls, moment_stations) -> "Basis":
+        """Free-free basis with one static-correction shape per point-moment station x [m]."""
+        return cls(stations=tuple(("moment", float(x)) for x in moment_stations))
+
+    @property
+    def is_default(self) -> bool:
+        """True for the plain free-free modal basis ``Basis()``."""
+        return self.family == "free-free" and not self.stations
+
+    @property
+    def station_positions(self) -> tuple:
+        return tuple(x for _, x in self.stations)
+
+    def domain(self, beam: "Beam") -> tuple:
+        """Body-coordinate interval of the material points (lo, hi) [m]."""
+        if self.family == "clamped-free":
+            return self.root, self.root + beam.length
+        return -0.5 * beam.length, 0.5 * beam.length
+
+    def describe(self) -> str:
+        """Short text, e.g. 'free-free', 'free-free + moment stations at x = 0 m',
+        'clamped-free (root at x = 0.5 m)'."""
+        if self.family == "clamped-free":
+            return f"clamped-free (root at x = {self.root:g} m)"
+        if not self.stations:
+            return "free-free"
+        return ("free-free + load-adapted shapes for moment stations at x = "
+                + ", ".join(f"{x:g}" for x in self.station_positions) + " m")
+
+    def to_dict(self) -> dict:
+        """JSON-able description (run metadata)."""
+        return {"family": self.family, "stations": [list(st) for st in self.stations],
+                "root": self.root}
+
+
+_DEFAULT_BASIS = Basis()
+
+
+def _check_basis(basis) -> Basis:
+    if basis is None:
+        return _DEFAULT_BASIS
+    if not isinstance(basis, Basis):
+        raise OptionError(f"basis must be a flexbeam.modes.Basis or None, got {basis!r}")
+    return basis
+
+
 # --------------------------------------------------------------------------------------------
 # validation helpers
 # --------------------------------------------------------------------------------------------
@@ -164,7 +299,7 @@ def _check_deriv(deriv) -> int:
     return int(deriv)
 
 
-def _check_x(beam: Beam, x, what: str = "x") -> np.ndarray:
+def _check_x(beam: Beam, x, what: str = "x", domain: tuple | None = None) -> np.ndarray:
     try:
         xa = np.asarray(x, dtype=float)
     except (TypeError, ValueError):
@@ -174,8 +309,18 @@ def _check_x(beam: Beam, x, what: str = "x") -> np.ndarray:
     if xa.ndim != 1:
         raise ParameterError(f"{what} must be a scalar or a 1-D array of positions, "
                              f"got shape {xa.shape}")
-    half = 0.5 * beam.length
     tol = _X_TOL * beam.length
+    if domain is not None:
+        lo, hi = domain
+        bad = ~np.isfinite(xa) | (xa < lo - tol) | (xa > hi + tol)
+        if np.any(bad):
+            j = int(np.flatnonzero(bad)[0])
+            raise ParameterError(
+                f"{what}[{j}] = {float(xa[j])!r} m is not on the beam: material points of the "
+                f"clamped beam must lie in [r, r + L] = [{lo!r}, {hi!r}] m"
+            )
+        return np.clip(xa, lo, hi)
+    half = 0.5 * beam.length
     bad = ~np.isfinite(xa) | (np.abs(xa) > half + tol)
     if np.any(bad):
         j = int(np.flatnonzero(bad)[0])
@@ -329,6 +474,277 @@ def printed_bending_modes(beam: Beam, n: int, x, normalise: bool = False) -> np.
 
 
 # --------------------------------------------------------------------------------------------
+# clamped-free family (beam clamped at x = r to a hub; issue 13)
+# --------------------------------------------------------------------------------------------
+def _cantilever_equation(beta: float) -> float:
+    # 1 + cos β cosh β = 0  <=>  cos β + sech β = 0 ; sech computed without overflow
+    return math.cos(beta) + 2.0 * math.exp(-beta) / (1.0 + math.exp(-2.0 * beta))
+
+
+@functools.lru_cache(maxsize=None)
+def _cantilever_root(i: int) -> float:
+    centre = (i - 0.5) * math.pi
+    from scipy.optimize import brentq
+
+    return brentq(_cantilever_equation, centre - 0.25 * math.pi, centre + 0.25 * math.pi,
+                  xtol=1e-15, rtol=4.0 * np.finfo(float).eps, maxiter=200)
+
+
+def cantilever_roots(n: int) -> np.ndarray:
+    """First ``n`` positive roots β_i of 1 + cos β cosh β = 0 (1.8751041, 4.6940911, 7.8547574, ...).
+
+    Bracketed in (i − 1/2)π ± π/4, Brent's method on cos β + sech β = 0.  Shape (n,).
+    """
+    n = _check_count("n", n, maximum=None)
+    return np.array([_cantilever_root(i) for i in range(1, n + 1)], dtype=float)
+
+
+def cantilever_frequencies(beam: Beam, n: int) -> np.ndarray:
+    """Clamped-free bending frequencies ω_i = (β_i/L)^2 sqrt(EI/(γF)) [rad/s], shape (n,)."""
+    beam = _check_beam(beam)
+    beta = cantilever_roots(n)
+    return (beta / beam.length) ** 2 * math.sqrt(beam.EI / (beam.density * beam.area))
+
+
+def clamped_axial_frequencies(beam: Beam, n: int) -> np.ndarray:
+    """Clamped-free axial frequencies ω_i = ((2i − 1)π/2L) sqrt(E/γ) [rad/s], shape (n,)."""
+    beam = _check_beam(beam)
+    n = _check_count("n", n, maximum=None)
+    i = np.arange(1, n + 1, dtype=float)
+    return (2.0 * i - 1.0) * math.pi / (2.0 * beam.length) * math.sqrt(beam.youngs_modulus
+                                                                     / beam.density)
+
+
+def _check_root(root) -> float:
+    if isinstance(root, bool) or not isinstance(root, numbers.Real) or not math.isfinite(root) \
+            or root < 0.0:
+        raise ParameterError(f"root = {root!r} m is not allowed: the hub radius must be a finite "
+                             "number >= 0")
+    return float(root)
+
+
+def clamped_axial_modes(beam: Beam, n: int, x, deriv: int = 0, root: float = 0.0) -> np.ndarray:
+    """Mass-normalised clamped-free axial modes ψ_i = sqrt(2/M_b) sin((2i − 1)π x̄/2L), x̄ = x − r.
+
+    ``x`` in [r, r + L] (``root`` = r); ψ_i(r) = 0, ψ_i'(r + L) = 0.  Shape (len(x), n).
+    """
+    beam = _check_beam(beam)
+    n = _check_count("n", n, maximum=None)
+    deriv = _check_deriv(deriv)
+    root = _check_root(root)
+    x = _check_x(beam, x, domain=(root, root + beam.length))
+    c = math.sqrt(2.0 / beam.mass)
+    k = (2.0 * np.arange(1, n + 1, dtype=float) - 1.0) * math.pi / (2.0 * beam.length)
+    arg = np.outer(x - root, k)
+    if deriv == 0:
+        return c * np.sin(arg)
+    if deriv == 1:
+        return c * k * np.cos(arg)
+    return -c * k**2 * np.sin(arg)
+
+
+def clamped_bending_modes(beam: Beam, n: int, x, deriv: int = 0, root: float = 0.0) -> np.ndarray:
+    """Mass-normalised cantilever (clamped at x = r, free at x = r + L) bending modes.
+
+    φ_i ∝ cosh z − cos z − σ_i (sinh z − sin z), z = k_i x̄, x̄ = x − r, k_i = β_i/L,
+    σ_i = (cosh β_i + cos β_i)/(sinh β_i + sin β_i), β_i the roots of 1 + cos β cosh β = 0.
+    Evaluated STABLY for any number of modes in the decaying-exponential form
+
+        cosh z − σ sinh z = A e^{z} + B e^{−z},   B = (1 + σ)/2 (≈ 1),
+        A e^{z} = e^{z−β} (sin β − cos β − e^{−β}) / D,   D = 1 − e^{−2β} + 2 sin β e^{−β},
+        σ = (1 + e^{−2β} + 2 cos β e^{−β}) / D,
+
+    (no number larger than ~2 is formed; the printed form cancels e^β/2 against σ e^β/2).
+    ∫₀ᴸ (that function)² dx̄ = L, so the mass-normalised mode is it divided by sqrt(M_b).
+    Sign: tip positive, φ_i(r + L) > 0 (then φ_i(r + L) = 2/sqrt(M_b)).
+    ``deriv`` = 0..3 (the shape and its first three x-derivatives), ``x`` in [r, r + L];
+    shape (len(x), n).
+    """
+    beam = _check_beam(beam)
+    n = _check_count("n", n, maximum=None)
+    if isinstance(deriv, bool) or not isinstance(deriv, numbers.Integral) or deriv not in (0, 1, 2, 3):
+        raise OptionError(f"deriv = {deriv!r} is not allowed: it must be 0, 1, 2 or 3")
+    root = _check_root(root)
+    x = _check_x(beam, x, domain=(root, root + beam.length))
+    beta = cantilever_roots(n)
+    k = beta / beam.length
+    eb = np.exp(-beta)
+    sb, cb = np.sin(beta), np.cos(beta)
+    D = 1.0 - eb * eb + 2.0 * sb * eb
+    sigma = (1.0 + eb * eb + 2.0 * cb * eb) / D
+    a_coef = (sb - cb - eb) / D  # A e^{z} = a_coef e^{z − β}
+    B = 0.5 * (1.0 + sigma)
+    # sign so that the tip value is positive: f(β) = A e^β + B e^{−β} − cos β + σ sin β
+    tip = a_coef + B * eb - cb + sigma * sb
+    sign = np.where(tip > 0.0, 1.0, -1.0)
+    z = np.outer(x - root, k)  # 0 <= z <= β
+    grow = a_coef * np.exp(z - beta)
+    decay = B * np.exp(-z)
+    cz, sz = np.cos(z), np.sin(z)
+    if deriv == 0:
+        f = grow + decay - cz + sigma * sz
+    elif deriv == 1:
+        f = grow - decay + sz + sigma * cz
+    elif deriv == 2:
+        f = grow + decay + cz - sigma * sz
+    else:
+        f = grow - decay - sz - sigma * cz
+    return f * (sign * k**deriv / math.sqrt(beam.mass))
+
+
+# --------------------------------------------------------------------------------------------
+# load-adapted (static-correction) shapes of the free-free beam
+# --------------------------------------------------------------------------------------------
+@functools.lru_cache(maxsize=64)
+def _station_polys(beam: Beam, xs: float):
+    """The static shape s(x) for a unit point moment at x = xs with inertia relief, rigid part
+    removed, as two polynomials (x < xs, x >= xs) in x [m per N m].
+
+    Load: the moment M = 1 (virtual work M δw'(xs)) plus the d'Alembert load of the rigid-body
+    angular acceleration M/J_s it causes, p(x) = −γF x/J_s (J_s = M_b L²/12): self-equilibrated.
+    Bending moment from the free left end, m(x) = −(γF/J_s)(x³/6 − xL²/8 − L³/24) − H(x − xs)
+    (m(±L/2) = 0), EI s'' = m; then s + a + b x with ∫γ s dV = ∫γ x s dV = 0.
+    """
+    P = np.polynomial.Polynomial
+    L, EI = beam.length, beam.EI
+    gF = beam.density * beam.area
+    m_dist = P([L**3 / 24.0, L**2 / 8.0, 0.0, -1.0 / 6.0]) * (gF / beam.J_s)
+    left = (m_dist / EI).integ(2)
+    right = left - P([-xs, 1.0]) ** 2 / (2.0 * EI)
+    lo, hi = -0.5 * L, 0.5 * L
+
+    def integral(k):  # ∫ x^k s dx over the beam
+        xk = P([0.0] * k + [1.0])
+        a = (xk * left).integ()
+        b = (xk * right).integ()
+        return (a(xs) - a(lo)) + (b(hi) - b(xs))
+
+    a0 = -integral(0) / L
+    b1 = -integral(1) / (L**3 / 12.0)
+    rigid = P([a0, b1])
+    return left + rigid, right + rigid
+
+
+def _station_shapes(beam: Beam, stations: tuple, x: np.ndarray, deriv: int) -> np.ndarray:
+    out = np.empty((x.size, len(stations)))
+    for j, xs in enumerate(stations):
+        left, right = _station_polys(beam, xs)
+        if deriv:
+            left, right = left.deriv(deriv), right.deriv(deriv)
+        out[:, j] = np.where(x < xs, left(x), right(x))
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _ritz(beam: Beam, nb: int, stations: tuple):
+    """Rayleigh–Ritz in span{φ_1..φ_m, s_1..s_ns} (m = nb − ns): returns (m, Cproj, scale, V).
+
+    The station shapes enter with their first-m-mode content removed, r_j = (s_j − Σ c_ij φ_i)
+    / scale_j (same span, well conditioned); V (nb, nb) solves K v = ω² M v with VᵀMV = I, the
+    sign of each column chosen so that the shape is positive at the right end x = +L/2.
+    """
+    import scipy.linalg
+
+    ns = len(stations)
+    m = nb - ns
+    gF = beam.density * beam.area
+    panels = _default_panels(beam, 0, nb)
+    _, nodes2, weights2 = _gauss_rule_breaks(-0.5 * beam.length, 0.5 * beam.length, panels,
+                                             stations)
+    x, w = nodes2.ravel(), weights2.ravel()
+    phi = bending_modes(beam, m, x)
+    S = _station_shapes(beam, stations, x, 0)
+    Cproj = (phi * (gF * w)[:, None]).T @ S  # (m, ns): the modes are mass-normalised
+    R = S - phi @ Cproj
+    scale = np.sqrt(np.einsum("qj,q,qj->j", R, gF * w, R))
+    if np.any(scale <= 1e-10 * np.sqrt(np.einsum("qj,q,qj->j", S, gF * w, S))):
+        raise OptionError(f"the station shapes at x = {stations} m are (nearly) in the span of the "
+                          f"first {m} free-free modes: use fewer stations or fewer modes")
+    d2 = bending_modes(beam, m, x, deriv=2)
+    g = np.hstack([phi, R / scale])
+    g2 = np.hstack([d2, (_station_shapes(beam, stations, x, 2) - d2 @ Cproj) / scale])
+    Mg = _gram(g, gF * w)
+    Kg = _gram(g2, beam.EI * w)
+    _, V = scipy.linalg.eigh(Kg, Mg)
+    xr = np.array([0.5 * beam.length])
+    phi_r = bending_modes(beam, m, xr)
+    end = np.hstack([phi_r, (_station_shapes(beam, stations, xr, 0) - phi_r @ Cproj) / scale]) @ V
+    V = V * np.where(end[0] < 0.0, -1.0, 1.0)
+    for a in (Cproj, scale, V):
+        a.setflags(write=False)
+    return m, Cproj, scale, V
+
+
+def _check_stations(beam: Beam, basis: Basis, nb: int) -> None:
+    if not basis.stations:
+        return
+    half = 0.5 * beam.length
+    for kind, xs in basis.stations:
+        if abs(xs) > half:
+            raise ParameterError(f"basis station ({kind!r}, x = {xs!r} m) is not on the beam: "
+                                 f"stations must lie in [-L/2, L/2] = [{-half!r}, {half!r}] m")
+    ns = len(basis.stations)
+    if ns > nb:
+        raise OptionError(f"the load-adapted basis has {ns} station shape(s) but n_bending = {nb}: "
+                          f"ask for n_bending >= {ns} (each station takes one bending shape)")
+
+
+def basis_bending_modes(beam: Beam, n: int, x, deriv: int = 0, basis: Basis | None = None
+                        ) -> np.ndarray:
+    """The ``n`` bending shapes of ``basis`` (or their x-derivatives), shape (len(x), n).
+
+    * plain free-free: :func:`bending_modes`; clamped-free: :func:`clamped_bending_modes`.
+    * free-free + stations (load-adapted): the first n − n_s free-free modes and one static
+      shape per station (:func:`_station_polys`), turned by a Rayleigh–Ritz solve in their span into
+      n mass-orthonormal shapes with diagonal stiffness (Mφφ = I, Kφ = diag(ω²) to quadrature
+      accuracy); each positive at x = +L/2.  Every shape satisfies ∫γφ dV = ∫γ x φ dV = 0.
+      The curvature (deriv = 2) jumps at the stations.
+    """
+    basis = _check_basis(basis)
+    if basis.family == "clamped-free":
+        return clamped_bending_modes(beam, n, x, deriv, root=basis.root)
+    if not basis.stations:
+        return bending_modes(beam, n, x, deriv)
+    beam = _check_beam(beam)
+    n = _check_count("n", n, maximum=None)
+    deriv = _check_deriv(deriv)
+    _check_stations(beam, basis, n)
+    x = _check_x(beam, x)
+    stations = basis.station_positions
+    m, Cproj, scale, V = _ritz(beam, n, stations)
+    phi = bending_modes(beam, m, x, deriv)
+    g = np.hstack([phi, (_station_shapes(beam, stations, x, deriv) - phi @ Cproj) / scale])
+    return g @ V
+
+
+def basis_axial_modes(beam: Beam, n: int, x, deriv: int = 0, basis: Basis | None = None
+                      ) -> np.ndarray:
+    """The ``n`` axial shapes of ``basis``: :func:`axial_modes` (free-free, with or without
+    stations) or :func:`clamped_axial_modes`; shape (len(x), n)."""
+    basis = _check_basis(basis)
+    if basis.family == "clamped-free":
+        return clamped_axial_modes(beam, n, x, deriv, root=basis.root)
+    return axial_modes(beam, n, x, deriv)
+
+
+def basis_frequencies(beam: Beam, n_axial: int, n_bending: int, basis: Basis | None = None) -> dict:
+    """Non-rotating frequencies [rad/s] of the shapes of ``basis``: {"axial": (na,), "bending": (nb,)}.
+
+    Load-adapted bending shapes: the Rayleigh–Ritz frequencies sqrt(diag Kφ) (the first ones close
+    to the free-free ω_i, the station shapes adding higher ones).
+    """
+    basis = _check_basis(basis)
+    if basis.family == "clamped-free":
+        return {"axial": clamped_axial_frequencies(beam, n_axial),
+                "bending": cantilever_frequencies(beam, n_bending)}
+    out = {"axial": axial_frequencies(beam, n_axial), "bending": bending_frequencies(beam, n_bending)}
+    if basis.stations:
+        I = modal_integrals(beam, n_axial, n_bending, basis=basis)
+        out["bending"] = np.sqrt(np.diag(I.Kphi) / np.diag(I.Mphiphi))
+    return out
+
+
+# --------------------------------------------------------------------------------------------
 # quadrature
 # --------------------------------------------------------------------------------------------
 def _default_panels(beam: Beam, n_axial: int, n_bending: int) -> int:
@@ -354,6 +770,28 @@ def _gauss_rule(a: float, b: float, panels: int, points: int = _GAUSS_POINTS):
     """
     t, w = _legendre(points)
     edges = np.linspace(a, b, panels + 1)
+    h = np.diff(edges)[:, None]
+    nodes = edges[:-1, None] + 0.5 * h * (1.0 + t[None, :])
+    weights = 0.5 * h * w[None, :]
+    return edges, nodes, weights
+
+
+def _gauss_rule_breaks(a: float, b: float, panels: int, breaks=()):
+    """Composite Gauss–Legendre rule on [a, b] with panel edges at the ``breaks`` inside (a, b).
+
+    Without breaks inside, exactly :func:`_gauss_rule`.  Otherwise each sub-interval gets a share
+    of ``panels`` proportional to its length (at least one); same returns as :func:`_gauss_rule`.
+    """
+    cuts = sorted({float(v) for v in breaks if a < v < b})
+    if not cuts:
+        return _gauss_rule(a, b, panels)
+    pts = [a] + cuts + [b]
+    t, w = _legendre(_GAUSS_POINTS)
+    parts = []
+    for lo, hi in zip(pts[:-1], pts[1:]):
+        k = max(1, math.ceil(panels * (hi - lo) / (b - a)))
+        parts.append(np.linspace(lo, hi, k + 1)[:-1])
+    edges = np.concatenate(parts + [np.array([b])])
     h = np.diff(edges)[:, None]
     nodes = edges[:-1, None] + 0.5 * h * (1.0 + t[None, :])
     weights = 0.5 * h * w[None, :]
@@ -409,12 +847,14 @@ def _readonly(a) -> np.ndarray:
 class ModalIntegrals:
     """Modal integrals of SPEC §2 for mass-normalised modes (read-only float64 arrays, SI units).
 
-    ``G`` and ``Cmean`` use C(x) = ∫_{−L/2}^{x} φ'ᵀφ' dξ (lower limit at the LEFT end).
+    ``G`` and ``Cmean`` use C(x) = ∫_{lo}^{x} φ'ᵀφ' dξ with lo the LEFT end x = −L/2 (free-free)
+    or the root x = r (clamped-free, C(r) = 0).  Moments (J0, Sx·, S0) are about the frame origin:
+    the centroid (free-free) or the hub centre (clamped-free).
     """
 
     L: float  #: beam length [m]
     Mb: float  #: beam mass [kg]
-    J0: float  #: ∫γ x² dV [kg m²]
+    J0: float  #: ∫γ x² dV [kg m²] about the frame origin
     Sxpsi: np.ndarray  #: (na,)  ∫γ x ψ dV
     Sxphi: np.ndarray  #: (nb,)  ∫γ x φ dV (≈ 0 for exact free-free modes)
     Mpsipsi: np.ndarray  #: (na,na) ∫γ ψᵀψ dV (= I)
@@ -424,48 +864,76 @@ class ModalIntegrals:
     G: np.ndarray  #: (nb,nb) ∫γ x C(x) dV (dynamic stiffening)
     Kpsi: np.ndarray  #: (na,na) ∫ E F ψ'ᵀψ' dx
     Kphi: np.ndarray  #: (nb,nb) ∫ E I φ''ᵀφ'' dx
-    Cmean: np.ndarray  #: (nb,nb) ∫γ C(x) dV (diagnostic: mean of w_c)
+    Cmean: np.ndarray  #: (nb,nb) ∫γ C(x) dV (free-free: diagnostic mean of w_c; hub: a true term)
     n_axial: int
     n_bending: int
+    S0: float = 0.0  #: ∫γ x dV [kg m] (0 for the free-free frame at the centroid)
+    Spsi: np.ndarray = None  #: (na,) ∫γ ψ dV (zeros if not given)
+    Sphi: np.ndarray = None  #: (nb,) ∫γ φ dV (≈ 0 free-free: the centroid constraint)
+    basis: Basis = _DEFAULT_BASIS  #: the basis the integrals were made with
+
+    def __post_init__(self) -> None:
+        if self.Spsi is None:
+            object.__setattr__(self, "Spsi", _readonly(np.zeros(self.n_axial)))
+        if self.Sphi is None:
+            object.__setattr__(self, "Sphi", _readonly(np.zeros(self.n_bending)))
 
 
-def modal_integrals(beam: Beam, n_axial: int, n_bending: int, n_quad: int | None = None
-                    ) -> ModalIntegrals:
-    """Modal integrals for ``n_axial`` axial and ``n_bending`` bending modes (each 0..60).
+def modal_integrals(beam: Beam, n_axial: int, n_bending: int, basis: Basis | None = None,
+                    n_quad: int | None = None) -> ModalIntegrals:
+    """Modal integrals for ``n_axial`` axial and ``n_bending`` bending shapes (each 0..60) of
+    ``basis`` (default ``Basis()``: the free-free modes).
 
     Composite Gauss–Legendre quadrature with ``n_quad`` panels of 16 points (default: grows with
-    the highest mode number, converged to ~1e-14 relative).  Results are cached per
-    (beam, n_axial, n_bending, n_quad); the returned object and its arrays are immutable.
+    the highest mode number, converged to ~1e-14 relative; panel edges also at the basis' load
+    stations, where the curvature of the load-adapted shapes jumps).  Results are cached per
+    (beam, n_axial, n_bending, basis, n_quad); the returned object and its arrays are immutable.
+    A load-adapted basis is checked here: every shape must satisfy the centroid constraints
+    ∫γφ dV = ∫γ x φ dV = 0 the free-free derivation assumes (RuntimeError if not).
     """
     beam = _check_beam(beam)
     na = _check_count("n_axial", n_axial)
     nb = _check_count("n_bending", n_bending)
+    if isinstance(basis, numbers.Integral) and not isinstance(basis, bool) and n_quad is None:
+        raise OptionError(f"modal_integrals(beam, n_axial, n_bending, basis, n_quad): got an integer "
+                          f"basis = {basis!r}; pass the number of panels as n_quad=...")
+    basis = _check_basis(basis)
+    _check_stations(beam, basis, nb)
     if n_quad is not None:
         n_quad = _check_count("n_quad", n_quad, maximum=None)
         if n_quad < 1:
             raise OptionError(f"n_quad = {n_quad} is not allowed: it must be an integer >= 1 "
                               "(number of quadrature panels) or None")
-    return _modal_integrals(beam, na, nb, n_quad)
+    return _modal_integrals(beam, na, nb, n_quad, basis)
+
+
+#: tolerance of the centroid constraints of load-adapted shapes, relative to sqrt(M_b) (resp. × L)
+_CENTROID_TOL = 1e-9
 
 
 @functools.lru_cache(maxsize=128)
-def _modal_integrals(beam: Beam, na: int, nb: int, n_quad: int | None) -> ModalIntegrals:
+def _modal_integrals(beam: Beam, na: int, nb: int, n_quad: int | None,
+                     basis: Basis = _DEFAULT_BASIS) -> ModalIntegrals:
     L = beam.length
     gam = beam.density
     F = beam.area
+    lo, hi = basis.domain(beam)
     panels = n_quad if n_quad is not None else _default_panels(beam, na, nb)
-    edges, nodes2, weights2 = _gauss_rule(-0.5 * L, 0.5 * L, panels)
+    edges, nodes2, weights2 = _gauss_rule_breaks(lo, hi, panels, basis.station_positions)
     x, w = nodes2.ravel(), weights2.ravel()
 
-    psi = axial_modes(beam, na, x)
-    dpsi = axial_modes(beam, na, x, deriv=1)
-    phi = bending_modes(beam, nb, x)
-    dphi = bending_modes(beam, nb, x, deriv=1)
-    ddphi = bending_modes(beam, nb, x, deriv=2)
+    psi = basis_axial_modes(beam, na, x, basis=basis)
+    dpsi = basis_axial_modes(beam, na, x, deriv=1, basis=basis)
+    phi = basis_bending_modes(beam, nb, x, basis=basis)
+    dphi = basis_bending_modes(beam, nb, x, deriv=1, basis=basis)
+    ddphi = basis_bending_modes(beam, nb, x, deriv=2, basis=basis)
 
     J0 = float(np.sum(w * gam * F * x**2))
     Sxpsi = (gam * F * w * x) @ psi
     Sxphi = (gam * F * w * x) @ phi
+    Spsi = (gam * F * w) @ psi
+    Sphi = (gam * F * w) @ phi
+    S0 = 0.0 if basis.family == "free-free" else float(np.sum(w * gam * F * x))
     Mpsipsi = _gram(psi, gam * F * w)
     Mphiphi = _gram(phi, gam * F * w)
     Rphiphi = _gram(dphi, gam * beam.inertia * w)
@@ -473,10 +941,19 @@ def _modal_integrals(beam: Beam, na: int, nb: int, n_quad: int | None) -> ModalI
     Kpsi = _gram(dpsi, beam.EA * w)
     Kphi = _gram(ddphi, beam.EI * w)
 
+    if basis.stations:
+        tol = _CENTROID_TOL * math.sqrt(beam.mass)
+        bad = max(float(np.abs(Sphi).max(initial=0.0)), float(np.abs(Sxphi).max(initial=0.0)) / L)
+        if not bad <= tol:
+            raise RuntimeError(
+                f"load-adapted basis {basis.describe()}: a shape violates the centroid constraint "
+                f"(max |∫γφ dV|, |∫γxφ dV|/L = {bad:.3g} kg^0.5 > {tol:.3g}); the free-free "
+                "derivation needs ∫γφ dV = 0 for every shape -- this is a bug, please report it")
+
     # G = Σ_q (γ F x_q w_q) C(x_q),  Cmean = Σ_q (γ F w_q) C(x_q),
-    # with C(x_q) = ∫_{-L/2}^{x_q} φ'ᵀφ' dξ by the nested Gauss rule (definition, not T̂).
+    # with C(x_q) = ∫_{lo}^{x_q} φ'ᵀφ' dξ by the nested Gauss rule (definition, not T̂).
     y_sub, weights_for = _nested_rule(edges, nodes2, weights2)
-    dphi_sub = bending_modes(beam, nb, y_sub.ravel(), deriv=1)
+    dphi_sub = basis_bending_modes(beam, nb, y_sub.ravel(), deriv=1, basis=basis)
     dphi_all = np.concatenate([dphi, dphi_sub])
     G, Cmean = (
         _gram(dphi_all, np.concatenate([wm.ravel(), ws.ravel()]))
@@ -491,6 +968,7 @@ def _modal_integrals(beam: Beam, na: int, nb: int, n_quad: int | None) -> ModalI
         G=_readonly(G.reshape(nb, nb)), Kpsi=_readonly(Kpsi.reshape(na, na)),
         Kphi=_readonly(Kphi.reshape(nb, nb)), Cmean=_readonly(Cmean.reshape(nb, nb)),
         n_axial=na, n_bending=nb,
+        S0=S0, Spsi=_readonly(Spsi), Sphi=_readonly(Sphi), basis=basis,
     )
 
 
@@ -505,36 +983,44 @@ class PointEval:
     psi: np.ndarray  #: (np, na) ψ(x_j)
     phi: np.ndarray  #: (np, nb) φ(x_j)
     dphi: np.ndarray  #: (np, nb) φ'(x_j)
-    C: np.ndarray  #: (np, nb, nb) C(x_j) = ∫_{−L/2}^{x_j} φ'ᵀφ' dξ
+    C: np.ndarray  #: (np, nb, nb) C(x_j) = ∫_{lo}^{x_j} φ'ᵀφ' dξ (lo: left end or root)
+    basis: Basis = _DEFAULT_BASIS  #: the basis the values were made with
 
 
-def _C_at(beam: Beam, nb: int, xs: np.ndarray) -> np.ndarray:
+def _C_at(beam: Beam, nb: int, xs: np.ndarray, basis: Basis = _DEFAULT_BASIS) -> np.ndarray:
     L = beam.length
+    lo = basis.domain(beam)[0]
     out = np.zeros((xs.size, nb, nb))
     if nb == 0:
         return out
     full = _default_panels(beam, 0, nb)
     for j, xj in enumerate(xs):
-        frac = (xj + 0.5 * L) / L
+        frac = (xj - lo) / L
         if frac <= 0.0:
-            continue  # C(−L/2) = 0 exactly
+            continue  # C(lo) = 0 exactly
         panels = max(1, math.ceil(full * frac))
-        _, nodes, weights = _gauss_rule(-0.5 * L, float(xj), panels)
-        d = bending_modes(beam, nb, nodes.ravel(), deriv=1)
+        _, nodes, weights = _gauss_rule_breaks(lo, float(xj), panels, basis.station_positions)
+        d = basis_bending_modes(beam, nb, nodes.ravel(), deriv=1, basis=basis)
         out[j] = _gram(d, weights.ravel())
     return out
 
 
-def point_eval(beam: Beam, xs, n_axial: int, n_bending: int) -> PointEval:
-    """ψ, φ, φ' and C at the material points ``xs`` (each in [−L/2, L/2], m)."""
+def point_eval(beam: Beam, xs, n_axial: int, n_bending: int, basis: Basis | None = None
+               ) -> PointEval:
+    """ψ, φ, φ' and C at the material points ``xs`` (m; in [−L/2, L/2] for the free-free basis,
+    in [r, r + L] for the clamped-free one)."""
     beam = _check_beam(beam)
     na = _check_count("n_axial", n_axial)
     nb = _check_count("n_bending", n_bending)
-    x = _check_x(beam, xs, what="xs")
+    basis = _check_basis(basis)
+    _check_stations(beam, basis, nb)
+    domain = basis.domain(beam) if basis.family == "clamped-free" else None
+    x = _check_x(beam, xs, what="xs", domain=domain)
     return PointEval(
         x=_readonly(x),
-        psi=_readonly(axial_modes(beam, na, x)),
-        phi=_readonly(bending_modes(beam, nb, x)),
-        dphi=_readonly(bending_modes(beam, nb, x, deriv=1)),
-        C=_readonly(_C_at(beam, nb, x)),
+        psi=_readonly(basis_axial_modes(beam, na, x, basis=basis)),
+        phi=_readonly(basis_bending_modes(beam, nb, x, basis=basis)),
+        dphi=_readonly(basis_bending_modes(beam, nb, x, deriv=1, basis=basis)),
+        C=_readonly(_C_at(beam, nb, x, basis)),
+        basis=basis,
     )
