@@ -204,7 +204,8 @@ class VirtualWork:
                 tags.add("centrifugal")
             elif deg_rate == 1:
                 tags.add("coriolis")
-            if coeff.has(th[2]) and (row in ("q", "eta") or factors):
+            rigid_accel = any(coeff.has(self.rigid[n][2]) for n in RIGID)  # ẍ_b, ÿ_b: clamped root only
+            if rigid_accel and (row in ("q", "eta") or factors):
                 tags.add("inertial")
             accel = [f for f in factors if f.order == 2]
             if row in ("x", "y", "theta") and accel:  # x, y: only with a clamped root (Sphi, Spsi)
@@ -273,7 +274,8 @@ class VirtualWork:
         if m == 2:
             tags.add("rotary")
         deg = sp.degree(coeff, th[1]) if coeff.has(th[1]) else 0
-        if deg and factors:
+        moving = deg or coeff.has(self.rigid["x_b"][1]) or coeff.has(self.rigid["y_b"][1])  # ẋ_b, ÿ_b: clamped root
+        if moving and factors:
             # θ̇-dependent deformation terms of T are those of m33, m34, m35
             tags.add("inertial")
         return frozenset(tags)
