@@ -229,7 +229,10 @@ class VirtualWork:
             if form == 0:
                 continue
             tags = self.effects_of(row, coeff, m, factors, var, "inertia")
-            terms.append(Term(row, coeff, form, tags, "inertia", str(tm)))
+            # one Term per summand: d²w_c/dt² gives −η̇ᵀCη̇ − ηᵀCη̈, and the equation blocks file a
+            # term by whether it holds an acceleration (M) or not (Q)
+            for part in (form.args if isinstance(form, sp.MatAdd) else (form,)):
+                terms.append(Term(row, coeff, part, tags, "inertia", str(tm)))
         return terms + self.hub_inertia()
 
     def hub_inertia(self):
