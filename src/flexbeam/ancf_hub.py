@@ -21,17 +21,19 @@ Python constraint user function and its exact Jacobian,
 
 so the magnitude |r'(0)| = 1 + ε(0) -- the axial strain at the root -- stays free.  (Prescribing
 the whole slope vector, e.g. with four ``CoordinateConstraint`` s with offset user functions,
-would also force ε(0) = 0, a spurious axial constraint: a local error in the centrifugal stretch
-of the root element.)
+would also force ε(0) = 0, a spurious axial constraint: measured on a bar spinning at 10 rad/s,
+the tip stretch is then 3.9 % / 2.1 % too small on 4 / 8 elements, against 1e-4 with the
+direction-only clamp.)
 
 Why an implicit solver, not the crosscheck's RK4
 ------------------------------------------------
 (i) Exudyn's explicit solvers *eliminate* ground ``CoordinateConstraint`` s and ignore their
 offset user functions (checked with 1.13.6: the constrained coordinate stays at 0), and do not
 take the user-function constraint above at all -- a prescribed motion needs an implicit
-(index-3) solver.  (ii) Kane's beam is stiff: EA/ρA = 2.3e7 m²/s², the highest frequency of a 16
-element chain is of order 1e5-1e6 rad/s, so an explicit step would be ~1e-6 s (2e7 steps for
-20 s).  The run therefore uses Exudyn's ``GeneralizedAlpha`` (index 3; spectral radius
+(index-3) solver.  (ii) Kane's beam is stiff: EA/ρA = 2.3e7 m²/s², the highest frequency of the
+free 16-element chain is 7.4e4 rad/s (Exudyn's eigenvalues), an RK4 step below 3.8e-5 s, while
+the implicit step is set by accuracy alone (1e-3 s: 6.7e-6 m from 5e-4 s at Ω_s = 6).  The run
+therefore uses Exudyn's ``GeneralizedAlpha`` (index 3; spectral radius
 :data:`SPECTRAL_RADIUS`: numerical damping only of the frequencies with ω h ≫ 1, the axial and
 high bending modes), with a fixed step (default :data:`DEFAULT_STEP`), modified Newton on the
 sparse Jacobian, absolute residual tolerance :data:`NEWTON_ABS_TOL` N (Exudyn's default 1e-10 is
@@ -590,6 +592,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         _exudyn()
         t0 = time.perf_counter()
+        n_runs = len(args.omega_s) + (0 if args.no_convergence else 4)
+        print(f"ancf_hub: Kane's spin-up on Exudyn ANCF, up to {n_runs} runs of "
+              f"{args.t_end:g} s (a few seconds of CPU each)", file=sys.stderr, flush=True)
         data = kane_reference(args.omega_s, t_s=args.t_s, t_end=args.t_end,
                               dt_out=args.dt_out, elements=args.elements, step=args.step,
                               convergence=not args.no_convergence,
