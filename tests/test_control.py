@@ -242,7 +242,9 @@ def test_toml_controller_errors_all_in_one_message(tmp_path):
                  "controller[1].u_max = 0.0", "5 problems"):
         assert text in msg, (text, msg)
     p.write_text(TOML.replace('actuator = "couple"', 'actuator = "point_moment"\nactuator_x = 0.0'))
-    with pytest.raises(SceneError, match=r"controller\[1\].actuator.*issue 11, section 1"):
+    assert load_scene(str(p)).controllers[0].actuator_x == 0.0  # the point-moment actuator (issue 11 §3)
+    p.write_text(TOML.replace('actuator = "couple"', 'actuator = "point_moment"'))
+    with pytest.raises(SceneError, match=r"actuator_x is missing"):
         load_scene(str(p))
     p.write_text(TOML.replace('kp = 1.0e4\n', '').replace("sensor_x", "sensorx"))
     with pytest.raises(SceneError) as info:
@@ -259,7 +261,7 @@ def test_api_errors():
         flexbeam.simulate(sc, "Sz", controller=lambda t, m: {"torque": 0.0}, sample_rate=-2.0)
     with pytest.raises(OptionError, match="unknown actuator 'torq'.*did you mean 'torque'"):
         flexbeam.simulate(sc, "Sz", controller=lambda t, m: {"torq": 0.0}, sample_rate=2.0)
-    with pytest.raises(OptionError, match="issue 11, section 1"):
+    with pytest.raises(OptionError, match="needs its station"):
         flexbeam.simulate(sc, "Sz", controller=lambda t, m: {"point_moment": 0.0}, sample_rate=2.0)
     with pytest.raises(OptionError, match="off the beam"):
         flexbeam.simulate(sc, "Sz", controller=lambda t, m: {"torque": m.tangent(120.0)}, sample_rate=2.0)

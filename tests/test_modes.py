@@ -632,3 +632,104 @@ def test_clamped_point_eval():
         point_eval(KANE, [0.0], na, nb, basis=CLAMPED)  # x = 0 is inside the hub
     with pytest.raises(OptionError, match="deriv"):
         clamped_bending_modes(KANE, 2, [ROOT], deriv=4, root=ROOT)
+
+
+# ------------------------------------------------------------------------ load-adapted (issue 11 §1)
+def _split_rule(a, b, cuts, n=200):
+    """Own Gauss rule on [a, b], split at the cuts (the curvature of a station shape jumps)."""
+    pts = [a] + sorted(c for c in cuts if a < c < b) + [b]
+    xs, ws = zip(*(gauss(p, q, n) for p, q in zip(pts[:-1], pts[1:])))
+    return np.concatenate(xs), np.concatenate(ws)
+
+
+@pytest.mark.parametrize("xs", [0.0, 1.7, -5.0, 5.0])
+def test_station_shape_is_the_static_response(xs):
+    """s solves EI s'''' = (unit moment at xs) − γF x/J_s weakly: ∫EI s''φ'' dx = φ'(xs) for every
+    free-free mode φ (whose first moment vanishes); no rigid part; free ends; curvature jump −1/EI."""
+    from flexbeam.modes import _station_shapes
+
+    Lk = KANE.length
+    x, w = _split_rule(-Lk / 2, Lk / 2, [xs])
+    s = _station_shapes(KANE, (xs,), x, 0)[:, 0]
+    s2 = _station_shapes(KANE, (xs,), x, 2)[:, 0]
+    phi2 = bending_modes(KANE, 12, x, deriv=2)
+    rhs = bending_modes(KANE, 12, [xs], deriv=1)[0]
+    np.testing.assert_allclose((KANE.EI * w * s2) @ phi2, rhs, rtol=0, atol=1e-12 * np.abs(rhs).max())
+    gF = KANE.density * KANE.area
+    scale = np.sqrt((gF * w) @ s**2) * math.sqrt(KANE.mass)
+    assert abs((gF * w) @ s) < 1e-13 * scale
+    assert abs((gF * w * x) @ s) < 1e-13 * scale * Lk
+    # free ends: no shear, and no bending moment except where the moment itself is applied
+    ends = np.array([-Lk / 2, Lk / 2])
+    assert np.abs(_station_shapes(KANE, (xs,), ends, 3)).max() < 1e-12 / (KANE.EI * Lk)
+    away = ends[np.abs(ends - xs) > 0.0]
+    assert np.abs(_station_shapes(KANE, (xs,), away, 2)).max() < 1e-12 / KANE.EI
+    if abs(xs) < Lk / 2:
+        h = 1e-9
+        jump = _station_shapes(KANE, (xs,), np.array([xs + h, xs - h]), 2)[:, 0]
+        assert jump[0] - jump[1] == pytest.approx(-1.0 / KANE.EI, rel=1e-6)
+
+
+@pytest.mark.parametrize("stations,nb", [((0.0,), 1), ((0.0,), 8), ((-2.0, 3.1), 8), ((0.0,), 30)])
+def test_load_adapted_basis_orthonormal_diagonal_centroid(stations, nb):
+    B = Basis.load_adapted(stations)
+    I = modal_integrals(KANE, 2, nb, basis=B)
+    assert I.basis == B
+    assert np.abs(I.Mphiphi - np.eye(nb)).max() < 1e-12
+    assert rel_offdiag(I.Kphi) < 1e-12
+    # by an own quadrature, split at the stations
+    x, w = _split_rule(-KANE.length / 2, KANE.length / 2, stations)
+    gF = KANE.density * KANE.area
+    phi = basis_bending_modes(KANE, nb, x, basis=B)
+    d2 = basis_bending_modes(KANE, nb, x, deriv=2, basis=B)
+    assert np.abs(weighted_gram(phi, gF * w) - np.eye(nb)).max() < 1e-12
+    np.testing.assert_allclose(weighted_gram(d2, KANE.EI * w), I.Kphi, rtol=0,
+                               atol=1e-11 * np.abs(I.Kphi).max())
+    assert np.abs((gF * w) @ phi).max() < 1e-12 * math.sqrt(KANE.mass)  # the centroid constraint
+    assert np.abs((gF * w * x) @ phi).max() < 1e-12 * math.sqrt(KANE.mass) * KANE.length
+    # the exact free-free modes are in the span: the first n − n_s Ritz frequencies are theirs
+    m = nb - len(stations)
+    w_ritz = np.sqrt(np.diag(I.Kphi))
+    np.testing.assert_allclose(w_ritz[:m], bending_frequencies(KANE, m), rtol=1e-10)
+    np.testing.assert_allclose(basis_frequencies(KANE, 2, nb, B)["bending"], w_ritz, rtol=1e-14)
+    assert np.all(np.diff(w_ritz) > 0)
+    # positive at the right end (sign convention)
+    assert np.all(basis_bending_modes(KANE, nb, [KANE.length / 2], basis=B) > 0)
+
+
+def test_load_adapted_basis_static_tip_deflection_closed_form():
+    """Quasi-static response to a unit midpoint moment with inertia relief: the load-adapted basis
+    (one shape) gets the tip deflection relative to the midpoint tangent exactly; the plain modes
+    converge slowly.  Closed form: v = ∫_0^{L/2} (L/2 − x) m(x)/EI dx with the bending moment
+    m(x) = −(12/L³)(x³/6 − xL²/8 − L³/24) − 1 on the right half (γF/J_s = 12/L³):
+    ∫(L/2 − x)x³ = L⁵/640, ∫(L/2 − x)x = L³/48, ∫(L/2 − x) = L²/8, so
+    v = (1/EI)(−(12/L³)(L⁵/3840 − L⁵/384 − L⁵/192) − L²/8) = (1/EI)(29/320 − 40/320)L²
+      = −11 L²/(320 EI)."""
+    Lk = KANE.length
+    ref = -11.0 * Lk**2 / (320.0 * KANE.EI)
+
+    def static_v(basis, nb):
+        I = modal_integrals(KANE, 0, nb, basis=basis)
+        P = point_eval(KANE, [0.0, Lk / 2], 0, nb, basis=basis)
+        eta = np.linalg.solve(I.Kphi, P.dphi[0])  # K η = φ'(0)ᵀ·1 N m
+        return (P.phi[1] - P.phi[0] - Lk / 2 * P.dphi[0]) @ eta
+
+    for nb in (1, 2, 8):
+        assert static_v(Basis.load_adapted([0.0]), nb) == pytest.approx(ref, rel=1e-10)
+    ns = np.array([4, 8, 16, 32])
+    plain = [static_v(Basis(), nb) for nb in ns]
+    err = np.abs(np.array(plain) / ref - 1)
+    # plain modes converge like 1/n (the slope under a concentrated moment): 4.4 % at 32 modes
+    slope = np.polyfit(np.log(ns), np.log(err), 1)[0]
+    assert -1.2 < slope < -0.8 and err[-1] > 0.03
+
+
+def test_load_adapted_errors():
+    with pytest.raises(ParameterError, match=r"x = 6\.0 m\) is not on the beam"):
+        modal_integrals(KANE, 0, 4, basis=Basis.load_adapted([6.0]))
+    with pytest.raises(OptionError, match="2 station shape.*n_bending = 1"):
+        modal_integrals(KANE, 0, 1, basis=Basis.load_adapted([0.0, 1.0]))
+    with pytest.raises(OptionError, match="n_bending = 1"):
+        point_eval(KANE, [0.0], 0, 1, basis=Basis.load_adapted([0.0, 1.0]))
+    with pytest.raises(OptionError, match="n_quad"):
+        modal_integrals(KANE, 0, 4, 20)

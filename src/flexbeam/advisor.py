@@ -415,12 +415,22 @@ def _name(effects):
 
 
 def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=None, backend="auto",
-           pilot_bending=None) -> Advice:
+           pilot_bending=None, basis=None) -> Advice:
     """The cheapest configuration (effects, mode counts, method) that keeps the scene's tracked points
     within ``max(tol_rel × peak deflection, tol_abs)`` of the reference (F, converged modes).
 
     ``n_axial``/``n_bending`` fix a mode count instead of choosing it. Returns an :class:`Advice`.
+    The advisor's error estimates (mode truncation, pilot, quasi-static stiffness) assume the plain
+    free-free modes: ``basis`` must be None, 'free-free' or ``Basis()``; any other basis (e.g. the
+    load-adapted one) is refused with an OptionError rather than advised on wrongly.
     """
+    from .modes import Basis
+
+    if not (basis is None or basis == "free-free" or (isinstance(basis, Basis) and basis.is_default)):
+        desc = basis.describe() if isinstance(basis, Basis) else repr(basis)
+        raise OptionError(f"the advisor assumes the plain free-free modal basis; basis {desc} is not supported: "
+                          "its error estimates (mode truncation, pilot runs) would not hold for other shapes. "
+                          "Choose the model and n_bending yourself (docs/control.md, load-adapted basis)")
     from .simulate import default_method, simulate
 
     if isinstance(scene, str):

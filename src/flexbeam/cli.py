@@ -136,6 +136,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="number of axial modes (default: the model's)")
     s.add_argument("--n-bending", type=_count("--n-bending"), metavar="N",
                    help="number of bending modes (default: the model's)")
+    s.add_argument("--basis", choices=("free-free", "load-adapted"), default=None,
+                   help="assumed shapes: free-free modes (default) or load-adapted (one static-correction "
+                   "shape per point moment and point-moment actuator of the scene replaces a high mode; "
+                   "docs/control.md)")
     s.add_argument("--method", choices=METHODS,
                    help="integrator (default: chosen per model and backend, with the reason in the "
                    "meta file: DOP853 without stiff axial dofs, else Radau with the generated "
@@ -289,6 +293,9 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
               f"{_fmt_effects(effects)}")
         model = None
     advice = None
+    if model == "auto" and args.basis not in (None, "free-free"):
+        raise OptionError(f"--model auto advises for the free-free basis only: with --basis {args.basis} "
+                          "choose the model and --n-bending yourself")
     if model == "auto" and effects is None:
         advice = flexbeam.advise(scene, **_tol_kwargs(args), n_axial=args.n_axial, n_bending=args.n_bending,
                                  backend=args.backend)
@@ -315,7 +322,8 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
     kwargs = dict(n_axial=args.n_axial, n_bending=args.n_bending, effects=effects,
                   method=args.method, rtol=args.rtol, atol=args.atol, progress=bar,
                   stop_on_invalid=args.stop_on_invalid, axial=args.axial, backend=args.backend,
-                  compile_notice=args.progress is not False, output_foreshortening=args.output_foreshortening)
+                  compile_notice=args.progress is not False, output_foreshortening=args.output_foreshortening,
+                  basis=args.basis)
     try:
         result = flexbeam.simulate(scene, model, **kwargs)
         if advice is not None:

@@ -8,10 +8,12 @@ t_k, ``commands`` a mapping ``{actuator: value}`` with the actuators of :data:`A
 ``torque``  a generalized torque on θ [N m] (what a reaction wheel at the frame would give)
 ``couple``  an end couple of moment u [N m]: body-frame forces ∓u/L along A·(0,1) at x = ∓L/2
             (:func:`flexbeam.scenes.couple`, end thrusters)
+``("point_moment", x)``  a moment u [N m] at the station x [m] (a wheel or CMG on the truss):
+            virtual work u·δ(θ + ∂u₂/∂x at x), state-independent generalized forces (the generated
+            ``load_projection_moment``); the key names its station
 =========== =====================================================================================
 
-(``point_moment`` at a station is issue 11 §1 and refused with an error naming it.)  Every call
-must return the same actuators.  The command is *held* (zero-order hold) until the next sample
+Every call must return the same actuators.  The command is *held* (zero-order hold) until the next sample
 instant: the runtime integrates between the instants with the command as a constant load and
 restarts the integrator at each instant (they are edges of the integration, like the load
 breakpoints), so the discrete update is exact, not approximated by a continuous law.
@@ -36,11 +38,19 @@ from .profiles import Constant, rate as profile_rate
 
 __all__ = ["ACTUATORS", "Measurement", "PDController", "ControlRecord"]
 
-#: actuators a controller may command (runtime)
-ACTUATORS = ("torque", "couple")
-_POINT_MOMENT = ("point-moment actuators of a controller are not available yet (issue 11, section 1: the "
-                 "[[load]] type 'point_moment' and the linearize input ('point_moment', x) exist, the closed-loop "
-                 "actuator does not); use 'torque' (generalized torque on θ) or 'couple' (end forces ±M/L)")
+#: actuators a controller may command (runtime); a point moment is keyed ("point_moment", x)
+ACTUATORS = ("torque", "couple", "point_moment")
+_POINT_MOMENT = ("a point-moment actuator needs its station: return the key ('point_moment', x) with x in m "
+                 "(in a [[controller]] table: actuator = 'point_moment' with actuator_x)")
+
+
+def _is_point_moment(k) -> bool:
+    return isinstance(k, tuple) and len(k) == 2 and k[0] == "point_moment"
+
+
+def actuator_name(k) -> str:
+    """The record/CSV name of an actuator key: 'torque', 'couple', 'point_moment@<x>' (x in m)."""
+    return f"point_moment@{k[1]:g}" if _is_point_moment(k) else str(k)
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,7 +126,16 @@ class PDController:
         self.sample_rate = spec.sample_rate
         self.actuator = spec.actuator
         if spec.actuator not in ACTUATORS:
-            raise OptionError(f"controller {spec.label!r}: actuator {spec.actuator!r}: " + _POINT_MOMENT)
+            raise OptionError(f"controller {spec.label!r}: actuator {spec.actuator!r} is unknown: choose one of "
+                              + ", ".join(map(repr, ACTUATORS)))
+        if spec.actuator == "point_moment":
+            if spec.actuator_x is None or isinstance(spec.actuator_x, str):
+                raise OptionError(f"controller {spec.label!r}: actuator 'point_moment' needs a numeric station "
+                                  f"actuator_x (got {spec.actuator_x!r}); put the controller in a Scene (which "
+                                  "resolves 'left'/'middle'/'right') or give x in m")
+            self.key = ("point_moment", float(spec.actuator_x))
+        else:
+            self.key = spec.actuator
         T = 1.0 / spec.sample_rate
         self.T = T
         self.notch = (_Notch(*spec.notch, T), _Notch(*spec.notch, T)) if spec.notch else None
@@ -152,13 +171,13 @@ class PDController:
         h["measured"].append(y)
         h["error"].append(e)
         h["command"].append(u)
-        return {sp.actuator: u}
+        return {self.key: u}
 
 
 @dataclass
 class ControlRecord:
     """What the controllers did: sample instants ``t`` [s], the total held command of each
-    actuator from each instant on (``commands[name]``, N m), and the signals of the scene's
+    actuator from each instant on (``commands[name]``, N m; names by :func:`actuator_name`), and the signals of the scene's
     PD controllers (``signals[label]``: dict of arrays t, reference, measured, error, command)."""
 
     t: np.ndarray
@@ -189,6 +208,11 @@ class Actuation:
         self.L = L
         self.has_couple = "couple" in self.names
         self.P = model.points([-0.5 * L, 0.5 * L]) if self.has_couple else None
+        # point moments: their generalized forces u (e_θ + φ'(x)ᵀ) do not depend on the state
+        self.pm = [j for j, k in enumerate(self.names) if _is_point_moment(k)]
+        self.pm_x = [self.names[j][1] for j in self.pm]
+        self.U = (np.stack([model.load_projection_moment(np.zeros(self.n), model.points([x]), [1.0])
+                            for x in self.pm_x], axis=1) if self.pm else None)
         self._fi = np.zeros((2, 2))
         self._compiled = []  # (term_par array, row, base value, command index)
 
@@ -209,6 +233,8 @@ class Actuation:
             g[2] += self.u[self.names.index("torque")]
         if self.has_couple:
             g += self.model.load_projection(nu, self.P, self._fb(), self._fi)
+        if self.pm:
+            g += self.U @ self.u[self.pm]
         return g
 
     def jacobian(self, nu):
@@ -221,17 +247,27 @@ class Actuation:
         """The scene with the actuators as unit placeholder loads (their table entries are set per segment)."""
         import dataclasses
 
-        from .scenes import GeneralizedLoad, PointForce
+        from .scenes import GeneralizedLoad, PointForce, PointMoment
 
         forces, gen = list(scene.point_forces), list(scene.generalized)
+        moments = list(getattr(scene, "point_moments", ()))
         self._nf0, self._ng0 = len(forces), len(gen)
+        self._pm0 = [pm.x for pm in moments]  # the scene's own point moments (before the placeholders)
+        moments += [PointMoment(x, Constant(1.0), "controller point moment") for x in self.pm_x]
         L = self.L
         if self.has_couple:
             forces += [PointForce(-0.5 * L, "body", Constant(0.0), Constant(-1.0 / L), "controller couple (left)"),
                        PointForce(0.5 * L, "body", Constant(0.0), Constant(1.0 / L), "controller couple (right)")]
         if "torque" in self.names:
             gen.append(GeneralizedLoad("theta", Constant(1.0), "controller torque"))
-        return dataclasses.replace(scene, point_forces=tuple(forces), generalized=tuple(gen), controllers=())
+        self._ng = len(gen)
+        return dataclasses.replace(scene, point_forces=tuple(forces), generalized=tuple(gen),
+                                   point_moments=tuple(moments), controllers=())
+
+    def _nonzero(self, x):
+        """The dofs of the unit moment's projection at x: its channels in fast.compile_loads."""
+        unit = self.model.load_projection_moment(np.zeros(self.n), self.model.points([x]), [1.0])
+        return np.flatnonzero(unit)
 
     def bind_compiled(self, LD) -> None:
         """Find the placeholder terms in the compiled load tuple (fast.load_tuple order)."""
@@ -247,6 +283,14 @@ class Actuation:
             j = self.names.index("torque")
             row = int(ch_start[2 * nf + self._ng0])
             self._compiled.append((term_par, row, float(term_par[row, 0]), j))
+        if self.pm:
+            # channels: 2 per point force, the generalized loads, then per point moment its nonzero dofs
+            c = 2 * nf + self._ng + sum(len(self._nonzero(x)) for x in self._pm0)
+            for j, x in zip(self.pm, self.pm_x):
+                for _ in self._nonzero(x):
+                    row = int(ch_start[c])
+                    self._compiled.append((term_par, row, float(term_par[row, 0]), j))
+                    c += 1
         self.set(self.u)
 
 
@@ -316,8 +360,13 @@ class ClosedLoop:
                               "sample_rate)")
         for i, sp in enumerate(specs):
             if sp.actuator not in ACTUATORS:
-                raise OptionError(f"controller {sp.label or i + 1!r}: actuator {sp.actuator!r}: " + _POINT_MOMENT)
+                raise OptionError(f"controller {sp.label or i + 1!r}: actuator {sp.actuator!r} is unknown: choose "
+                                  "one of " + ", ".join(map(repr, ACTUATORS)))
             half = 0.5 * model.beam.length
+            if sp.actuator_x is not None and not isinstance(sp.actuator_x, str) \
+                    and abs(float(sp.actuator_x)) > half * (1 + 1e-9):
+                raise OptionError(f"controller {sp.label!r}: actuator_x = {sp.actuator_x!r} is off the beam: "
+                                  f"stations lie in [-L/2, L/2] = [{-half:g}, {half:g}] m")
             if sp.sensor_x is not None and abs(float(sp.sensor_x)) > half * (1 + 1e-9):
                 raise OptionError(f"controller {sp.label!r}: sensor_x = {sp.sensor_x!r} is off the beam: "
                                   f"stations lie in [-L/2, L/2] = [{-half:g}, {half:g}] m")
@@ -356,10 +405,22 @@ class ClosedLoop:
         if not isinstance(out, Mapping):
             raise OptionError(f"controller {d.label!r} returned {out!r} at t = {t:g} s: it must return a mapping "
                               "{actuator: command}, e.g. {'torque': 12.0} (actuators: " + ", ".join(ACTUATORS) + ")")
+        norm = {}
         for k, v in out.items():
-            if k == "point_moment" or (isinstance(k, tuple) and k and k[0] == "point_moment"):
+            if k == "point_moment" or (isinstance(k, tuple) and k and k[0] == "point_moment"
+                                       and not _is_point_moment(k)):
                 raise OptionError(f"controller {d.label!r}: actuator {k!r}: " + _POINT_MOMENT)
-            if k not in ACTUATORS:
+            if _is_point_moment(k):
+                x = k[1]
+                if isinstance(x, bool) or not isinstance(x, numbers.Real) or not math.isfinite(float(x)):
+                    raise OptionError(f"controller {d.label!r}: actuator {k!r}: the station must be a position "
+                                      "in m, e.g. ('point_moment', 0.0)")
+                half = 0.5 * self.model.beam.length
+                if abs(float(x)) > half * (1 + 1e-9):
+                    raise OptionError(f"controller {d.label!r}: actuator {k!r} is off the beam: stations lie in "
+                                      f"[-L/2, L/2] = [{-half:g}, {half:g}] m")
+                k = ("point_moment", float(x))
+            elif k not in ACTUATORS or k == "point_moment":
                 import difflib
 
                 close = difflib.get_close_matches(str(k), ACTUATORS, n=1)
@@ -367,9 +428,11 @@ class ClosedLoop:
                                   + ", ".join(map(repr, ACTUATORS)) + (f"; did you mean {close[0]!r}?" if close else ""))
             if isinstance(v, bool) or not isinstance(v, (numbers.Real, np.floating, np.integer)):
                 raise OptionError(f"controller {d.label!r}: command {k!r} = {v!r} at t = {t:g} s is not a number")
+            norm[k] = norm.get(k, 0.0) + float(v)
+        out = norm
         if self.last[i] is not None and set(out) != set(self.last[i]):
-            raise OptionError(f"controller {d.label!r} returned the actuators {sorted(out)} at t = {t:g} s but "
-                              f"{sorted(self.last[i])} before: return the same actuators at every sample")
+            raise OptionError(f"controller {d.label!r} returned the actuators {sorted(map(str, out))} at t = {t:g} s but "
+                              f"{sorted(map(str, self.last[i]))} before: return the same actuators at every sample")
         self.last[i] = {k: float(v) for k, v in out.items()}
 
     def _total(self):
@@ -384,7 +447,9 @@ class ClosedLoop:
         meas = self.measure(0.0, y0)
         for i in range(len(self.digitals)):
             self._call(i, 0.0, meas)
-        self.names = tuple(a for a in ACTUATORS if any(a in (c or {}) for c in self.last))
+        keys = set().union(*[set(c or {}) for c in self.last])
+        self.names = tuple(a for a in ("torque", "couple") if a in keys) + tuple(
+            sorted((k for k in keys if _is_point_moment(k)), key=lambda k: k[1]))
         self.act = Actuation(self.names, self.model)
         return self._record(0.0)
 
@@ -421,7 +486,8 @@ class ClosedLoop:
         for d in self.digitals:
             if isinstance(d.f, PDController):
                 signals[d.label] = {k: np.array(v) for k, v in d.f.history.items()}
-        return ControlRecord(np.array(self.times), {nm: R[:, j] for j, nm in enumerate(self.names)}, signals,
+        return ControlRecord(np.array(self.times), {actuator_name(nm): R[:, j] for j, nm in enumerate(self.names)},
+                             signals,
                              [d.spec.describe() if d.spec is not None else
                               f"user controller {d.label!r} at {d.rate:g} Hz (zero-order hold)"
                               for d in self.digitals])

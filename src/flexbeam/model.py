@@ -28,7 +28,7 @@ import numpy as np
 import flexbeam_generated as _gen
 
 from .errors import OptionError
-from .modes import MAX_MODES, Beam, ModalIntegrals, PointEval, axial_frequencies, bending_frequencies, modal_integrals, point_eval
+from .modes import MAX_MODES, Basis, Beam, ModalIntegrals, PointEval, basis_frequencies, modal_integrals, point_eval
 
 EFFECTS: tuple[str, ...] = tuple(_gen.EFFECTS)
 PRESETS: dict[str, frozenset] = dict(_gen.PRESETS)
@@ -88,6 +88,7 @@ class Model:
     n_bending: int
     integrals: ModalIntegrals
     module: object = field(repr=False)
+    basis: Basis = Basis()  #: the assumed shapes (flexbeam.modes.Basis; default: free-free modes)
 
     @property
     def n(self) -> int:
@@ -154,7 +155,8 @@ class Model:
         return self.beam.mass * np.asarray(nud, float)[:2]
 
     def points(self, xs) -> PointEval:
-        return point_eval(self.beam, tuple(float(v) for v in np.atleast_1d(xs)), self.n_axial, self.n_bending)
+        return point_eval(self.beam, tuple(float(v) for v in np.atleast_1d(xs)), self.n_axial, self.n_bending,
+                          basis=self.basis)
 
     def point_positions(self, nu, P: PointEval):
         return self.module.point_positions(np.asarray(nu, float), P)
@@ -172,11 +174,10 @@ class Model:
     # -- diagnostics ------------------------------------------------------------------------------
     @cached_property
     def frequencies(self) -> dict:
-        """Free-free natural frequencies [rad/s] of the modes in the model (non-rotating)."""
-        return {
-            "bending": bending_frequencies(self.beam, self.n_bending),
-            "axial": axial_frequencies(self.beam, self.n_axial),
-        }
+        """Non-rotating natural frequencies [rad/s] of the shapes in the model (free-free modes; for a
+        load-adapted basis the Rayleigh–Ritz frequencies of its shapes)."""
+        fr = basis_frequencies(self.beam, self.n_axial, self.n_bending, self.basis)
+        return {"bending": fr["bending"], "axial": fr["axial"]}
 
     def effective_stiffness(self, theta_dot: float) -> np.ndarray:
         """K(θ̇) restricted to the deformation dofs, for validity checks."""
@@ -221,17 +222,24 @@ class Model:
             lines.append("  axial frequencies [rad/s]: " + ", ".join(f"{w:.6g}" for w in fr["axial"]))
         if self.n > 3:
             lines.append(f"  critical spin rate (K(theta_dot) loses definiteness): {self.critical_spin_rate:.6g} rad/s")
+        if not self.basis.is_default:
+            lines.append(f"  basis: {self.basis.describe()}")
         lines.append(f"  generated code: {self.module.__name__}")
         return "\n".join(lines)
 
 
-def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam | None = None) -> Model:
+def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam | None = None,
+               basis: Basis | None = None) -> Model:
     """Build a model.
 
     model: a preset name ('Un', 'Z', 'Sz', 'F') or a collection of effect names;
     effects: an explicit effect collection (takes precedence over `model`);
     n_axial: axial modes (default 2 when the 'axial' effect is on, else must be 0 or None);
-    n_bending: bending modes (default 4); beam: flexbeam.modes.Beam (the paper's by default).
+    n_bending: bending modes (default 4); beam: flexbeam.modes.Beam (the paper's by default);
+    basis: flexbeam.modes.Basis (default: the free-free modes; ``Basis.load_adapted([x, ...])``
+    replaces the last bending modes by static-correction shapes for point moments at x, see
+    docs/control.md).  The generated models are derived for the free-free frame at the centroid:
+    a clamped-free basis is refused here.
     """
     eff, name = resolve_effects(model, effects)
     if effects is not None and model not in (None, "F") and isinstance(model, str):
@@ -249,9 +257,17 @@ def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam
             )
         n_axial = 0
     n_bending = _check_count("n_bending", n_bending)
-    integrals = modal_integrals(beam, n_axial, n_bending)
+    if basis is not None and not isinstance(basis, Basis):
+        raise OptionError(f"basis must be a flexbeam.modes.Basis or None, got {basis!r} "
+                          "(flexbeam.simulate also accepts 'load-adapted')")
+    basis = basis if basis is not None else Basis()
+    if basis.family != "free-free":
+        raise OptionError(f"basis {basis.describe()}: the generated models are derived for a free-free "
+                          "beam with the frame at the centroid; the clamped (hub) configuration is not "
+                          "available through load_model yet (issue 13)")
+    integrals = modal_integrals(beam, n_axial, n_bending, basis=basis)
     module = importlib.import_module("flexbeam_generated." + _gen.MODULES[eff])
-    m = Model(eff, name, beam, n_axial, n_bending, integrals, module)
+    m = Model(eff, name, beam, n_axial, n_bending, integrals, module, basis)
     if not m.is_lagrangian:
         warnings.warn(
             f"effect set {name} keeps only part of inertial/centrifugal/coriolis: these come from the same "

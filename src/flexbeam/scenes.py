@@ -488,7 +488,8 @@ class AttitudeController:
         u_k = sat(kp e_k + kd ė_k + ki Σ_{j<=k} T e_j),   |u| <= u_max,
 
     on its ``actuator``: ``"torque"`` (generalized torque on θ, N m) or ``"couple"`` (end forces
-    ∓u/L along the body y axis, :func:`couple`); ``"point_moment"`` is refused (issue 11 §1).
+    ∓u/L along the body y axis, :func:`couple`) or ``"point_moment"`` (a moment u [N m] at the
+    station ``actuator_x``: a wheel on the truss; virtual work u·δ(θ + ∂u₂/∂x)).
     ``derivative = "rate"``: ė_k = θ̇_ref(t_k) − ẏ_k with the sensor's rate from the same shapes
     (θ̇ + φ'(x)·η̇); ``"difference"``: ė_k = (e_k − e_{k−1}) / T (0 at k = 0).  ``notch``:
     ``(frequency [rad/s], damping)``, a notch (s² + ω²)/(s² + 2ζωs + ω²) applied to the measured
@@ -530,11 +531,10 @@ class AttitudeController:
         if u_max is not None:
             object.__setattr__(self, "u_max", u_max)
         act = c.choice("actuator", self.actuator, ACTUATORS)
-        if act == "point_moment":
-            c.fail("actuator", self.actuator, "point-moment actuators of a controller are not available yet "
-                   "(issue 11, section 1: the [[load]] type 'point_moment' exists, the closed-loop actuator "
-                   "does not); use 'torque' (generalized torque on θ) or 'couple' (end forces ±M/L)")
-        elif act is not None and self.actuator_x is not None:
+        if act == "point_moment" and self.actuator_x is None:
+            c.note("actuator_x", "actuator_x is missing: a 'point_moment' actuator needs its station actuator_x "
+                   "(m, or 'left', 'middle', 'right')")
+        elif act not in (None, "point_moment") and self.actuator_x is not None:
             c.fail("actuator_x", self.actuator_x, f"the actuator {act!r} has no station (only "
                    "'point_moment' takes actuator_x)")
         if self.actuator_x is not None:
@@ -579,6 +579,8 @@ class AttitudeController:
         gains = f"kp = {self.kp:g}, kd = {self.kd:g}" + (f", ki = {self.ki:g}" if self.type == "pid" else "")
         return (f"{self.type.upper()} attitude controller ({self.label or 'unnamed'}): {gains}, "
                 f"{self.sample_rate:g} Hz (zero-order hold), {self.actuator} actuator"
+                + (f" at x = {self.actuator_x:g} m" if self.actuator_x is not None
+                   and not isinstance(self.actuator_x, str) else "")
                 + (f" |u| <= {self.u_max:g} N m" if math.isfinite(self.u_max) else "")
                 + f", sensor {sensor}, D from the {self.derivative}"
                 + (f", notch at {self.notch[0]:g} rad/s (damping {self.notch[1]:g})" if self.notch else "")
@@ -591,6 +593,8 @@ class AttitudeController:
         if self.type == "pid":
             d["ki"] = self.ki
         d.update(sample_rate=self.sample_rate, actuator=self.actuator, sensor=self.sensor)
+        if self.actuator_x is not None:
+            d["actuator_x"] = self.actuator_x
         if self.sensor_x is not None:
             d["sensor_x"] = self.sensor_x
         if math.isfinite(self.u_max):

@@ -23,6 +23,7 @@ from scipy import integrate
 
 from .errors import OptionError, SolverError
 from .model import Model, ModelWarning, load_model
+from .modes import Basis
 
 METHODS = {
     "RK45": integrate.RK45,
@@ -155,6 +156,7 @@ class Result:
             "effects": [e for e in ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary") if e in self.model.effects],
             "n_axial": self.model.n_axial,
             "n_bending": self.model.n_bending,
+            "basis": self.model.basis.to_dict() | {"description": self.model.basis.describe()},
             "method": self.method,
             "method_reason": self.method_reason,
             "backend": self.backend,
@@ -372,6 +374,42 @@ def _check_tolerance(name, v):
     return float(v)
 
 
+#: names accepted by ``simulate(..., basis=...)`` and ``flexbeam simulate --basis``
+BASIS_NAMES = ("free-free", "load-adapted")
+
+
+def basis_stations(scene) -> tuple:
+    """The point-moment stations x [m] of a scene: its point_moment loads and the stations of its
+    point-moment controller actuators (sorted, unique)."""
+    xs = {float(pm.x) for pm in getattr(scene, "point_moments", ())}
+    for ct in getattr(scene, "controllers", ()):
+        if getattr(ct, "actuator", None) == "point_moment" and ct.actuator_x is not None:
+            xs.add(float(ct.actuator_x))
+    return tuple(sorted(xs))
+
+
+def scene_basis(scene, basis=None) -> Basis:
+    """The :class:`flexbeam.modes.Basis` a run of ``scene`` asks for.
+
+    None or 'free-free': the free-free modes; 'load-adapted': the free-free basis with one
+    static-correction shape per station of :func:`basis_stations` (issue 11 §1; docs/control.md);
+    a Basis is returned as it is.
+    """
+    if basis is None or isinstance(basis, Basis):
+        return basis if basis is not None else Basis()
+    if basis == "free-free":
+        return Basis()
+    if basis == "load-adapted":
+        xs = basis_stations(scene)
+        if not xs:
+            raise OptionError("basis 'load-adapted' adds a shape per point moment, but the scene has no "
+                              "point_moment load and no point_moment actuator: use the default basis "
+                              "'free-free' or give flexbeam.modes.Basis(stations=...) explicitly")
+        return Basis.load_adapted(xs)
+    raise OptionError(f"unknown basis {basis!r}: choose one of {', '.join(repr(b) for b in BASIS_NAMES)} "
+                      "or pass a flexbeam.modes.Basis")
+
+
 def simulate(
     scene,
     model="F",
@@ -393,6 +431,7 @@ def simulate(
     output_foreshortening=False,
     controller=None,
     sample_rate=None,
+    basis=None,
 ) -> Result:
     """Integrate `model` on `scene` and return a :class:`Result` (never raises on divergence).
 
@@ -416,6 +455,9 @@ def simulate(
     'torque', 'couple') called at t_k = k / ``sample_rate`` [Hz], its commands held until t_{k+1};
     a flexbeam.scenes.AttitudeController (or a list of them); False: open loop. The sample instants
     are edges of the integration (the integrator restarts there), so the zero-order hold is exact.
+    basis: the assumed shapes when ``model`` is a name or an effect set: None or 'free-free' (the
+    free-free modes), 'load-adapted' (one static-correction shape per point moment and per
+    point-moment actuator of the scene, :func:`scene_basis`), or a flexbeam.modes.Basis.
     """
     if isinstance(scene, str):
         from .scenes import load_scene
@@ -424,11 +466,16 @@ def simulate(
     if isinstance(model, Model):
         if n_axial is not None or n_bending is not None or effects is not None:
             raise OptionError("model is already built (a Model): pass n_axial, n_bending and effects to load_model instead")
+        if basis is not None and scene_basis(scene, basis) != model.basis:
+            raise OptionError("model is already built (a Model) with another basis: pass basis to load_model "
+                              "instead (flexbeam.simulate.scene_basis(scene, 'load-adapted') gives the scene's)")
         mdl = model
     else:
+        bas = scene_basis(scene, basis)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ModelWarning)
-            mdl = load_model(model, effects=effects, n_axial=n_axial, n_bending=4 if n_bending is None else n_bending, beam=scene.beam)
+            mdl = load_model(model, effects=effects, n_axial=n_axial, n_bending=4 if n_bending is None else n_bending, beam=scene.beam,
+                             basis=bas)
         model_warnings = [str(w.message) for w in caught if issubclass(w.category, ModelWarning)]
     if mdl.beam != scene.beam:
         raise OptionError("the model was built for another beam than the scene's: build it with beam=scene.beam")
@@ -564,7 +611,7 @@ def simulate(
 def _foreshortened_points(mdl, nus, scene):
     """Output points of the samples with the first-order kinematics (w_c) of the same coordinates."""
     fmdl = load_model(effects=mdl.effects | {"foreshortening"}, n_axial=mdl.n_axial or None,
-                      n_bending=mdl.n_bending, beam=mdl.beam)
+                      n_bending=mdl.n_bending, beam=mdl.beam, basis=mdl.basis)
     names = [nm for nm, _ in scene.points]
     P = fmdl.points([x for _, x in scene.points])
     points = {nm: np.empty((len(nus), 2)) for nm in names}
