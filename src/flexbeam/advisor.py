@@ -439,6 +439,11 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         scene = load_scene(scene)
     tol_rel = _check_tol("tol_rel", tol_rel)
     tol_abs = _check_tol("tol_abs", tol_abs)
+    if getattr(scene, "hub", None) is not None:
+        raise OptionError(f"scene {scene.name!r} is a hub with appendages: the advisor knows the free-free beam only "
+                          "(its pilot run and error channels are built on it); choose the model yourself — for a "
+                          "spin-up beyond the first clamped-free frequency the first-order effects (foreshortening) "
+                          "are needed, see docs/hub.md")
     if getattr(scene, "controllers", ()):
         raise OptionError(f"scene {scene.name!r} has controllers ([[controller]]): the advisor estimates the errors "
                           "from the scene's open-loop loads and does not model a closed loop yet; choose --model and "

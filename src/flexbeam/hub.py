@@ -407,7 +407,7 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
     beyond which the small-deformation models mean nothing)."""
     from scipy.integrate import solve_ivp
 
-    unsupported = {k: v for k, v in ignored.items() if v not in (None, False, "auto", "dynamic", True)}
+    unsupported = {k: v for k, v in ignored.items() if v not in (None, False, "auto", "dynamic", "numpy", True)}
     if unsupported:
         raise OptionError(f"option(s) {', '.join(sorted(unsupported))} are not available for hub scenes yet "
                           "(the hub runtime is NumPy + SciPy only, dynamic axial dofs)")
@@ -415,8 +415,11 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
         raise OptionError(f"simulate_hub needs a flexbeam.hub.HubScene, got {type(scene).__name__}")
     m = model if isinstance(model, HubModel) else load_hub_model(scene, model, effects=effects, n_axial=n_axial,
                                                                   n_bending=n_bending)
-    if method is None:
-        method, reason = "DOP853", "default for hub scenes (explicit; the axial modes set the step when integrated)"
+    if method is None and m.n_axial:
+        method, reason = "Radau", ("default with axial dofs: the clamped-free axial modes make the system stiff "
+                                   "(Radau against DOP853 on kane: docs/hub.md)")
+    elif method is None:
+        method, reason = "DOP853", "default without axial dofs (explicit, non-stiff)"
     else:
         reason = "chosen by the user"
     if method not in HUB_METHODS:
@@ -444,6 +447,8 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
 
     def deriv(t, y):
         counters["nfev"] += 1
+        if progress is not None and counters["nfev"] % 500 == 0:
+            progress(t, scene.t_end)
         nu, nud, thdd = full_state(t, y)
         M, f = m.rhs(nu, nud)
         if prescribed:

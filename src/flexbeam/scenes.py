@@ -979,6 +979,24 @@ def _build_slew(p: Mapping[str, float], beam: Beam) -> Scene:
         window=(t_slew, p["t_end"]) if t_slew < p["t_end"] else None)
 
 
+def _build_kane(p: Mapping[str, float], beam: Beam):
+    from .hub import kane_scene
+
+    _require("kane", p, "t_s", p["t_s"] > 0.0, "the spin-up time must be > 0 s")
+    _require("kane", p, "hub_radius", p["hub_radius"] >= 0.0, "the hub radius must be >= 0 m")
+    return kane_scene(p["omega_s"], p["t_s"], p["t_end"], p["dt_out"], beam, p["hub_radius"])
+
+
+class _Prefixed:
+    """A _Checks view that files problems under a path prefix (the beam of an appendage)."""
+
+    def __init__(self, checks, prefix):
+        self.c, self.prefix = checks, prefix
+
+    def number(self, path, value, **kw):
+        return self.c.number(f"{self.prefix}.{path.split('.', 1)[-1]}", value, **kw)
+
+
 def _ro(d: dict) -> Mapping[str, float]:
     return types.MappingProxyType(d)
 
@@ -1009,7 +1027,15 @@ BUILTINS: Mapping[str, Builtin] = types.MappingProxyType({
              "sample_rate": 10.0, "u_max": 2.0e4, "tangent_sensor": 0.0, "sensor_x": 0.0,
              "notch": 0.0, "notch_damping": 0.5, "t_end": 120.0, "dt_out": 0.1}),
         _build_slew),
+    "kane": Builtin(
+        "hub with a cantilever (Kane, Ryan & Banerjee 1987): prescribed spin-up to omega_s in t_s",
+        _ro({"omega_s": 6.0, "t_s": 15.0, "hub_radius": 0.0, "t_end": 20.0, "dt_out": 0.05,
+             "beam.length": 10.0, "beam.mass": 12.0, "beam.area": 4e-4, "beam.inertia": 2e-7,
+             "beam.youngs_modulus": 7e10}),
+        _build_kane),
 })
+#: Kane's beam: the default of an [[appendage]]'s beam parameters
+_KANE = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
 
 #: One-line help of every built-in parameter (units in brackets).
 PARAMETER_HELP: Mapping[str, str] = types.MappingProxyType({
@@ -1034,6 +1060,9 @@ PARAMETER_HELP: Mapping[str, str] = types.MappingProxyType({
     "sensor_x": "station of the tangent sensor [m] (with tangent_sensor = 1)",
     "notch": "notch frequency on the measurement [rad/s] (0: no notch)",
     "notch_damping": "damping of the notch's poles (its width)",
+    "omega_s": "final spin rate of the hub's prescribed spin-up [rad/s] (kane)",
+    "t_s": "spin-up time T_s [s] (kane)",
+    "hub_radius": "hub radius r: the beam's root is at x = r [m] (kane)",
     "beam.length": "beam length L [m]",
     "beam.mass": "beam mass M_b [kg]",
     "beam.area": "section area F [m^2]",
@@ -1050,7 +1079,8 @@ def _beam_defaults() -> dict[str, float]:
 def builtin_defaults(name: str) -> dict[str, float]:
     """All parameters of a built-in scene with their defaults (scene parameters, then beam.*)."""
     _builtin_entry(name)
-    return {**BUILTINS[name].defaults, **_beam_defaults()}
+    own = BUILTINS[name].defaults  # a scene may set its own beam defaults (kane)
+    return {**own, **_beam_defaults(), **{k: v for k, v in own.items() if k.startswith("beam.")}}
 
 
 def _builtin_entry(name: str) -> Builtin:
@@ -1242,6 +1272,11 @@ def _apply_override(doc: dict, key: str, value: Any, source: str) -> str:
 _MISSING = object()
 TOP_KEYS = ("name", "description", "t_end", "dt_out", "window", "beam", "initial", "load",
             "point", "controller")
+#: a hub with appendages (issue 13): [hub] and [[appendage]] instead of [beam] and the loads
+HUB_TOP_KEYS = ("name", "description", "t_end", "dt_out", "hub", "appendage")
+HUB_KEYS = ("radius", "mass", "inertia", "motion", "torque")
+HUB_MOTIONS = {"kane": ("kind", "omega_s", "t_s"), "constant_rate": ("kind", "omega")}
+APPENDAGE_KEYS = BEAM_PARAMETERS + ("angle", "label")
 CONTROLLER_KEYS = ("type", "reference", "kp", "kd", "ki", "sample_rate", "actuator", "actuator_x",
                    "sensor", "sensor_x", "u_max", "derivative", "notch", "label")
 INITIAL_KEYS = ("x", "y", "theta", "vx", "vy", "omega", "bending", "axial")
@@ -1532,6 +1567,66 @@ class _Reader:
                 paths.append(path)
         return tuple(out), paths
 
+    def hub_scene(self, doc: dict, default_name: str, params: Mapping[str, Any]):
+        """A hub with appendages ([hub], [[appendage]]; issue 13) -> flexbeam.hub.HubScene."""
+        from .hub import Appendage, ConstantRate, Hub, HubScene, KaneSpinUp
+
+        c = self.c
+        self.keys(doc, "", HUB_TOP_KEYS, "the top level of a hub scene")
+        name = doc.get("name", default_name)
+        description = doc.get("description", "")
+        if not isinstance(description, str):
+            c.fail("description", description, "it must be a string")
+        t_end = self.required(doc, "t_end", "", "the scene needs t_end (s)")
+        t_end = None if t_end is _MISSING else c.number("t_end", t_end, gt=0.0, unit="s")
+        dt_out = c.number("dt_out", doc.get("dt_out", 0.1), gt=0.0, unit="s")
+        hub = self.keys(doc.get("hub", {}), "hub", HUB_KEYS, "[hub]")
+        hub = hub if hub is not None else {}
+        hvals = {k: c.number(f"hub.{k}", hub.get(k, 0.0), ge=0.0, unit=u)
+                 for k, u in (("radius", "m"), ("mass", "kg"), ("inertia", "kg m^2"))}
+        motion = torque = None
+        if "motion" in hub and "torque" in hub:
+            c.note("hub.torque", "hub.motion and hub.torque are both given: a prescribed hub (motion) takes no "
+                   "torque; drop one")
+        elif "motion" in hub:
+            mt = hub["motion"]
+            if not isinstance(mt, dict):
+                c.fail("hub.motion", mt, "it must be a table like {kind = \"kane\", omega_s = 6.0, t_s = 15.0}")
+            else:
+                kind = self.required(mt, "kind", "hub.motion", "one of " + ", ".join(HUB_MOTIONS))
+                if kind is not _MISSING and c.choice("hub.motion.kind", kind, HUB_MOTIONS) is not None:
+                    self.keys(mt, "hub.motion", HUB_MOTIONS[kind], f"hub.motion (a {kind!r} motion)")
+                    if kind == "kane":
+                        ws = c.number("hub.motion.omega_s", mt.get("omega_s", 6.0), unit="rad/s")
+                        ts = c.number("hub.motion.t_s", mt.get("t_s", 15.0), gt=0.0, unit="s")
+                        motion = None if ws is None or ts is None else KaneSpinUp(ws, ts)
+                    else:
+                        om = c.number("hub.motion.omega", self.required(mt, "omega", "hub.motion",
+                                      "a constant_rate motion needs omega (rad/s)"), unit="rad/s") \
+                            if "omega" in mt else None
+                        motion = None if om is None else ConstantRate(om, 0.0)
+        elif "torque" in hub:
+            torque = self.profile(hub["torque"], "hub.torque")
+        apps_doc = doc.get("appendage", _MISSING)
+        apps = []
+        if apps_doc is _MISSING:
+            c.note("appendage", "a hub scene needs at least one [[appendage]] (a beam clamped to the hub)")
+        elif self.array(apps_doc, "appendage", "of [[appendage]] tables") is not None:
+            for i, a in enumerate(apps_doc, start=1):
+                path = f"appendage[{i}]"
+                t = self.keys(a, path, APPENDAGE_KEYS, f"[[appendage]] {i}")
+                if t is None:
+                    continue
+                beam = _make_beam({k: t.get(k, getattr(_KANE, k)) for k in BEAM_PARAMETERS}, _Prefixed(c, path))
+                ang = c.number(f"{path}.angle", t.get("angle", 0.0), unit="rad")
+                label = t.get("label", f"appendage {i}")
+                if beam is not None and ang is not None:
+                    apps.append(Appendage(beam, ang, str(label)))
+        if c:
+            return None
+        return HubScene(name=name, description=str(description), hub=Hub(**hvals), appendages=tuple(apps),
+                        t_end=t_end, dt_out=dt_out, motion=motion, torque=torque, params=params)
+
     def scene(self, doc: dict, default_name: str, params: Mapping[str, Any]) -> Scene | None:
         c = self.c
         self.keys(doc, "", TOP_KEYS, "the top level of the scene")
@@ -1630,7 +1725,10 @@ def _scene_from_document(doc: dict, source_path: str, overrides: Mapping[str, An
     params = {"source": source_path, **_flatten(doc)}
     default_name = Path(source_path).stem
     reader = _Reader(source)
-    scene = reader.scene(doc, default_name, params)
+    if "hub" in doc or "appendage" in doc:
+        scene = reader.hub_scene(doc, default_name, params)
+    else:
+        scene = reader.scene(doc, default_name, params)
     if scene is not None:
         return scene
 

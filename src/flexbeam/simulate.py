@@ -463,6 +463,17 @@ def simulate(
         from .scenes import load_scene
 
         scene = load_scene(scene)
+    from .hub import HubScene
+
+    if isinstance(scene, HubScene):  # a hub with appendages (issue 13): its own NumPy runtime
+        from .hub import simulate_hub
+
+        if controller is not None or basis not in (None, "clamped-free"):
+            raise OptionError("hub scenes take no controller and no basis option yet (the appendages use "
+                              "clamped-free modes)")
+        return simulate_hub(scene, model, n_axial=n_axial, n_bending=n_bending, effects=effects, method=method,
+                            rtol=rtol, atol=atol, progress=progress, backend=backend, axial=axial,
+                            stop_on_invalid=stop_on_invalid, output_foreshortening=output_foreshortening)
     if isinstance(model, Model):
         if n_axial is not None or n_bending is not None or effects is not None:
             raise OptionError("model is already built (a Model): pass n_axial, n_bending and effects to load_model instead")
