@@ -174,3 +174,69 @@ def test_kane_zero_order_diverges_first_order_bounded(omega_s):
     rF = simulate_hub(sc, {"inertial", "centrifugal", "coriolis", "foreshortening", "rotary"}, n_bending=4)
     assert rF.ok
     assert np.abs(rF.columns()["tip_v"]).max() < 1.0
+
+
+# -- docs/hub.md: the Kane figures and tables come from docs/data/hub_kane.json ---------------------------
+def _hub_data():
+    import json
+
+    from flexbeam import hub_report
+
+    return hub_report, json.loads(hub_report.DATA.read_text())
+
+
+def test_hub_doc_shows_the_data_and_f_matches_ancf():
+    hr, data = _hub_data()
+    doc = hr.DOC.read_text()
+    assert hr.render_doc(doc, data) == doc, "docs/hub.md is stale: run python -m flexbeam.hub_report --render-only"
+    assert hr.FIGURE.exists()
+    assert [c["omega_s"] for c in data["curves"]] == [4.0, 6.0, 10.0]
+    for c in data["curves"]:
+        assert c["F"]["status"] == "success" and c["Z"]["status"] == "diverged"
+        assert c["F_vs_ancf_rel"] < 0.01  # F within 1 % of the ANCF peak over the whole run
+    rows = data["convergence"]["rows"]
+    assert rows[-1]["max_diff"] < rows[0]["max_diff"]  # converges in the modes
+
+
+@pytest.mark.slow
+def test_hub_data_reproduces():
+    """The committed data are what the code gives now (F at Ω_s = 6 with the report's settings)."""
+    hr, data = _hub_data()
+    c = next(c for c in data["curves"] if c["omega_s"] == 6.0)
+    r = simulate_hub(kane_scene(6.0, t_end=20.0, dt_out=0.05), "F", n_axial=hr.N_AXIAL, n_bending=hr.N_BENDING)
+    v = r.columns()["tip_v"]
+    assert np.abs(v - np.asarray(c["F"]["tip_v"])).max() < 1e-5
+
+
+def test_kane_scene_from_the_cli_and_toml(tmp_path):
+    """flexbeam simulate kane writes tip_u/tip_v; a [hub]/[[appendage]] file validates; mistakes are clear."""
+    import subprocess
+    import sys
+
+    from flexbeam.errors import SceneError
+    from flexbeam.scenes import load_scene
+
+    out = tmp_path / "k.csv"
+    p = subprocess.run([sys.executable, "-m", "flexbeam.cli", "simulate", "kane", "--set", "omega_s=6", "--set", "t_end=10",
+                        "--model", "Sz", "--out", str(out)], capture_output=True, text=True)
+    assert p.returncode == 3 and "diverge" in p.stderr  # EXIT_FAILED, as docs/hub.md says
+    assert (tmp_path / "k.partial.csv").exists()
+    head = (tmp_path / "k.partial.csv").read_text().splitlines()[0].split(",")
+    assert head[:5] == ["t", "theta", "theta_dot", "tip_u", "tip_v"]
+    f = tmp_path / "pair.toml"
+    f.write_text('name = "pair"\nt_end = 2.0\n[hub]\nradius = 1.0\nmass = 50.0\ninertia = 20.0\n'
+                 'torque = {kind = "cosine_torque", amplitude = 10.0, T_e = 2.0}\n'
+                 '[[appendage]]\nangle = 0.0\n[[appendage]]\nangle = 3.141592653589793\nlength = 8.0\n')
+    sc = load_scene(f)
+    assert len(sc.appendages) == 2 and sc.appendages[1].beam.length == 8.0 and not sc.prescribed
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\nt_end = 2.0\n[hub]\nradius = -1.0\nmotion = {kind = "kane", omega_s = 6.0}\n'
+                   'torque = 3.0\n[[appendage]]\nlenght = 8.0\n')
+    with pytest.raises(SceneError) as e:
+        load_scene(bad)
+    msg = str(e.value)
+    assert "hub.radius" in msg and "lenght" in msg and "length" in msg and "torque" in msg
+    with pytest.raises(Exception, match="hub"):
+        import flexbeam
+
+        flexbeam.advise(sc)
