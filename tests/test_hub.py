@@ -223,6 +223,14 @@ def test_kane_scene_from_the_cli_and_toml(tmp_path):
     assert (tmp_path / "k.partial.csv").exists()
     head = (tmp_path / "k.partial.csv").read_text().splitlines()[0].split(",")
     assert head[:5] == ["t", "theta", "theta_dot", "tip_u", "tip_v"]
+    from flexbeam.plot import plot_runs
+
+    png = plot_runs([tmp_path / "k.partial.csv"], tmp_path / "k.png")  # the hub figure (tip_v, spin rate)
+    assert png.stat().st_size > 10_000
+    toml_text = load_scene("kane").to_toml()
+    (tmp_path / "kane.toml").write_text(toml_text)
+    again = load_scene(tmp_path / "kane.toml")
+    assert again.motion == load_scene("kane").motion and again.appendages[0].beam == load_scene("kane").appendages[0].beam
     f = tmp_path / "pair.toml"
     f.write_text('name = "pair"\nt_end = 2.0\n[hub]\nradius = 1.0\nmass = 50.0\ninertia = 20.0\n'
                  'torque = {kind = "cosine_torque", amplitude = 10.0, T_e = 2.0}\n'

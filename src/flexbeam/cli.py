@@ -421,11 +421,11 @@ def _cmd_scenes(args: argparse.Namespace, out: TextIO) -> int:
     for name, entry in BUILTINS.items():
         print(f"\n{name}: {entry.description}", file=out)
         for key, value in builtin_defaults(name).items():
-            if key.startswith("beam."):
+            if key.startswith("beam.") and key not in entry.defaults:
                 beam_keys[key] = value
                 continue
             print(f"    {key:<14} = {value:<12.6g} {PARAMETER_HELP.get(key, '')}", file=out)
-    print("\nBeam parameters of every scene (default: the paper's beam):", file=out)
+    print("\nBeam parameters of every scene (default: the paper's beam, unless a scene lists its own):", file=out)
     for key, value in beam_keys.items():
         print(f"    {key:<20} = {value:<12.6g} {PARAMETER_HELP.get(key, '')}", file=out)
     print("\nTOML scene files: see docs/scenes.md; 'flexbeam scenes FILE.toml' validates one.",

@@ -174,6 +174,38 @@ class HubScene:
     def prescribed(self) -> bool:
         return self.motion is not None
 
+    window = None  #: no plot window (flexbeam plot shows the whole run)
+
+    def describe(self) -> str:
+        h = self.hub
+        lines = [f"hub scene {self.name!r}: {self.description}".rstrip(": "),
+                 f"  t_end = {self.t_end:g} s, dt_out = {self.dt_out:g} s",
+                 f"  hub: radius {h.radius:g} m, mass {h.mass:g} kg, inertia {h.inertia:g} kg m^2; "
+                 + (f"prescribed: {self.motion.describe()}" if self.prescribed and hasattr(self.motion, "describe")
+                    else "prescribed angle" if self.prescribed else
+                    "free" + (", torque profile on the hub" if self.torque is not None else ", no loads"))]
+        for i, a in enumerate(self.appendages, start=1):
+            b = a.beam
+            lines.append(f"  appendage {i} {a.label!r}: angle {a.angle:g} rad, L = {b.length:g} m, M = {b.mass:g} kg, "
+                         f"EI = {b.EI:g} N m^2, EA = {b.EA:g} N")
+        return "\n".join(lines)
+
+    def to_toml(self) -> str:
+        import tomli_w
+
+        h = self.hub
+        hub = {"radius": h.radius, "mass": h.mass, "inertia": h.inertia}
+        if isinstance(self.motion, KaneSpinUp):
+            hub["motion"] = {"kind": "kane", "omega_s": self.motion.omega_s, "t_s": self.motion.t_s}
+        elif isinstance(self.motion, ConstantRate):
+            hub["motion"] = {"kind": "constant_rate", "omega": self.motion.omega}
+        elif self.motion is not None or self.torque is not None:
+            raise OptionError("this hub scene's motion or torque has no TOML form yet (a Python callable)")
+        doc = {"name": self.name, "description": self.description, "t_end": self.t_end, "dt_out": self.dt_out,
+               "hub": hub, "appendage": [{"angle": a.angle, "label": a.label, **dataclasses.asdict(a.beam)}
+                                         for a in self.appendages]}
+        return tomli_w.dumps(doc)
+
     def output_times(self) -> np.ndarray:
         n = int(math.floor(self.t_end / self.dt_out + 1e-9))
         t = np.arange(n + 1) * self.dt_out

@@ -135,13 +135,32 @@ def plot_runs(csv_paths: Sequence[str | os.PathLike] | str | os.PathLike,
         windows = [w for w in (scene_window(r.meta) for r in runs) if w is not None]
         window = windows[0] if windows else None
     legend = _labels(runs, labels)
-    for r in runs:
-        _need(r, ["t", "xl", "yl", "xm", "ym", "xr", "yr"])
+    if all("tip_v" in r for r in runs):
+        kind = "hub"  # hub scenes (docs/hub.md): tip deflection in the hub frame and the spin rate
+    else:
+        for r in runs:
+            _need(r, ["t", "xl", "yl", "xm", "ym", "xr", "yr"])
 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    if kind == "transport":
+    if kind == "hub":
+        fig = Figure(figsize=(11, 4.5), layout="constrained")
+        axes = fig.subplots(1, 2)
+        for k, (r, lab) in enumerate(zip(runs, legend)):
+            m = _window_mask(r["t"], window)
+            ls = _STYLES[k % len(_STYLES)]
+            axes[0].plot(r["t"][m], r["tip_v"][m], ls, label=lab, lw=1.2)
+            axes[1].plot(r["t"][m], r["theta_dot"][m], ls, label=lab, lw=1.2)
+        axes[0].set_ylabel("tip_v [m] (hub frame)")
+        axes[0].set_title("transverse tip deflection")
+        axes[1].set_ylabel("theta_dot [rad/s]")
+        axes[1].set_title("hub spin rate")
+        for ax in axes:
+            ax.set_xlabel("t [s]")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize="small")
+    elif kind == "transport":
         fig = Figure(figsize=(11, 8.5), layout="constrained")
         axes = fig.subplots(2, 2)
         for row, (pt, what) in enumerate((("l", "left end"), ("r", "right end"))):
