@@ -248,3 +248,19 @@ def test_kane_scene_from_the_cli_and_toml(tmp_path):
         import flexbeam
 
         flexbeam.advise(sc)
+
+
+@pytest.mark.parametrize("argv", [["crosscheck", "kane", "--out", "cc"],
+                                  ["campbell", "kane", "--model", "F", "--n-bending", "2", "--spin-rates", "0:1:3", "--out", "c.csv"],
+                                  ["advise", "kane"]])
+def test_free_beam_tools_refuse_hub_scenes_plainly(argv, tmp_path, monkeypatch):
+    from flexbeam.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    import contextlib
+    import io
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        rc = main(argv)
+    assert rc == 2 and "hub" in err.getvalue() and "Traceback" not in err.getvalue()

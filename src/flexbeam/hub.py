@@ -212,6 +212,14 @@ class HubScene:
         return t if abs(t[-1] - self.t_end) < 1e-9 * self.t_end else np.append(t, self.t_end)
 
 
+def free_beam_only(scene, what: str) -> None:
+    """Refuse a hub scene in a tool that knows the free-free beam only, with a clear message."""
+    if isinstance(scene, HubScene):
+        raise OptionError(f"{what} works on the free-free beam only; scene {scene.name!r} is a hub with appendages "
+                          "(docs/hub.md: for the hub, `flexbeam simulate`, `flexbeam plot`, and the Exudyn "
+                          "reference `python -m flexbeam.ancf_hub`)")
+
+
 def kane_beam() -> Beam:
     """Kane et al. (1987)'s beam: L = 10 m, ρA = 1.2 kg/m, EA = 2.8e7 N, EI = 1.4e4 N m²."""
     return Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)

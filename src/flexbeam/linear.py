@@ -534,7 +534,11 @@ def cmd_campbell(args, err) -> int:
 
     beam = None
     if args.scene is not None:
-        beam = load_scene(args.scene, args.set).beam
+        sc = load_scene(args.scene, args.set)
+        from .hub import free_beam_only
+
+        free_beam_only(sc, "flexbeam campbell")
+        beam = sc.beam
     elif args.set:
         raise OptionError("--set needs a SCENE")
     rates = parse_spin_rates(args.spin_rates)

@@ -581,7 +581,11 @@ def _scene_for(spec: SweepSpec, values: Mapping[str, Any], texts: Mapping[str, s
     overrides = dict(spec.base_set)
     overrides.update(values)
     try:
-        return load_scene(spec.scene, overrides)
+        sc = load_scene(spec.scene, overrides)
+        from .hub import free_beam_only
+
+        free_beam_only(sc, "flexbeam sweep")
+        return sc
     except SceneError as exc:
         msg = str(exc)
         path = getattr(exc, "path", None)
