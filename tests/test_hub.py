@@ -264,3 +264,34 @@ def test_free_beam_tools_refuse_hub_scenes_plainly(argv, tmp_path, monkeypatch):
     with contextlib.redirect_stderr(err):
         rc = main(argv)
     assert rc == 2 and "hub" in err.getvalue() and "Traceback" not in err.getvalue()
+
+
+def test_symmetric_pair_spun_up_moves_like_the_free_free_beam():
+    """The mirror image in motion: a torque on a massless free hub with two appendages at 0 and π moves
+    their tips like the ends of the free-free beam of twice the length under the same torque as a point
+    moment at its middle (inertial positions; the free beam neglects the mean of w_c, the hub model keeps
+    it: second order)."""
+    import flexbeam
+    from flexbeam.profiles import CosineTorque
+    from flexbeam.scenes import PointMoment, Scene
+
+    half = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
+    whole = Beam(length=20.0, mass=24.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
+    J = whole.mass * whole.length**2 / 12
+    torque = CosineTorque(3.0 * J / 15.0, 15.0)  # a rigid body would reach 3 rad/s (ω₁ of the 20 m beam ≈ 6 rad/s)
+    eff = {"inertial", "centrifugal", "coriolis", "foreshortening"}
+    pair = HubScene("pair", "", Hub(), (Appendage(half, 0.0), Appendage(half, np.pi)), t_end=20.0, dt_out=0.5,
+                    torque=torque)
+    rh = simulate_hub(pair, effects=eff, n_bending=4, rtol=1e-7)
+    beam = Scene(name="beam", description="", beam=whole, t_end=20.0, dt_out=0.5,
+                 point_moments=(PointMoment(0.0, torque, "hub"),))
+    rb = flexbeam.simulate(beam, effects=eff, n_bending=8, rtol=1e-7, basis="load-adapted", backend="numpy")
+    assert rh.ok and rb.ok
+    th, xb, yb = rh.nu[:, 2], rh.nu[:, 0], rh.nu[:, 1]
+    u, v = rh.tips[:, 0, 0], rh.tips[:, 0, 1]
+    tip = np.stack([xb + np.cos(th) * (10.0 + u) - np.sin(th) * v, yb + np.sin(th) * (10.0 + u) + np.cos(th) * v], 1)
+    cb = rb.columns()
+    end = np.stack([cb["xr"], cb["yr"]], 1)
+    defl = np.abs(v).max()
+    assert defl > 0.05  # a real deflection to compare
+    assert np.abs(tip - end).max() < 0.01 * defl, (np.abs(tip - end).max(), defl)

@@ -483,7 +483,7 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
         return nu, nud, None
 
     def applied_torque(t):
-        return float(scene.torque.value(t)) if scene.torque is not None else 0.0
+        return float(scene.torque(t)) if scene.torque is not None else 0.0
 
     def deriv(t, y):
         counters["nfev"] += 1
@@ -505,7 +505,11 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
     diverged.terminal = True
     t_out = scene.output_times()
     y0 = np.zeros(2 * (nd if prescribed else n))
-    edges = [0.0] + [e for e in getattr(scene.motion or scene.torque, "edges", lambda: ())() if 0.0 < e < scene.t_end] + [scene.t_end]
+    if scene.motion is not None:
+        breaks = tuple(getattr(scene.motion, "edges", lambda: ())())
+    else:
+        breaks = tuple(scene.torque.breakpoints) if scene.torque is not None else ()
+    edges = [0.0] + sorted({float(e) for e in breaks if 0.0 < e < scene.t_end}) + [scene.t_end]
     c0, w0 = time.process_time(), time.perf_counter()
     ts, ys, status, message = [], [], "success", ""
     nsteps = njev = nlu = 0
