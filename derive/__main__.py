@@ -70,38 +70,80 @@ def stamp(text: str) -> str:
     return text.replace(CONTENT, hashlib.sha256(text.encode()).hexdigest()[:16])
 
 
+def _derive(name: str):
+    """The derivation of one description (a worker task)."""
+    d = {x.name: x for x in DESCRIPTIONS}[name]
+    return name, VirtualWork(description=d).derive()
+
+
+def _generate(task):
+    """Model texts of a chunk of effect sets of one description (a worker task): [(effects, name, text, ops)]."""
+    dname, deriv, chunk = task
+    d = {x.name: x for x in DESCRIPTIONS}[dname]
+    out = []
+    for eff in chunk:
+        base = codegen.module_name(eff)
+        name = base if d is FLOATING else d.prefix + base.split("_", 1)[1]
+        text, ops = codegen.generate_module(deriv, eff, CONTENT, module_header(), description=d)
+        out.append((eff, name, stamp(text), ops))
+    return out
+
+
+def jobs() -> int:
+    """Worker processes of `make derive`: $FLEXBEAM_DERIVE_JOBS, else min(2, CPUs) (1 = in process)."""
+    env = os.environ.get("FLEXBEAM_DERIVE_JOBS")
+    if env:
+        return max(1, int(env))
+    return max(1, min(2, os.cpu_count() or 1))
+
+
 def render(progress=True) -> dict[str, str]:
-    """All generated files as {relative path: text}."""
+    """All generated files as {relative path: text}.
+
+    The two derivations and the 128 model texts are independent, so they run on jobs() processes;
+    the output does not depend on the split (tests/test_derivation.py regenerates and compares).
+    """
     t0 = time.perf_counter()
-    derivs = {d.name: VirtualWork(description=d).derive() for d in DESCRIPTIONS}
-    deriv = derivs[FLOATING.name]
-    t_derive = time.perf_counter() - t0
+    sets = codegen.all_effect_sets()
+    n = jobs()
+    pool = None
+    if n > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(max_workers=n)
+    try:
+        run = pool.map if pool is not None else map
+        derivs = dict(run(_derive, [d.name for d in DESCRIPTIONS]))
+        t_derive = time.perf_counter() - t0
+        tasks = [(d.name, derivs[d.name], sets[k::n]) for d in DESCRIPTIONS for k in range(n)]
+        if progress:
+            print(f"[derive] derivations {t_derive:.1f} s; generating {len(sets)} models x {len(DESCRIPTIONS)} "
+                  f"descriptions on {n} process(es)", file=sys.stderr, flush=True)
+        texts = {}
+        for chunk in run(_generate, tasks):
+            for eff, name, text, ops in chunk:
+                texts[name] = (eff, text, ops)
+    finally:
+        if pool is not None:
+            pool.shutdown()
     h = source_hash()
     hdr = header(h)
     files = {}
     registry = []
     configs = {}  # description name -> [(effects, module)] of the descriptions other than FLOATING
-    sets = codegen.all_effect_sets()
-    ops_all = {}
-    for i, eff in enumerate(sets):
+    for eff in sets:
         name = codegen.module_name(eff)
-        if progress:
-            print(f"\r[derive] generating {i + 1}/{len(sets)} {name:<14}", end="", file=sys.stderr, flush=True)
-        text, ops = codegen.generate_module(deriv, eff, CONTENT, module_header())
-        text = stamp(text)
+        _, text, _ = texts[name]
         files[f"{name}.py"] = text
         files[f"{drivers.driver_name(name)}.py"] = stamp(drivers.driver_module(name, text, module_header()))
         registry.append((eff, name))
-        ops_all[name] = ops
         for d in DESCRIPTIONS:
             if d is FLOATING:
                 continue
             hname = d.prefix + name.split("_", 1)[1]
-            htext, _ = codegen.generate_module(derivs[d.name], eff, CONTENT, module_header(), description=d)
-            files[f"{hname}.py"] = stamp(htext)
+            files[f"{hname}.py"] = texts[hname][1]
             configs.setdefault(d.name, []).append((eff, hname))
-    if progress:
-        print(file=sys.stderr)
+    deriv = derivs[FLOATING.name]
     files["__init__.py"] = init_module(registry, h, hdr, configs)
     files["terms.py"] = terms_module(deriv, h, hdr)
     t_total = time.perf_counter() - t0
