@@ -322,8 +322,9 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
     kwargs = dict(n_axial=args.n_axial, n_bending=args.n_bending, effects=effects,
                   method=args.method, rtol=args.rtol, atol=args.atol, progress=bar,
                   stop_on_invalid=args.stop_on_invalid, axial=args.axial, backend=args.backend,
-                  compile_notice=args.progress is not False, output_foreshortening=args.output_foreshortening,
-                  basis=args.basis)
+                  compile_notice=args.progress is not False, output_foreshortening=args.output_foreshortening)
+    if args.basis is not None:
+        kwargs["basis"] = args.basis
     try:
         result = flexbeam.simulate(scene, model, **kwargs)
         if advice is not None:

@@ -40,8 +40,12 @@ BEAM = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10
 T_SPIN = 15.0  #: duration of the moment pulse [s]
 SPIN_RATES = (6.0, 80.0)  #: rigid spin at the end of the pulse [rad/s]
 N_PLAIN = (4, 8, 12, 20)
-N_ADAPTED = (2, 4, 6, 8, 12, 20)
-N_REF = 30  #: shapes of the converged load-adapted reference
+N_ADAPTED = (2, 4, 6, 8, 12)
+#: shapes of the converged load-adapted reference.  (30 shapes at the default tolerances moves min v
+#: by 3e-4 relative at 6 rad/s: the absolute tolerance 1e-8 is loose for the tiny high-mode
+#: amplitudes; with rtol 1e-10, atol 1e-12 the 30-shape value equals the 20-shape one to 1e-6, at
+#: 20x the cost.)
+N_REF = 20
 TARGET_REL = 0.01
 TARGET_SHAPES = 8
 ANCF_ELEMENTS = (8, 16)  #: mesh and refined mesh
@@ -170,15 +174,18 @@ def render_markdown(data: dict) -> str:
         out.append("")
         out.append("| shapes n | plain modes: min v [m] | error | load-adapted: min v [m] | error |")
         out.append("|---:|---:|---:|---:|---:|")
-        ns = sorted({int(k) for k in case["plain"]} | {int(k) for k in case["load_adapted"]
-                                                        if int(k) != ref_n})
+        ns = sorted({int(k) for k in case["plain"]} | {int(k) for k in case["load_adapted"]})
         for n in ns:
             p = case["plain"].get(str(n))
             a = case["load_adapted"].get(str(n))
             cells = [str(n)]
             for e in (p, a):
-                cells += ([f"{e['v_min']:.6f}", f"{100 * _err(e['v_min'], ref):.2f} %"] if e
-                          else ["", ""])
+                if e is None:
+                    cells += ["", ""]
+                elif e is a and n == ref_n:
+                    cells += [f"{e['v_min']:.6f}", "(reference)"]
+                else:
+                    cells += [f"{e['v_min']:.6f}", f"{100 * _err(e['v_min'], ref):.2f} %"]
             out.append("| " + " | ".join(cells) + " |")
         out.append("")
         if "ancf" in case:
@@ -193,8 +200,8 @@ def render_markdown(data: dict) -> str:
         best = [n for n in sorted(int(k) for k in case["load_adapted"]) if n <= tgt["max_shapes"]
                 and all(_err(case["load_adapted"][str(m)]["v_min"], ref) <= tgt["rel"]
                         for m in case["load_adapted"] if n <= int(m) <= tgt["max_shapes"])]
-        verdict = (f"target met: within {100 * tgt['rel']:g} % from n = {best[0]} shapes on"
-                   if best else f"target NOT met with <= {tgt['max_shapes']} shapes")
+        verdict = (f"met, from n = {best[0]} shapes on" if best
+                   else f"NOT met with <= {tgt['max_shapes']} shapes")
         out.append(f"Target (within {100 * tgt['rel']:g} % with at most {tgt['max_shapes']} bending "
                    f"shapes): {verdict}.")
         out.append("")
