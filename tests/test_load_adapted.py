@@ -111,15 +111,14 @@ def test_issue_target_within_one_percent_with_eight_shapes(spin_rate):
         assert plain8 == pytest.approx(-0.01642, abs=1e-5)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("spin_rate", [6.0, 80.0])
 def test_issue_target_against_a_converged_reference_run_here(spin_rate):
-    """The same with the converged F reference (20 load-adapted shapes) recomputed here."""
+    """The same with the converged F reference (20 load-adapted shapes) recomputed here (~10 s)."""
     ref = la.modal_min(spin_rate, la.N_REF, "load-adapted")["v_min"]
     case = next(c for c in _data()["cases"] if c["spin_rate"] == spin_rate)
     ancf = case["ancf"]["extrapolated"]
     assert abs(ancf / ref - 1) < 0.01  # the two converged answers agree
-    assert ref == pytest.approx(case["reference_F"], rel=1e-6)
+    assert ref == pytest.approx(case["reference_F"], rel=1e-5)  # the data reproduces (integrator tolerance)
     v8 = la.modal_min(spin_rate, 8, "load-adapted")["v_min"]
     assert abs(v8 / ref - 1) < 0.01 and abs(v8 / ancf - 1) < 0.01
 
