@@ -22,7 +22,7 @@ from flexbeam import load_adapted as la
 from flexbeam.errors import OptionError, SceneError
 from flexbeam.model import load_model
 from flexbeam.modes import Basis
-from flexbeam.scenes import AttitudeController, PointMoment, Scene, builtin_scene
+from flexbeam.scenes import AttitudeController, PointMoment, builtin_scene
 from flexbeam.simulate import scene_basis, simulate
 
 ROOT = Path(__file__).resolve().parents[1]

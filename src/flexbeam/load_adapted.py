@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .modes import Basis, Beam
+from .modes import Beam
 
 BEAM = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
 T_SPIN = 15.0  #: duration of the moment pulse [s]
