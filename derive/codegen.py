@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import sympy as sp
 from sympy.matrices.expressions.matexpr import MatrixExpr
 
+from . import axial as axred
 from . import loops, modal
 from .beam import RIGID
 from .printer import ONE, ModalPrinter, ops_count
@@ -465,6 +466,7 @@ SYMPY_VERSION = "{sp.__version__}"
         "r", axial, "P", post=["r[:, 0] = nu[0] + c * u - s * v", "r[:, 1] = nu[1] + s * u + c * v"],
     )
     parts.append(src)
+    parts += axred.parts(B, axial, ops)  # issue 14: reduced axial dofs (derive/axial.py)
     parts.append(f"OPS = {dict(sorted(ops.items()))!r}\n")
     return "\n\n".join(p.rstrip("\n") + "\n" for p in parts).replace("\n\n\n\n", "\n\n\n"), ops
 

@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import hashlib
 
+from . import axial as axred
+
 #: functions of a driver that the runtime calls (compiled and cached on disk); the others are
 #: inlined into them
-ENTRY_POINTS = ("run", "deriv", "jacobian", "condense", "samples")
+ENTRY_POINTS = ("run", "deriv", "jacobian", "condense", "samples", "reduced_full")
 
 
 def module_hash(text: str) -> str:
@@ -35,7 +37,8 @@ def driver_name(module: str) -> str:
 def driver_module(module: str, module_text: str, header: str) -> str:
     """Text of the driver of generated module `module` (e.g. 'eom_ickr') whose text is module_text."""
     return (_TEMPLATE.replace("@MODULE@", module).replace("@HASH@", module_hash(module_text))
-            .replace("@HEADER@", header).replace("@ENTRY@", repr(ENTRY_POINTS)))
+            .replace("@HEADER@", header).replace("@ENTRY@", repr(ENTRY_POINTS))
+            + axred.driver_text(module))  # issue 14: reduced axial dofs (derive/axial.py)
 
 
 _TEMPLATE = r'''"""Compiled driver (numba) of flexbeam_generated.@MODULE@: loads, DOP853, Jacobian, outputs.
@@ -181,8 +184,9 @@ def solve_into(M, f, x):
 
 @_inline
 def workspace(n, npts):
-    """Work arrays of full_force_into: (M, f, F, bx, by)."""
-    return np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(max(npts, 1)), np.zeros(max(npts, 1))
+    """Work arrays of full_force_into: (M, f, F, bx, by), and of reduced_into: (X, Kw)."""
+    return (np.zeros((n, n)), np.zeros(n), np.zeros(n), np.zeros(max(npts, 1)), np.zeros(max(npts, 1)),
+            np.zeros((8, n)), np.zeros((n, n)))
 
 
 @_inline
@@ -191,7 +195,7 @@ def full_force_into(t, nu, nud, n, I, LD, t_hi, W):
     generated loop kernels: no allocation)."""
     (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
     (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
-    M, f, F, bx, by = W
+    M, f, F, bx, by = W[0], W[1], W[2], W[3], W[4]
     rhs_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, M, f)
     tl = t if t < t_hi else t_hi
     if nf > 0:
@@ -255,8 +259,10 @@ def condense(t, yr, n, na, I, LD, t_hi):
 @numba.njit
 def deriv_into(t, y, out, n, qs, I, LD, t_hi, W):
     """(ν̇, ν̈) into out: M ν̈ = f + F_ext (no allocation), or with qs quasi-static axial dofs
-    the condensed system (allocates in condense)."""
-    if qs == 0:
+    the condensed system (allocates in condense); qs < 0: -qs reduced axial dofs (derive/axial.py)."""
+    if qs < 0:
+        reduced_into(t, y, out, n, -qs, I, LD, t_hi, W)
+    elif qs == 0:
         full_force_into(t, y[:n], y[n:], n, I, LD, t_hi, W)
         for i in range(n):
             out[i] = y[n + i]

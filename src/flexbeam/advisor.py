@@ -31,6 +31,11 @@ How the errors are predicted (each estimate is checked against full runs in
      Mψφηθ̈) along the pilot; leaving the axial dofs out moves the points by ψ(x)q (twice that
      when the axial modes are excited, as a spin started with unstretched axial dofs is) and
      changes m33 by 2Sxψq + qᵀq (rotation channel);
+   - *reduced axial dofs* (``axial='reduced'``, docs/axial.md): the stretch and its rate on the slow
+     manifold carry the quasi-static response above up to O(ε²), ε = ω_slow/ω_a1
+     (:func:`flexbeam.simulate.axial_reduction_check`), but not the free axial vibration that an
+     excited start leaves in the integrated dofs: error ψ(x)q once (excited) or ε² × the axial channel;
+     cost: the evaluations of the model without axial dofs, REDUCED_EVAL_FACTOR times dearer each;
    - *modal truncation*: the static response of the modes left out, n_b < k ≤ REFERENCE_BENDING,
      to the loads and to the stiffening coupling θ̇²G of the kept modes, doubled for the dynamic
      amplification of a suddenly applied load.
@@ -109,11 +114,15 @@ class Advice:
     advice_cpu: float  #: s, CPU time the advice took (pilot run included)
     pilot: dict = field(default_factory=dict)
     candidates: int = 0  #: configurations compared
+    axial: str = "dynamic"  #: 'reduced' when the axial dofs are reduced (simulate(axial='reduced'))
 
     def simulate_kwargs(self) -> dict:
         """Keyword arguments for :func:`flexbeam.simulate` that run the advised configuration."""
-        return {"effects": self.effects, "n_axial": self.n_axial, "n_bending": self.n_bending,
-                "method": self.method, "output_foreshortening": self.output_foreshortening}
+        kw = {"effects": self.effects, "n_axial": self.n_axial, "n_bending": self.n_bending,
+              "method": self.method, "output_foreshortening": self.output_foreshortening}
+        if self.axial != "dynamic":
+            kw["axial"] = self.axial
+        return kw
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -127,7 +136,7 @@ class Advice:
         eff = ", ".join(e for e in EFFECTS if e in self.effects) or "none (rigid body)"
         lines = [
             f"advice for scene {self.scene!r}: model {self.model_name} (effects: {eff}), "
-            f"n_axial = {self.n_axial}, n_bending = {self.n_bending}, method {self.method}"
+            f"n_axial = {self.n_axial}{' (reduced)' if self.axial == 'reduced' else ''}, n_bending = {self.n_bending}, method {self.method}"
             + (", foreshortening in the output points" if self.output_foreshortening else ""),
             f"  tolerance {self.tolerance:.3g} m = max({self.tol_rel:g} x peak deflection {self.peak_deflection:.3g} m, "
             f"{self.tol_abs:g} m); tracked points: {', '.join(self.tracked_points)}",
@@ -383,6 +392,28 @@ EVAL_US2 = 0.011
 NUMPY_EVAL_US = 40.0
 
 
+#: CPU per evaluation of the reduced axial dofs over the model without axial dofs (measured: the
+#: median ratio of the CPU times at the same evaluations, docs/data/axial_reduced.json)
+REDUCED_EVAL_FACTOR = 3.0
+
+
+def coupled_best(eff):
+    return set(COUPLING) <= set(eff)
+
+
+def _reduction_check(scene, beam, na, nb):
+    """(ok, why, ε) of flexbeam.simulate.axial_reduction_check for F with na, nb modes."""
+    from types import SimpleNamespace
+
+    from .simulate import axial_reduction_check
+
+    na = max(na, 1)
+    mdl = SimpleNamespace(n_axial=na, n_bending=nb, frequencies={
+        "axial": [_top_frequency(beam, "axial", 1)], "bending": [_top_frequency(beam, "bending", nb)] if nb else []})
+    ok, why, eps = axial_reduction_check(mdl, scene)
+    return ok, why, (eps if math.isfinite(eps) else 1.0)
+
+
 def predicted_cpu(scene, n_axial, n_bending, compiled=True, theta_dot_max=0.0):
     """Predicted CPU time [s] of a run's integration with these mode counts (the cost model)."""
     beam = scene.beam
@@ -572,6 +603,11 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     q_all = q_load + q_spin
     ax_err = [axial_error(q_all, slice(k, None)) for k in range(na_ref + 1)]  # ax_err[k]: n_axial = k
     ax_err.append(np.zeros((n, nP)))
+    # reduced axial dofs: exact to O(ε²) on the slow manifold; the free vibration of an excited start is lost
+    red_ok, red_why, red_eps = _reduction_check(scene, beam, na_ref, min(nb_ref, 6))
+    red_direct = (1.0 if excited else red_eps**2) * np.abs(q_all @ psi_t.T)
+    red_err = [red_direct + red_eps**2 * ax_err[0] + ax_err[k] for k in range(na_ref + 1)]
+    red_nb = {k: _reduction_check(scene, beam, na_ref, k)[0] for k in range(nb_min, MAX_BENDING + 1)}
     # Un-like candidates with axial dofs: their q has no spin part
     ax_err_uncoupled = [axial_error(q_spin, slice(0, None)) + ax_err[k] for k in range(na_ref + 1)]
     trunc = _static_truncation(al, I, Pl, Pt, nb_ref)  # (n, np, nb_ref+1)
@@ -586,7 +622,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     for coupled in (True, False):
         for fore in ((True, False) if coupled else (False,)):
             for rot in (True, False):
-                for na in na_all:
+                for na, red in [(k, r) for k in na_all for r in ((False, True) if (k and coupled and red_ok) else (False,))]:
                     for okin in ((False, True) if not fore else (False,)):
                         eff = set()
                         if coupled:
@@ -615,6 +651,8 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                             diverges |= groups["rotary"][1]
                         if na == 0:
                             parts["axial"] = ax_err[0]
+                        elif red:
+                            parts["axial (reduced)"] = red_err[na]
                         else:
                             parts["axial"] = (ax_err[na] if coupled else ax_err_uncoupled[na])
                         for v in parts.values():
@@ -622,8 +660,13 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                         for nb in nb_choices:
                             tot = err + trunc[:, :, nb]
                             pred = math.inf if diverges else float(np.max(tot))
-                            cost = predicted_cpu(scene, na, nb, compiled, thd_max)
-                            cands.append((pred, cost, frozenset(eff), na, nb, okin, parts, diverges))
+                            if red and not red_nb.get(nb, False):
+                                continue
+                            if red:
+                                cost = REDUCED_EVAL_FACTOR * predicted_cpu(scene, 0, nb, compiled, thd_max)
+                            else:
+                                cost = predicted_cpu(scene, na, nb, compiled, thd_max)
+                            cands.append((pred, cost, frozenset(eff), na, nb, okin, parts, diverges, red))
     global LAST_CHANNELS
     LAST_CHANNELS = {"rotation (coupling)": float(rot_c.max()), "frequency (coupling)": float(fr_c.max()),
                      "rotation (foreshortening)": float(rot_f.max()), "frequency (foreshortening)": float(fr_f.max()),
@@ -643,7 +686,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     else:
         best = min(ok, key=lambda c: (c[1], len(c[2]), c[5]))
         fallback = False
-    pred, cost, eff, na, nb, okin, parts, _ = best
+    pred, cost, eff, na, nb, okin, parts, _, red = best
     if "foreshortening" in eff:
         okin = False
 
@@ -675,7 +718,13 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     from .model import load_model
 
     mdl = load_model(effects=eff, n_axial=na if na else None, n_bending=nb, beam=beam)
-    method, method_reason = default_method(mdl, "dynamic", scene, compiled=compiled)
+    method, method_reason = default_method(mdl, "reduced" if red else "dynamic", scene, compiled=compiled)
+    if red:
+        reasons.append(f"axial dofs reduced (stretch and its rate on the slow manifold, axial='reduced'): {red_why}; "
+                       f"predicted {_fmt_err(float(np.max(red_err[na])))} against {_fmt_err(float(np.max(ax_err[na])))} "
+                       "integrated, at the cost of the model without axial dofs")
+    elif na and coupled_best(eff) and not red_ok:
+        reasons.append(f"axial dofs integrated, not reduced: {red_why}")
     name = _name(eff)
     reasons.append(
         f"pilot run: F without axial dofs, {npil} bending modes, rtol {PILOT_RTOL:g} ({res.backend}); peak spin rate "
@@ -710,4 +759,4 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         predicted_cpu=cost, omitted=omitted, kept=kept, truncation={"bending": trunc_b, "axial": trunc_a},
         tracked_points=tuple(al.names), reasons=tuple(reasons), advice_cpu=time.process_time() - cpu0,
         pilot={"status": res.status, "cpu": res.cpu_time, "nfev": res.nfev, "backend": res.backend,
-               "n_bending": npil}, candidates=len(cands))
+               "n_bending": npil}, candidates=len(cands), axial="reduced" if red else "dynamic")

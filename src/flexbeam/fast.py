@@ -264,7 +264,7 @@ def warm_up(model, scene, qs=0, dop853=True) -> float:
         warnings.simplefilter("ignore", numba.core.errors.NumbaPerformanceWarning)
         drv = driver(model.module.__name__)
         n = model.n
-        nr = n - qs
+        nr = n - abs(qs)  # qs < 0: -qs reduced axial dofs (simulate(axial='reduced'))
         I = integral_tuple(model.integrals)
         LD = loads(scene, model)
         y = np.zeros(2 * nr)
@@ -276,8 +276,10 @@ def warm_up(model, scene, qs=0, dop853=True) -> float:
             drv.deriv(0.0, y, n, qs, I, LD, 1.0)
             if not qs:
                 drv.jacobian(0.0, y, n, I, LD, 1.0)
-        if qs:
+        if qs > 0:
             drv.condense(0.0, y, n, qs, I, LD, 1e300)
+        elif qs < 0:
+            drv.reduced_full(0.0, y, n, -qs, I, LD, 1e300)
         P = model.points([0.0])
         drv.samples(np.zeros((1, 2 * n)), 1, n, I, P.x, np.ascontiguousarray(P.psi), np.ascontiguousarray(P.phi),
                     np.ascontiguousarray(P.C))

@@ -39,6 +39,67 @@ DIVERGED_DEFLECTION = 1.0
 VALID_DEFLECTION = 0.05
 
 
+#: the values of simulate(axial=...)
+AXIAL_OPTIONS = ("dynamic", "quasistatic", "dynamic-equilibrium", "reduced", "auto")
+
+#: axial='auto' reduces the axial dofs when ε = ω_slow / ω_axial,1 is at most this (the reduction's
+#: relative error in the stretch and its rate is O(ε²), derive/axial.py; docs/axial.md)
+REDUCED_EPS_MAX = 0.25
+#: ... and when the highest bending mode kept is at most this times ω_a1 (its Coriolis forcing
+#: 2θ̇ Mψφ η̇ of the axial dofs oscillates at its frequency: error (ω_b/ω_a1)² of its share)
+REDUCED_BENDING_MAX = 0.5
+
+
+def axial_reduction_check(model: Model, scene, controller=None) -> tuple[bool, str, float]:
+    """(ok, why, ε): may the axial dofs of `model` be reduced on `scene` (axial='reduced')?
+
+    The reduction keeps the stretch and its rate on the slow manifold of the axial block, dropping
+    M_qq q̈: a singular perturbation with error O(ε²), ε = ω_slow / ω_a1, where ω_slow is the
+    fastest slow time scale that drives the axial dofs: the initial spin rate (the centrifugal
+    stretch θ̇² Sxψ and the softening K_qq(θ̇) = Kψ − θ̇² Mψψ) and the loads' shortest smooth
+    segment (2π / gap); the highest bending frequency kept (the Coriolis forcing 2θ̇ Mψφ η̇) must
+    stay below REDUCED_BENDING_MAX ω_a1. It refuses
+    what it cannot carry: an initial axial perturbation (a free axial vibration), loads with axial
+    components that jump (a pulse: the axial modes ring), a closed loop (held commands jump)."""
+    if model.n_axial == 0:
+        return False, "no axial dofs", 0.0
+    if scene.initial.axial:
+        return False, "the scene perturbs the axial modes initially (a free axial vibration to integrate)", math.inf
+    if controller or getattr(scene, "controllers", ()):
+        return False, "closed loop: the held commands jump at every sample instant", math.inf
+    wa = float(model.frequencies["axial"][0])
+    w = [abs(scene.initial.omega)]
+    t_end = float(scene.t_end)
+    for pf in scene.point_forces:
+        axial_part = [pf.fx] + ([pf.fy] if pf.frame != "body" else [])  # dead loads rotate into the axis
+        for prof in axial_part:
+            if prof.is_zero:
+                continue
+            bps = sorted(b for b in set(prof.breakpoints) if 0.0 <= b <= t_end)
+            for b in bps:
+                d = 1e-9 * max(1.0, abs(b))
+                if abs(prof(b + d) - prof(b - d)) > 1e-9 * max(1.0, abs(prof(b + d)), abs(prof(b - d))):
+                    return False, (f"a point force with axial components jumps at t = {b:g} s (the axial modes ring: "
+                                   "integrate them)"), math.inf
+            gaps = [b2 - b1 for b1, b2 in zip(bps, bps[1:]) if b2 > b1]
+            if gaps:
+                w.append(2 * math.pi / min(gaps))
+    for g in scene.generalized:
+        if g.dof.startswith("q"):
+            return False, f"a generalized load acts on the axial dof {g.dof}", math.inf
+    wb = float(model.frequencies["bending"][-1]) if model.n_bending else 0.0
+    eps = max(w) / wa
+    if wb > REDUCED_BENDING_MAX * wa:
+        return False, (f"the highest bending mode kept ({wb:.4g} rad/s) is above {REDUCED_BENDING_MAX:g} x the first axial "
+                       f"frequency {wa:.4g} rad/s: its Coriolis forcing of the axial dofs is not quasi-static"), max(eps, wb / wa)
+    if eps > REDUCED_EPS_MAX:
+        return False, (f"ε = ω_slow/ω_a1 = {max(w):.4g}/{wa:.4g} = {eps:.3g} > {REDUCED_EPS_MAX:g}: the spin or the loads "
+                       "are not slow enough for the axial modes"), eps
+    return True, (f"ε = ω_slow/ω_a1 = {max(w):.4g}/{wa:.4g} = {eps:.3g} <= {REDUCED_EPS_MAX:g} and the highest bending "
+                  f"mode at {wb / wa:.2g} ω_a1 (<= {REDUCED_BENDING_MAX:g}): relative error of the stretch and its rate "
+                  f"O(ε²) = {eps * eps:.2g}"), eps
+
+
 #: on the compiled backend, explicit DOP853 is kept for integrated axial dofs up to this ratio of the
 #: highest axial to the highest bending frequency (its stability-bound step count grows with the
 #: ratio; the compiled explicit step is ~8x cheaper than SciPy's Radau step, bench/REPORT.md)
@@ -65,6 +126,8 @@ def default_method(model: Model, axial: str = "dynamic", scene=None, compiled: b
         return "DOP853", "no axial dofs (non-stiff): explicit DOP853 (8th order)"
     if axial == "quasistatic":
         return "DOP853", "axial dofs quasi-static (no stiff modes left): explicit DOP853 (8th order)"
+    if axial == "reduced":
+        return "DOP853", "axial dofs reduced (stretch and its rate on the slow manifold, no stiff modes left): explicit DOP853 (8th order)"
     w = model.frequencies["axial"][-1]
     wb = model.frequencies["bending"][-1] if model.n_bending else model.frequencies["axial"][0] / 10
     excited = scene is not None and axial == "dynamic" and (scene.initial.omega != 0.0 or bool(scene.initial.axial))
@@ -340,6 +403,78 @@ class _QSRHS:
         return np.concatenate([y[self.nr:], nudd_r])
 
 
+class _ReducedRHS:
+    """Right-hand side with reduced axial dofs (axial='reduced'), NumPy path: the generated
+    `stretch` and `reduced_system` (derive/axial.py), the same steps as the compiled driver."""
+
+    LOAD_RATE_DT = 1e-5
+
+    def __init__(self, model: Model, loads: _Loads, na: int):
+        self.model, self.loads, self.na = model, loads, na
+        n = model.n
+        self.n, self.nr = n, n - na
+        self.r = np.array([i for i in range(n) if not 3 <= i < 3 + na])
+        self.iq = slice(3, 3 + na)
+        self.nfev = 0
+        self.njev = 0
+        self.t_hi = math.inf
+
+    def solve(self, t, yr):
+        """(nu, nud, nudd) of the full model on the slow manifold (q̈ dropped; the stretch at ν̈_r = 0
+        in its M_qr ν̈_r term, as the compiled driver: derive/axial.py, reduced_solve)."""
+        n, nr, r, iq, mod, I = self.n, self.nr, self.r, self.iq, self.model.module, self.model.integrals
+        nu, nud, nudd = np.zeros(n), np.zeros(n), np.zeros(n)
+        nu[r], nud[r] = yr[:nr], yr[nr:]
+        tl = min(t, self.t_hi)
+        A, b = mod.stretch(nu, nud, nudd, I)
+        F = self.loads(tl, nu)
+        if F is not None:
+            b = b + F
+        nu[iq] = np.linalg.solve(A[iq, iq], b[iq])
+        S, g = mod.reduced_system(nu, nud, I)
+        F = self.loads(tl, nu)
+        if F is not None:
+            dt = self.LOAD_RATE_DT * max(1.0, abs(tl))
+            t2 = tl + dt if tl + dt <= self.t_hi else tl - dt
+            F2 = self.loads(t2, nu + (t2 - tl) * nud)
+            g = g + F
+            g[iq] += (F2[iq] - F[iq]) / (t2 - tl) - F[iq]
+        z = np.linalg.solve(S, g)
+        nud[iq] = z[iq]
+        nudd[r] = z[r]
+        return nu, nud, nudd
+
+    def full(self, t, yr):
+        nu, nud, _ = self.solve(t, yr)
+        return nu, nud
+
+    def project(self, t, y_full, yr):
+        """The reduced initial state at the angular momentum of the full initial state y_full.
+
+        A scene that starts spinning with unstretched axial dofs has H0 = J(q = 0) θ̇0; integrated,
+        the axial dofs breathe about the stretch q_s and the slow rotation keeps H0, so it turns at
+        H0 / J(q_s), not θ̇0 (the initial layer of the singular perturbation). The reduced state
+        starts on the slow manifold with the θ̇ that has that angular momentum (Newton on θ̇).
+        Returns (yr, θ̇0 of the reduced start)."""
+        n, nr = self.n, self.nr
+        mod, I = self.model.module, self.model.integrals
+        H0 = float(mod.mass_matrix(y_full[:n], I)[2] @ y_full[n:])
+        yr = np.array(yr, float)
+        for _ in range(30):
+            nu, nud, _ = self.solve(t, yr)
+            M = mod.mass_matrix(nu, I)
+            dH = H0 - float(M[2] @ nud)
+            yr[nr + 2] += dH / M[2, 2]
+            if abs(dH) <= 1e-15 * max(abs(H0), 1e-300):
+                break
+        return yr, float(yr[nr + 2])
+
+    def __call__(self, t, y):
+        self.nfev += 1
+        _, _, nudd = self.solve(t, y)
+        return np.concatenate([y[self.nr:], nudd[self.r]])
+
+
 class _CompiledRHS:
     """f(t, y) and its analytic Jacobian from the numba-compiled kernels (for SciPy's solvers)."""
 
@@ -433,12 +568,21 @@ def simulate(
     if mdl.beam != scene.beam:
         raise OptionError("the model was built for another beam than the scene's: build it with beam=scene.beam")
     model_warnings = [] if isinstance(model, Model) else model_warnings
-    if axial not in ("dynamic", "quasistatic", "dynamic-equilibrium"):
+    if axial not in AXIAL_OPTIONS:
         raise OptionError(
             f"axial = {axial!r}: choose 'dynamic' (axial dofs integrated from the scene's initial state), "
-            "'dynamic-equilibrium' (integrated, starting from the quasi-static axial equilibrium) or "
-            "'quasistatic' (statically condensed)"
+            "'dynamic-equilibrium' (integrated, starting from the quasi-static axial equilibrium), "
+            "'reduced' (stretch and its rate on the slow manifold, docs/axial.md) or "
+            "'quasistatic' (statically condensed, q̇ = 0)"
         )
+    axial_note = ""
+    if axial == "auto":  # reduced where its error bound holds, else integrated
+        if mdl.n_axial == 0:
+            axial = "dynamic"
+        else:
+            ok, why, _ = axial_reduction_check(mdl, scene, controller)
+            axial = "reduced" if ok else "dynamic"
+            axial_note = f"; axial='auto': {'reduced' if ok else 'integrated'} axial dofs, {why}"
     backend_used = None
     if method is None:  # the default depends on the backend (chosen once: it compiles the loads)
         backend_used = _choose_backend(backend, scene, mdl)
@@ -458,14 +602,18 @@ def simulate(
     y0 = initial_state(scene, mdl)
     ts = np.asarray(scene.output_times(), float)
     ts = ts[ts <= t_final * (1 + 1e-12)]
-    qs = mdl.n_axial if axial == "quasistatic" else 0
+    qs = mdl.n_axial if axial in ("quasistatic", "reduced") else 0
     if axial != "dynamic" and mdl.n_axial == 0:
         raise OptionError(f"axial={axial!r} needs axial dofs, but model {mdl.name} has n_axial = 0")
     if axial != "dynamic" and scene.initial.axial:
         raise OptionError("the scene gives an initial axial perturbation, which quasi-static axial dofs cannot carry: "
                           "use axial='dynamic' or remove initial.axial")
-    if qs:
+    if qs and axial == "reduced":
+        reason += ("; axial dofs reduced (derive/axial.py: q from K44(θ̇) q = Q_q + F_q − M_qr ν̈_r, q̇ from its "
+                   "derivative along the motion; error O((ω/ω_axial)²))")
+    elif qs:
         reason += "; axial dofs quasi-static (statically condensed: q from K44(θ̇) q = Q_q + F_q − M_qr ν̈_r)"
+    reason += axial_note
     if axial == "dynamic-equilibrium":
         # start the axial dofs at their quasi-static equilibrium (no artificial 'breathing')
         na = mdl.n_axial
@@ -491,6 +639,7 @@ def simulate(
         reason += (f"; closed loop: {len(loop.digitals)} controller(s), integrated between {len(loop.instants) + 1} "
                    "sample instants with the held commands (zero-order hold) as constant loads")
     run = _Run(run_scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid, qs)
+    run.reduced = axial == "reduced"
     for w in model_warnings:
         run.warn(0.0, w)
     if loop is not None:
@@ -508,12 +657,25 @@ def simulate(
         # compile (or load from the disk cache) with this run's argument types, outside the timing
         what = f"model {mdl.name} (n_axial={mdl.n_axial}, n_bending={mdl.n_bending})"
         with CompileNotice(what, enabled=None if compile_notice else False, cache=str(fast.cache_dir())):
-            compile_time = fast.warm_up(mdl, run_scene, qs, method == "DOP853")
+            compile_time = fast.warm_up(mdl, run_scene, -qs if axial == "reduced" else qs, method == "DOP853")
         if loop is not None:
             loop.act.bind_compiled(fast.loads(run_scene, mdl))
     cpu0, wall0 = time.process_time(), time.perf_counter()
     if qs:
-        y0 = run.reduce(y0)
+        y_full0, y0 = y0, run.reduce(y0)
+        if run.reduced:
+            red0 = _ReducedRHS(mdl, loads, qs)
+            if y_full0[mdl.n + 2] != 0.0:
+                y0, w0 = red0.project(0.0, y_full0, y0)
+                run.method_note = (f"; initial spin on the slow manifold at the scene's angular momentum: "
+                                   f"θ̇0 = {w0:.6g} rad/s (scene {y_full0[mdl.n + 2]:.6g} rad/s with unstretched axial dofs)")
+            nu_s0, nud_s0 = red0.full(0.0, y0)
+            iq = slice(3, 3 + qs)
+            dq0, dqd0 = y_full0[:mdl.n][iq] - nu_s0[iq], y_full0[mdl.n:][iq] - nud_s0[iq]
+            if np.any(dq0 != 0.0) or np.any(dqd0 != 0.0):
+                run.layer = (nu_s0, nud_s0, dq0, dqd0)
+                run.method_note += ("; the free axial vibration about the slow manifold left by the start (the initial "
+                                    "layer) added to the output in closed form (WKB, docs/axial.md)")
     if run.status != "success":
         run.first_samples(y0)
     elif backend_used == "numba" and method == "DOP853":
@@ -522,6 +684,7 @@ def simulate(
         run.integrate_scipy(y0, jacobian, compiled=backend_used == "numba")
     run.check_stiffness()
     run.expand(compiled=backend_used == "numba")
+    reason += run.method_note
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     if progress is not None:
         progress(t_final if run.status == "success" else run.t_reached, t_final)
@@ -559,6 +722,50 @@ def simulate(
         output_foreshortening=bool(output_foreshortening and "foreshortening" not in mdl.effects),
         control=loop.record() if loop is not None else None,
     )
+
+
+def _fast_axial_modes(mdl, nu, nud):
+    """(ω_k, V) of the fast axial block about the slow manifold at a full state: M_qq δq̈ + K_f δq = 0 with
+    K_f = K_qq(θ̇) + 4θ̇² s sᵀ / J, s = ∂J/∂q / 2 (the rotation answers a stretch at constant angular
+    momentum, θ̇ = H/J, and its centrifugal load feeds back); V mass-normalised (Vᵀ M_qq V = 1)."""
+    I = mdl.integrals
+    na = mdl.n_axial
+    q = nu[3:3 + na]
+    thd = nud[2]
+    M = mdl.mass_matrix(nu)
+    s = I.Sxpsi + I.Mpsipsi @ q
+    Kf = mdl.stiffness(nud)[3:3 + na, 3:3 + na] + 4.0 * thd * thd * np.outer(s, s) / M[2, 2]
+    from scipy.linalg import eigh
+
+    w2, V = eigh(Kf, I.Mpsipsi)
+    return np.sqrt(np.maximum(w2, 0.0)), V
+
+
+def _add_initial_layer(mdl, layer, ts, Y):
+    """Add the free axial vibration about the slow manifold (the initial layer of the singular
+    perturbation) to the reduced samples Y (full (ν, ν̇)), in closed form: slowly varying modes of
+    the fast block (_fast_axial_modes), WKB amplitudes √(ω_k(0)/ω_k(t)) and phases ∫ω_k dt.
+
+    The layer is linear and fast: it moves the points by ψ(x)δq; its feedback on the slow motion
+    averages out (the slow start already has the scene's angular momentum, _ReducedRHS.project)."""
+    n, na = mdl.n, mdl.n_axial
+    nu0, nud0, dq0, dqd0 = layer
+    w0, V0 = _fast_axial_modes(mdl, nu0, nud0)
+    Mq = mdl.integrals.Mpsipsi
+    a = V0.T @ Mq @ dq0
+    b = (V0.T @ Mq @ dqd0) / np.where(w0 > 0, w0, 1.0)
+    t_prev, w_prev, V_prev = 0.0, w0, V0
+    phase = np.zeros(na)
+    for i in range(len(ts)):
+        w, V = _fast_axial_modes(mdl, Y[i, :n], Y[i, n:])
+        sgn = np.sign(np.sum(V * (Mq @ V_prev), axis=0))  # continuous eigenvectors
+        V = V * np.where(sgn == 0, 1.0, sgn)
+        phase = phase + 0.5 * (w + w_prev) * (float(ts[i]) - t_prev)
+        amp = np.sqrt(w0 / np.where(w > 0, w, 1.0))
+        c, sn = np.cos(phase), np.sin(phase)
+        Y[i, 3:3 + na] += V @ (amp * (a * c + b * sn))
+        Y[i, n + 3:n + 3 + na] += V @ (amp * w * (b * c - a * sn))
+        t_prev, w_prev, V_prev = float(ts[i]), w, V
 
 
 def _foreshortened_points(mdl, nus, scene):
@@ -608,6 +815,9 @@ class _Run:
         self.progress, self.stop_on_invalid = progress, stop_on_invalid
         n = mdl.n
         self.qs = qs  # number of statically condensed (quasi-static) axial dofs, 0 = dynamic
+        self.reduced = False  # axial='reduced': the qs dofs on the slow manifold (stretch and rate)
+        self.method_note = ""
+        self.layer = None  # reduced axial dofs: (ν_s(0), ν̇_s(0), δq0, δq̇0) of the initial layer
         self.nr = n - qs  # generalized coordinates in the integrated state
         self.ie = 3 + mdl.n_axial - qs  # index of eta in the integrated state
         self.Y = np.full((len(ts), 2 * self.nr), np.nan)
@@ -720,7 +930,7 @@ class _Run:
         return np.concatenate([y0[:n][keep], y0[n:][keep]])
 
     def expand(self, compiled=False):
-        """Full samples (ν, ν̇) with the quasi-static q reconstructed (q̇ reported as 0)."""
+        """Full samples (ν, ν̇) with the quasi-static q reconstructed (q̇ reported as 0; reduced: q and q̇)."""
         if not self.qs:
             return
         mdl, n = self.mdl, self.mdl.n
@@ -731,7 +941,12 @@ class _Run:
             drv = fast.driver(mdl.module.__name__)
             I = fast.integral_tuple(mdl.integrals)
             LD = fast.loads(self.scene, mdl)
-            cond = lambda t, yr: drv.condense(t, yr, n, self.qs, I, LD, 1e300)[:2]  # noqa: E731
+            if self.reduced:
+                cond = lambda t, yr: drv.reduced_full(t, yr, n, self.qs, I, LD, 1e300)  # noqa: E731
+            else:
+                cond = lambda t, yr: drv.condense(t, yr, n, self.qs, I, LD, 1e300)[:2]  # noqa: E731
+        elif self.reduced:
+            cond = _ReducedRHS(mdl, self.loads, self.qs).full
         else:
             cond = _QSRHS(mdl, self.loads, self.qs).condense_full
         for i in range(self.k):
@@ -741,13 +956,17 @@ class _Run:
             Y[i, :n], Y[i, n:] = nu, nud
         if self.loop is not None:
             self.loop.restore()
+        if self.reduced and self.layer is not None and self.k:
+            _add_initial_layer(mdl, self.layer, self.ts[:self.k], Y[:self.k])
         self.Y = Y
 
     # -- engine 1: SciPy's solvers step by step (any method; analytic Jacobian for implicit ones) -------
     def integrate_scipy(self, y0, jacobian, compiled=False):
         mdl = self.mdl
         if compiled:
-            rhs = _CompiledRHS(self.scene, mdl, self.qs)
+            rhs = _CompiledRHS(self.scene, mdl, -self.qs if self.reduced else self.qs)
+        elif self.reduced:
+            rhs = _ReducedRHS(mdl, self.loads, self.qs)
         else:
             rhs = _QSRHS(mdl, self.loads, self.qs) if self.qs else _RHS(mdl, self.loads)
         self.first_samples(y0)
@@ -816,7 +1035,8 @@ class _Run:
                 if b - te < 1e-9 * max(1.0, b):
                     te = b
                 t, y, h, self.k, st, nf, ns, nrej, tinv = drv.run(
-                    y, t, te, h, self.ts, self.k, self.Y, self.rtol, self.atol, self.max_step, n, self.qs, I, LD, tipphi,
+                    y, t, te, h, self.ts, self.k, self.Y, self.rtol, self.atol, self.max_step, n,
+                    -self.qs if self.reduced else self.qs, I, LD, tipphi,
                     self.ie, DIVERGED_DEFLECTION * L, VALID_DEFLECTION * L, self.stop_on_invalid, 10**9, *coeffs)
                 self.nfev += nf
                 self.nsteps += ns

@@ -1,0 +1,166 @@
+"""Reduced axial dofs (issue 14, derive/axial.py, simulate(axial='reduced')).
+
+The generated systems are compared with a hand-written transcription of the F model's q rows and
+with finite differences of the full generated right-hand side; the rate q̇ with the derivative of
+the stretch along the motion; whole runs with the integrated axial dofs (compiled backend).
+"""
+
+import importlib
+import math
+
+import numpy as np
+import pytest
+
+import flexbeam
+import flexbeam_generated as gen
+from flexbeam import fast
+from flexbeam.errors import OptionError
+from flexbeam.model import load_model
+from flexbeam.scenes import builtin_defaults, builtin_scene
+
+NOAX = frozenset({"inertial", "centrifugal", "coriolis", "foreshortening", "rotary"})
+
+
+def _random_state(mdl, rng, scale=1e-2):
+    n = mdl.n
+    nu = rng.normal(size=n) * scale
+    nud = rng.normal(size=n) * scale
+    nu[2] = rng.normal()
+    nud[2] = 0.3 + 0.1 * rng.normal()
+    return nu, nud
+
+
+def test_generated_reduced_system_matches_handwritten_F():
+    """q rows by hand (the derivative of K44 q = θ̇² Sxψ + 2θ̇ Mψφ η̇ + θ̈ Mψφ η along the motion);
+    rows r from the full generated M, f and a finite difference of f in q̇ (not from derive/axial.py)."""
+    mdl = load_model("F", n_axial=3, n_bending=4)
+    I = mdl.integrals
+    rng = np.random.default_rng(14)
+    na, n = 3, mdl.n
+    iq, ie = slice(3, 3 + na), slice(3 + na, n)
+    for _ in range(5):
+        nu, nud = _random_state(mdl, rng)
+        nudd = rng.normal(size=n) * 1e-2
+        thd, thdd = nud[2], nudd[2]
+        q, eta, etad = nu[iq], nu[ie], nud[ie]
+        A = I.Kpsi - thd**2 * I.Mpsipsi
+        b = thd**2 * I.Sxpsi + 2 * thd * I.Mpsiphi @ etad + thdd * I.Mpsiphi @ eta
+        As, bs = mdl.module.stretch(nu, nud, nudd, I)
+        np.testing.assert_allclose(As[iq, iq], A, rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(bs[iq], b, rtol=1e-12, atol=1e-14)
+        S, g = mdl.module.reduced_system(nu, nud, I)
+        # rate rows: d/dt (A q − b) with θ⃛ = 0: θ̈ (−2θ̇ Mψψ q − 2θ̇ Sxψ − 3 Mψφ η̇) − 2θ̇ Mψφ η̈ + A q̇
+        np.testing.assert_allclose(S[iq, 2], -2 * thd * (I.Mpsipsi @ q + I.Sxpsi) - 3 * I.Mpsiphi @ etad, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(S[iq, ie], -2 * thd * I.Mpsiphi, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(S[iq, iq], A, rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(S[iq, :2], 0.0)
+        np.testing.assert_allclose(g[iq], 0.0)
+        # rows r: the full mass matrix, the q̇ column −∂f_r/∂q̇, f_r at q̇ = 0
+        r = [0, 1, 2] + list(range(3 + na, n))
+        nud0 = nud.copy()
+        nud0[iq] = 0.0
+        M, f0 = mdl.rhs(nu, nud0)
+        np.testing.assert_allclose(S[np.ix_(r, r)], M[np.ix_(r, r)], rtol=1e-13, atol=1e-14)
+        np.testing.assert_allclose(g[r], f0[r], rtol=1e-12, atol=1e-14)
+        for k in range(na):
+            e = nud0.copy()
+            e[3 + k] = 1.0
+            dfk = mdl.rhs(nu, e)[1] - f0  # f is affine in q̇
+            np.testing.assert_allclose(S[r, 3 + k], -dfk[r], rtol=1e-10, atol=1e-13)
+
+
+@pytest.mark.parametrize("effects", ["F", "Z", "Un", frozenset({"axial", "centrifugal", "coriolis", "inertial", "foreshortening"})])
+def test_reduced_loop_kernels_match_numpy_kernels(effects):
+    mdl = load_model(effects, n_axial=2, n_bending=3)
+    mod = mdl.module
+    I = mdl.integrals
+    rng = np.random.default_rng(3)
+    args = (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi)
+    for _ in range(3):
+        nu, nud = _random_state(mdl, rng)
+        nudd = rng.normal(size=mdl.n)
+        M, f = np.full((mdl.n, mdl.n), 7.0), np.full(mdl.n, 7.0)
+        mod._reduced_system_into(nu, nud, *args, M, f)
+        S, g = mod.reduced_system(nu, nud, I)
+        np.testing.assert_allclose(M, S, rtol=1e-13, atol=1e-14)
+        np.testing.assert_allclose(f, g, rtol=1e-13, atol=1e-14)
+        mod._stretch_into(nu, nud, nudd, *args, M, f)
+        A, b = mod.stretch(nu, nud, nudd, I)
+        np.testing.assert_allclose(M, A, rtol=1e-13, atol=1e-14)
+        np.testing.assert_allclose(f, b, rtol=1e-13, atol=1e-14)
+
+
+def test_every_axial_model_has_the_reduced_kernels():
+    for eff, name in gen.MODULES.items():
+        mod = importlib.import_module("flexbeam_generated." + name)
+        assert hasattr(mod, "reduced_system") == ("axial" in eff), name
+
+
+def test_rate_is_the_derivative_of_the_stretch_along_the_motion():
+    """q̇ of the reduced system = d q_s/dt by a central difference along (ν̇_r, ν̈_r): checks the
+    symbolic differentiation (up to the dropped θ⃛ term, O(η θ⃛), and O(h²))."""
+    from flexbeam.simulate import _Loads, _ReducedRHS
+
+    sc = builtin_scene("freespin", fac=0.8)
+    mdl = load_model("F", n_axial=3, n_bending=4, beam=sc.beam)
+    red = _ReducedRHS(mdl, _Loads(sc, mdl), 3)
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        nu, nud = _random_state(mdl, rng, 1e-3)
+        nud[2] = 0.05
+        yr = np.concatenate([nu[red.r], nud[red.r]])
+        full, fnud, fnudd = red.solve(0.0, yr)
+        h = 1e-4
+        ydot = np.concatenate([fnud[red.r], fnudd[red.r]])
+        qp = red.solve(0.0, yr + h * ydot)[0][3:6]
+        qm = red.solve(0.0, yr - h * ydot)[0][3:6]
+        np.testing.assert_allclose(fnud[3:6], (qp - qm) / (2 * h), rtol=2e-3, atol=1e-3 * np.abs(fnud[3:6]).max())
+
+
+def test_reduced_refuses_what_it_cannot_carry():
+    sc = builtin_scene("freespin", fac=0.8)
+    with pytest.raises(OptionError, match="n_axial = 0"):
+        flexbeam.simulate(sc, NOAX, axial="reduced", t_end=0.1)
+    with pytest.raises(OptionError, match="reduced"):
+        flexbeam.simulate(sc, "F", axial="reduce", t_end=0.1)
+
+
+def test_reduced_numpy_and_numba_agree():
+    if not fast.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    sc = builtin_scene("spinup", fac=0.8, t_end=5.0)
+    kw = dict(n_axial=2, n_bending=3, axial="reduced", rtol=1e-9)
+    a = flexbeam.simulate(sc, "F", backend="numpy", **kw)
+    b = flexbeam.simulate(sc, "F", backend="numba", **kw)
+    assert a.ok and b.ok and "reduced" in b.method_reason
+    np.testing.assert_allclose(a.nu, b.nu, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(a.nud[:, 3:5], b.nud[:, 3:5], rtol=1e-5, atol=1e-9)
+    assert np.abs(b.nud[:, 3:5]).max() > 0  # the rate is kept (the static condensation reports 0)
+
+
+def _point_error(a, b):
+    return max(float(np.max(np.hypot(*(a.points[p] - b.points[p]).T))) for p in b.points)
+
+
+CASES = [("freespin", 0.8, 1), ("freespin", 1.2, 1), ("spinup", 0.8, 1),
+         ("freespin", 0.8, 10), ("freespin", 1.2, 10), ("spinup", 0.8, 10)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene,fac,e_scale", CASES)
+def test_reduced_within_1cm_of_integrated_axial_dofs(scene, fac, e_scale):
+    """Issue 14 target: 60 s, n_b = 6, rtol 1e-9, tracked points within 1 cm of F with 3 integrated
+    axial dofs, for the paper's beam and a 10x stiffer one; the model without axial dofs (and the
+    static condensation) are far off on the same runs, so the check can fail."""
+    if not fast.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    E = builtin_defaults(scene)["beam.youngs_modulus"] * e_scale
+    sc = builtin_scene(scene, fac=fac, **{"beam.youngs_modulus": E})
+    kw = dict(n_bending=6, rtol=1e-9, backend="numba")
+    ref = flexbeam.simulate(sc, "F", n_axial=3, **kw)
+    red = flexbeam.simulate(sc, "F", n_axial=3, axial="reduced", **kw)
+    noax = flexbeam.simulate(sc, NOAX, **kw)
+    assert ref.ok and red.ok and noax.ok
+    assert _point_error(red, ref) < 0.01
+    assert _point_error(noax, ref) > 0.1
+    assert red.nfev < 1.5 * noax.nfev  # no stiff modes left: the step of the slow motion
