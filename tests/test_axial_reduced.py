@@ -164,3 +164,61 @@ def test_reduced_within_1cm_of_integrated_axial_dofs(scene, fac, e_scale):
     assert _point_error(red, ref) < 0.01
     assert _point_error(noax, ref) > 0.1
     assert red.nfev < 1.5 * noax.nfev  # no stiff modes left: the step of the slow motion
+
+
+def test_initial_layer_numpy_short_run():
+    """freespin 1.2 (5 s, NumPy backend): the reduced run with the closed-form initial layer stays
+    within 2.5 mm of the integrated axial dofs (1.6 mm measured); the slow manifold alone is off by the layer's
+    amplitude (the integrated axial dofs vibrate about the stretch), so the check can fail."""
+    S = importlib.import_module("flexbeam.simulate")
+
+    sc = builtin_scene("freespin", fac=1.2, t_end=5.0)
+    kw = dict(n_axial=2, n_bending=4, rtol=1e-9, backend="numpy")
+    ref = flexbeam.simulate(sc, "F", method="DOP853", **kw)
+    red = flexbeam.simulate(sc, "F", axial="reduced", **kw)
+    assert ref.ok and red.ok and "initial layer" in red.method_reason and "angular momentum" in red.method_reason
+    e = _point_error(red, ref)
+    orig = S._add_initial_layer
+    try:
+        S._add_initial_layer = lambda *a: None
+        bare = flexbeam.simulate(sc, "F", axial="reduced", **kw)
+    finally:
+        S._add_initial_layer = orig
+    e_bare = _point_error(bare, ref)
+    assert e < 2.5e-3 and e_bare > 4 * e
+    # the slow manifold keeps the scene's angular momentum (the reduced equations conserve it)
+    H0 = ref.angular_momentum[0]
+    assert np.max(np.abs(bare.angular_momentum - H0)) < 1e-6 * abs(H0)
+
+
+def test_auto_reduces_where_the_bound_holds():
+    mdl = load_model("F", n_axial=2, n_bending=4)
+    from flexbeam.simulate import axial_reduction_check
+
+    ok, why, eps = axial_reduction_check(mdl, builtin_scene("freespin", fac=0.8))
+    assert ok and 0.005 < eps < 0.02 and "O(ε²)" in why  # 1.005 / 122.25
+    ok, why, _ = axial_reduction_check(mdl, builtin_scene("freespin", fac=0.8, **{"beam.youngs_modulus": 181.72e6 / 400}))
+    assert ok  # ω_a1 / 20, still ε < 0.25 at 0.8 ω_1
+    ok, why, _ = axial_reduction_check(load_model("F", n_axial=2, n_bending=10), builtin_scene("freespin", fac=0.8))
+    assert ok  # 61.1 rad/s = 0.4998 ω_a1
+    ok, why, _ = axial_reduction_check(load_model("F", n_axial=2, n_bending=11), builtin_scene("freespin", fac=0.8))
+    assert not ok and "bending mode" in why
+    sc = builtin_scene("endpulse")  # a transverse pulse: no axial component in the body frame? (dead load: it rotates)
+    ok, why, _ = axial_reduction_check(mdl, sc)
+    assert not ok and "jumps" in why
+    r = flexbeam.simulate(builtin_scene("freespin", fac=0.8, t_end=0.5), "F", n_axial=2, axial="auto")
+    assert "axial='auto': reduced" in r.method_reason
+
+
+def test_docs_table_matches_data():
+    import json
+    from pathlib import Path
+
+    from flexbeam.bench.axialred import doc_block, section
+
+    root = Path(__file__).resolve().parents[1]
+    data = json.loads((root / "docs/data/axial_reduced.json").read_text())
+    assert doc_block((root / "docs/axial.md").read_text()) == "\n".join(section(data))
+    for r in data["rows"]:  # the targets of issue 14, from the measured data
+        assert r["variants"]["reduced"]["err_m"] <= 0.01 and r["ratio_reduced_to_noaxial"] <= 3.0
+        assert r["variants"]["no axial dofs"]["err_m"] > 0.1

@@ -140,9 +140,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="integrator (default: chosen per model and backend, with the reason in the "
                    "meta file: DOP853 without stiff axial dofs, else Radau with the generated "
                    "Jacobian)")
-    s.add_argument("--axial", choices=("dynamic", "quasistatic", "dynamic-equilibrium"), default="dynamic",
-                   help="axial dofs: integrated (default), statically condensed (no stiff modes), or "
-                   "integrated from their quasi-static equilibrium")
+    s.add_argument("--axial", choices=("dynamic", "quasistatic", "dynamic-equilibrium", "reduced", "auto"),
+                   default="dynamic",
+                   help="axial dofs: integrated (default), statically condensed (no stiff modes), "
+                   "integrated from their quasi-static equilibrium, reduced (stretch and its rate on the "
+                   "slow manifold, docs/axial.md), or auto (reduced where its error bound holds)")
     s.add_argument("--backend", choices=("auto", "numpy", "numba"), default="auto",
                    help="generated code as NumPy + SciPy, or compiled with numba (auto: numba if installed)")
     s.add_argument("--rtol", type=_positive_float("--rtol"), metavar="X",
@@ -296,8 +298,11 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
         args.n_axial, args.n_bending = advice.n_axial, advice.n_bending
         if args.method is None:
             args.method = advice.method
+        if advice.axial != "dynamic" and args.axial == "dynamic":
+            args.axial = advice.axial
         args.output_foreshortening = args.output_foreshortening or advice.output_foreshortening
-        _note(err, f"--model auto: {advice.model_name}, n_axial = {advice.n_axial}, n_bending = {advice.n_bending}"
+        _note(err, f"--model auto: {advice.model_name}, n_axial = {advice.n_axial}"
+              + (" (reduced)" if advice.axial == "reduced" else "") + f", n_bending = {advice.n_bending}"
               + (", foreshortening in the output points" if advice.output_foreshortening else "")
               + f"; predicted error {advice.predicted_error:.3g} m within the tolerance {advice.tolerance:.3g} m")
         for reason in advice.reasons:

@@ -724,48 +724,61 @@ def simulate(
     )
 
 
-def _fast_axial_modes(mdl, nu, nud):
-    """(ω_k, V) of the fast axial block about the slow manifold at a full state: M_qq δq̈ + K_f δq = 0 with
-    K_f = K_qq(θ̇) + 4θ̇² s sᵀ / J, s = ∂J/∂q / 2 (the rotation answers a stretch at constant angular
-    momentum, θ̇ = H/J, and its centrifugal load feeds back); V mass-normalised (Vᵀ M_qq V = 1)."""
-    I = mdl.integrals
-    na = mdl.n_axial
-    q = nu[3:3 + na]
-    thd = nud[2]
-    M = mdl.mass_matrix(nu)
-    s = I.Sxpsi + I.Mpsipsi @ q
-    Kf = mdl.stiffness(nud)[3:3 + na, 3:3 + na] + 4.0 * thd * thd * np.outer(s, s) / M[2, 2]
-    from scipy.linalg import eigh
-
-    w2, V = eigh(Kf, I.Mpsipsi)
-    return np.sqrt(np.maximum(w2, 0.0)), V
-
-
 def _add_initial_layer(mdl, layer, ts, Y):
     """Add the free axial vibration about the slow manifold (the initial layer of the singular
-    perturbation) to the reduced samples Y (full (ν, ν̇)), in closed form: slowly varying modes of
-    the fast block (_fast_axial_modes), WKB amplitudes √(ω_k(0)/ω_k(t)) and phases ∫ω_k dt.
+    perturbation) to the reduced samples Y (full (ν, ν̇)), in closed form.
 
-    The layer is linear and fast: it moves the points by ψ(x)δq; its feedback on the slow motion
-    averages out (the slow start already has the scene's angular momentum, _ReducedRHS.project)."""
+    About the slow manifold the deviation δq obeys M_qq δq̈ + K_f δq = 0 with
+    K_f = K_qq(θ̇) + 4θ̇² s sᵀ / J, s = ½ ∂J/∂q (the rotation answers a stretch at constant angular
+    momentum, θ̇ = H/J, and its centrifugal load feeds back). Its modes vary slowly with θ̇ and q_s:
+    WKB amplitudes √(ω_k(0)/ω_k(t)) and phases ∫ω_k dt. The layer moves the points by ψ(x)δq; its
+    feedback on the slow motion averages out (the slow start already has the scene's angular
+    momentum, _ReducedRHS.project). Vectorised over the samples (J, s linearised in q about t = 0:
+    J is quadratic in q, its change along the run is O(q) ≪ J)."""
     n, na = mdl.n, mdl.n_axial
     nu0, nud0, dq0, dqd0 = layer
-    w0, V0 = _fast_axial_modes(mdl, nu0, nud0)
+    iq = slice(3, 3 + na)
+    z = np.zeros(n)
+    K0 = mdl.stiffness(z)[iq, iq]
+    e = z.copy()
+    e[2] = 1.0
+    K2 = mdl.stiffness(e)[iq, iq] - K0
+    J0 = mdl.mass_matrix(nu0)[2, 2]
+    s0, H = np.zeros(na), np.zeros((na, na))
+    for i in range(na):  # s = ½ ∂J/∂q and ½ ∂²J/∂q² (J is quadratic in q: exact differences)
+        for j in range(na):
+            d = np.zeros(n)
+            d[3 + i] += 0.5
+            d[3 + j] += 0.5
+            H[i, j] = mdl.mass_matrix(nu0 + d)[2, 2] + mdl.mass_matrix(nu0 - d)[2, 2] - 2.0 * J0
+        d = np.zeros(n)
+        d[3 + i] = 1.0
+        s0[i] = 0.25 * (mdl.mass_matrix(nu0 + d)[2, 2] - mdl.mass_matrix(nu0 - d)[2, 2])
+    H *= 0.5  # ½ ∂²J/∂q²
+    tt = np.concatenate([[0.0], np.asarray(ts, float)])
+    q = np.vstack([nu0[iq], Y[:, iq]])
+    thd = np.concatenate([[nud0[2]], Y[:, n + 2]])
+    dq = q - nu0[iq]
+    s = s0 + dq @ H
+    J = J0 + 2.0 * dq @ s0 + np.einsum("ki,ij,kj->k", dq, H, dq)
+    th2 = thd * thd
+    Kf = K0[None] + th2[:, None, None] * K2[None] + (4.0 * th2 / J)[:, None, None] * s[:, :, None] * s[:, None, :]
+    Lc = np.linalg.cholesky(mdl.integrals.Mpsipsi)
+    Li = np.linalg.inv(Lc)
+    w2, U = np.linalg.eigh(Li[None] @ Kf @ Li.T[None])
+    V = Li.T[None] @ U  # mass-normalised modes, (k, na, na)
+    for k in range(1, len(tt)):  # continuous eigenvectors
+        sgn = np.sign(np.sum(V[k] * (mdl.integrals.Mpsipsi @ V[k - 1]), axis=0))
+        V[k] *= np.where(sgn == 0, 1.0, sgn)
+    w = np.sqrt(np.maximum(w2, 0.0))
+    phase = np.concatenate([np.zeros((1, na)), np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(tt)[:, None], axis=0)])
     Mq = mdl.integrals.Mpsipsi
-    a = V0.T @ Mq @ dq0
-    b = (V0.T @ Mq @ dqd0) / np.where(w0 > 0, w0, 1.0)
-    t_prev, w_prev, V_prev = 0.0, w0, V0
-    phase = np.zeros(na)
-    for i in range(len(ts)):
-        w, V = _fast_axial_modes(mdl, Y[i, :n], Y[i, n:])
-        sgn = np.sign(np.sum(V * (Mq @ V_prev), axis=0))  # continuous eigenvectors
-        V = V * np.where(sgn == 0, 1.0, sgn)
-        phase = phase + 0.5 * (w + w_prev) * (float(ts[i]) - t_prev)
-        amp = np.sqrt(w0 / np.where(w > 0, w, 1.0))
-        c, sn = np.cos(phase), np.sin(phase)
-        Y[i, 3:3 + na] += V @ (amp * (a * c + b * sn))
-        Y[i, n + 3:n + 3 + na] += V @ (amp * w * (b * c - a * sn))
-        t_prev, w_prev, V_prev = float(ts[i]), w, V
+    a = V[0].T @ Mq @ dq0
+    b = (V[0].T @ Mq @ dqd0) / np.where(w[0] > 0, w[0], 1.0)
+    amp = np.sqrt(w[0][None] / np.where(w > 0, w, 1.0))
+    c, sn = np.cos(phase), np.sin(phase)
+    Y[:, iq] += np.einsum("kij,kj->ki", V, amp * (a * c + b * sn))[1:]
+    Y[:, n + 3:n + 3 + na] += np.einsum("kij,kj->ki", V, amp * w * (b * c - a * sn))[1:]
 
 
 def _foreshortened_points(mdl, nus, scene):

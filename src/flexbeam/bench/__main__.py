@@ -19,7 +19,7 @@ from .common import Log, config, machine_info, read_json, write_json
 from .context import Context
 from .report import FullReportProtected
 
-SECTIONS = ("wp", "percall", "derive", "baselines", "fixed")
+SECTIONS = ("wp", "percall", "derive", "baselines", "fixed", "axred")
 
 
 def _config_dict(cfg) -> dict:
@@ -86,6 +86,11 @@ def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrid
         save()
     if "fixed" in sections:
         results["fixed"] = fixedcost.run(ctx)
+        save()
+    if "axred" in sections:  # issue 14: reduced axial dofs against integrated ones
+        from . import axialred
+
+        results["axial_reduced"] = axialred.run(ctx)
         save()
     save()
     log("bench", f"done in {time.perf_counter() - t0:.0f} s: {out / 'REPORT.md'}")

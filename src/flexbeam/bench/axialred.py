@@ -128,6 +128,26 @@ def section(data) -> list[str]:
     return L
 
 
+DOC = "docs/axial.md"
+BEGIN, END = "<!-- axred:table:begin -->", "<!-- axred:table:end -->"
+
+
+def doc_block(text: str) -> str:
+    """The generated table block of docs/axial.md (between BEGIN and END)."""
+    a, b = text.index(BEGIN) + len(BEGIN), text.index(END)
+    return text[a:b].strip("\n")
+
+
+def update_doc(path, data) -> None:
+    """Write section(data) between the markers of the doc at `path`."""
+    from flexbeam.io import atomic_write_text
+
+    p = Path(path)
+    text = p.read_text(encoding="utf-8")
+    a, b = text.index(BEGIN) + len(BEGIN), text.index(END)
+    atomic_write_text(p, text[:a] + "\n" + "\n".join(section(data)) + "\n" + text[b:])
+
+
 def main(argv=None) -> int:
     from .common import write_json
 
@@ -140,8 +160,11 @@ def main(argv=None) -> int:
     cases = CASES[:1] if a.quick else CASES
     rows = measure(cases, repeats=a.repeats, t_end=10.0 if a.quick else None,
                    log=lambda k, m: print(f"[{k}] {m}", file=sys.stderr, flush=True))
-    write_json(a.out, {"rows": rows, "mode": "quick" if a.quick else "full"})
-    print("\n".join(section({"rows": rows})))
+    data = {"rows": rows, "mode": "quick" if a.quick else "full"}
+    write_json(a.out, data)
+    if a.out == Path(DEFAULT) and Path(DOC).exists():
+        update_doc(DOC, data)
+    print("\n".join(section(data)))
     return 0
 
 

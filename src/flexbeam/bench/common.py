@@ -63,6 +63,8 @@ def model_specs(include_qs: bool = True) -> list[ModelSpec]:
     ]
     if include_qs and simulate_supports("axial"):
         specs.append(ModelSpec("F-qs", "F", True, (("axial", "quasistatic"),)))
+        if "reduced" in getattr(__import__("flexbeam.simulate", fromlist=["AXIAL_OPTIONS"]), "AXIAL_OPTIONS", ()):
+            specs.append(ModelSpec("F-red", "F", True, (("axial", "reduced"),)))
     return specs
 
 
@@ -73,6 +75,7 @@ MODEL_HELP = {
     "F": "first-order (all six effects)",
     "F-ax": "F without axial dofs (inertial, centrifugal, coriolis, foreshortening, rotary)",
     "F-qs": "F with quasi-static (statically condensed) axial dofs, simulate(axial='quasistatic')",
+    "F-red": "F with reduced axial dofs (stretch and its rate on the slow manifold), simulate(axial='reduced')",
 }
 
 

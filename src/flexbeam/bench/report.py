@@ -733,6 +733,15 @@ def render(results: dict) -> str:
                  [[r["run"], fmt_s(r["total_s"]), fmt_s(r["integration_s"]), f"{r['ratio']:.2f}x"] for r in fx["inproc"]]))
         a(f"\nLater runs: median **{fx['inproc_ratio']:.2f}x** their integration (target <= 1.3x: "
           f"{_pf(fx['pass_inproc'])}). The first run of a process pays the fixed cost above.\n")
+    ar = results.get("axial_reduced")
+    if ar and ar.get("rows"):
+        from .axialred import section as _axred_section
+
+        a("## Reduced axial dofs (issue 14)\n")
+        a("F with its axial dofs reduced to the slow manifold (the stretch and its rate, `axial='reduced'`, "
+          "docs/axial.md) against F with the same axial dofs integrated, and F without axial dofs; interleaved runs "
+          "of `flexbeam.bench.axialred`.\n")
+        a("\n".join(_axred_section(ar)) + "\n")
     a("\n## Sweeps (Dask)\n")
     a("Throughput of `flexbeam sweep` (runs/s) for 1 and 2 workers, one process reusing a model, and the CLI once per "
       "point: [SWEEP.md](SWEEP.md), written by `python -m flexbeam.bench.sweep_throughput`.\n")
