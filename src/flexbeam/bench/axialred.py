@@ -110,7 +110,7 @@ def section(data) -> list[str]:
         L.append("| " + " | ".join([
             case, f"{r['epsilon']:.3f}",
             f"{v['integrated']['nfev']}, {v['integrated']['cpu_s']:.3f} s",
-            f"{v['reduced']['nfev']}, {v['reduced']['cpu_s']:.3f} s, {v['reduced']['err_m'] * 1e3:.2f} mm",
+            f"{v['reduced']['nfev']}, {v['reduced']['cpu_s']:.3f} s, {v['reduced']['err_m'] * 1e3:.2g} mm",
             f"{v['no axial dofs']['nfev']}, {v['no axial dofs']['cpu_s']:.3f} s, {v['no axial dofs']['err_m']:.3f} m",
             f"{v['quasistatic']['err_m']:.3f} m",
             f"{r['ratio_reduced_to_noaxial']:.2f}x",
