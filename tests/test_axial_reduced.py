@@ -222,3 +222,17 @@ def test_docs_table_matches_data():
     for r in data["rows"]:  # the targets of issue 14, from the measured data
         assert r["variants"]["reduced"]["err_m"] <= 0.01 and r["ratio_reduced_to_noaxial"] <= 3.0
         assert r["variants"]["no axial dofs"]["err_m"] > 0.1
+
+
+def test_advisor_offers_the_reduced_axial_dofs():
+    """freespin 0.8: the cheapest configuration within 1 cm keeps the axial stretch (the model
+    without axial dofs loses phase) and reduces it; a scene whose axial loads jump is refused."""
+    adv = flexbeam.advise(builtin_scene("freespin", fac=0.8))
+    assert "axial" in adv.effects and adv.axial == "reduced"
+    assert adv.simulate_kwargs()["axial"] == "reduced" and "(reduced)" in adv.summary()
+    assert any("axial dofs reduced" in r and "ε" in r for r in adv.reasons)
+    from flexbeam.advisor import _reduction_check
+
+    sc = builtin_scene("endpulse")
+    ok, why, _ = _reduction_check(sc, sc.beam, 2, 4)
+    assert not ok and "jumps" in why

@@ -543,7 +543,12 @@ def simulate(
     first-order kinematics, the dynamics unchanged); what the advisor asks for when foreshortening
     matters to the point positions only;
     axial: 'dynamic' (default) or 'quasistatic' (the axial dofs statically condensed: no
-    axial inertia, so the stiff axial modes leave the integration); compile_notice: say on stderr
+    axial inertia, so the stiff axial modes leave the integration); 'reduced' (the stretch and its
+    rate on the slow manifold, derive/axial.py: the Coriolis and angular-momentum terms of q̇ kept,
+    error O(ε²), ε = ω_slow/ω_a1; the start projected at the scene's angular momentum and its free
+    axial vibration added to the output in closed form; docs/axial.md); 'auto' ('reduced' where
+    axial_reduction_check says its error bound holds, else 'dynamic'; the reason in
+    method_reason); 'dynamic-equilibrium' (integrated from the quasi-static stretch); compile_notice: say on stderr
     when the numba backend compiles the model (only when that takes over 1 s, i.e. on its first
     use on this machine; flexbeam.progress.CompileNotice).
     controller: closed loop (docs/control.md). None: the scene's ``[[controller]]`` tables (if any);
