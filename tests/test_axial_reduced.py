@@ -236,3 +236,31 @@ def test_advisor_offers_the_reduced_axial_dofs():
     sc = builtin_scene("endpulse")
     ok, why, _ = _reduction_check(sc, sc.beam, 2, 4)
     assert not ok and "jumps" in why
+
+
+def test_docs_ancf_table_matches_data():
+    """The reduced axial dofs keep F's agreement with the geometrically exact beam (Exudyn ANCF):
+    within the cross-check's 1 cm, and at most 2x F's own distance + 2 mm (measured data)."""
+    import json
+    from pathlib import Path
+
+    from flexbeam.bench.axialred import ANCF_BEGIN, ANCF_END, doc_block, section_ancf
+
+    root = Path(__file__).resolve().parents[1]
+    data = json.loads((root / "docs/data/axial_reduced_ancf.json").read_text())
+    assert doc_block((root / "docs/axial.md").read_text(), ANCF_BEGIN, ANCF_END) == "\n".join(section_ancf(data))
+    for r in data["rows"]:
+        red, ref = r["reduced"]["position_m"], r["integrated"]["position_m"]
+        assert red <= 0.01 and red <= 2 * ref + 0.002
+
+
+@pytest.mark.slow
+def test_reduced_against_ancf_live():
+    pytest.importorskip("exudyn")
+    if not fast.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    from flexbeam.bench.axialred import measure_ancf
+
+    r = measure_ancf((("freespin", 1.2, 20.0),))["rows"][0]
+    assert r["reduced"]["position_m"] <= 0.01
+    assert r["reduced"]["position_m"] <= 2 * r["integrated"]["position_m"] + 0.002

@@ -748,17 +748,23 @@ def _add_initial_layer(mdl, layer, ts, Y):
     e = z.copy()
     e[2] = 1.0
     K2 = mdl.stiffness(e)[iq, iq] - K0
-    J0 = mdl.mass_matrix(nu0)[2, 2]
+    I = mdl.integrals
+    args = (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi)
+
+    def Jof(x):
+        return mdl.module._mass_matrix(x, *args)[2, 2]
+
+    J0 = Jof(nu0)
     s0, H = np.zeros(na), np.zeros((na, na))
     for i in range(na):  # s = ½ ∂J/∂q and ½ ∂²J/∂q² (J is quadratic in q: exact differences)
-        for j in range(na):
+        for j in range(i, na):
             d = np.zeros(n)
             d[3 + i] += 0.5
             d[3 + j] += 0.5
-            H[i, j] = mdl.mass_matrix(nu0 + d)[2, 2] + mdl.mass_matrix(nu0 - d)[2, 2] - 2.0 * J0
+            H[i, j] = H[j, i] = Jof(nu0 + d) + Jof(nu0 - d) - 2.0 * J0
         d = np.zeros(n)
         d[3 + i] = 1.0
-        s0[i] = 0.25 * (mdl.mass_matrix(nu0 + d)[2, 2] - mdl.mass_matrix(nu0 - d)[2, 2])
+        s0[i] = 0.25 * (Jof(nu0 + d) - Jof(nu0 - d))
     H *= 0.5  # ½ ∂²J/∂q²
     tt = np.concatenate([[0.0], np.asarray(ts, float)])
     q = np.vstack([nu0[iq], Y[:, iq]])
@@ -772,9 +778,9 @@ def _add_initial_layer(mdl, layer, ts, Y):
     Li = np.linalg.inv(Lc)
     w2, U = np.linalg.eigh(Li[None] @ Kf @ Li.T[None])
     V = Li.T[None] @ U  # mass-normalised modes, (k, na, na)
-    for k in range(1, len(tt)):  # continuous eigenvectors
-        sgn = np.sign(np.sum(V[k] * (mdl.integrals.Mpsipsi @ V[k - 1]), axis=0))
-        V[k] *= np.where(sgn == 0, 1.0, sgn)
+    if len(tt) > 1:  # continuous eigenvectors: cumulative sign of consecutive overlaps
+        sgn = np.sign(np.einsum("kij,il,klj->kj", V[1:], I.Mpsipsi, V[:-1]))
+        V[1:] *= np.cumprod(np.where(sgn == 0, 1.0, sgn), axis=0)[:, None, :]
     w = np.sqrt(np.maximum(w2, 0.0))
     phase = np.concatenate([np.zeros((1, na)), np.cumsum(0.5 * (w[1:] + w[:-1]) * np.diff(tt)[:, None], axis=0)])
     Mq = mdl.integrals.Mpsipsi

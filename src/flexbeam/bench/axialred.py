@@ -128,24 +128,70 @@ def section(data) -> list[str]:
     return L
 
 
+ANCF_CASES = (("freespin", 0.8, 20.0), ("freespin", 1.2, 20.0), ("spinup", 0.8, 60.0))
+ANCF_DEFAULT = "docs/data/axial_reduced_ancf.json"
+
+
+def measure_ancf(cases=ANCF_CASES, elements=32, log=None):
+    """Distance of F (default modes, n_a = 2, n_b = 4) with integrated and with reduced axial dofs from
+    the Exudyn ANCF reference (flexbeam.crosscheck; needs the [crosscheck] extra)."""
+    import flexbeam
+    from flexbeam.ancf import simulate_ancf
+    from flexbeam.crosscheck import compare_runs
+
+    rows = []
+    for name, fac, t_end in cases:
+        sc = _scene(name, fac, 1.0, t_end)
+        ac = simulate_ancf(sc, elements).columns()
+        row = {"scene": name, "fac": fac, "t_end": t_end, "elements": elements}
+        for lab, ax in (("integrated", "dynamic"), ("reduced", "reduced")):
+            r = flexbeam.simulate(sc, "F", method="DOP853", axial=ax)
+            c = compare_runs(r.columns(), ac)
+            row[lab] = {"position_m": max(c["points"][p]["position"]["max"] for p in c["points"]),
+                        "deflection_m": max(c["points"][p]["deflection"]["max"] for p in c["points"]
+                                            if "deflection" in c["points"][p])}
+        rows.append(row)
+        if log:
+            log("axred", f"ANCF {name} {fac}: integrated {row['integrated']['position_m']:.2e} m, "
+                         f"reduced {row['reduced']['position_m']:.2e} m")
+    return {"rows": rows}
+
+
+def section_ancf(data) -> list[str]:
+    """Markdown table of measure_ancf."""
+    L = ["| case | F integrated: position / deflection | F reduced: position / deflection |", "|---|---|---|"]
+    for r in data["rows"]:
+        L.append(f"| {r['scene']} {r['fac']:g}, {r['t_end']:g} s | {r['integrated']['position_m']:.2g} m / "
+                 f"{r['integrated']['deflection_m']:.2g} m | {r['reduced']['position_m']:.2g} m / "
+                 f"{r['reduced']['deflection_m']:.2g} m |")
+    L.append("")
+    L.append(f"Largest distance from the ANCF reference ({data['rows'][0]['elements']} elements) of the tracked "
+             "points over the run, F at its default modes (n_a = 2, n_b = 4), DOP853 (the cross-check tolerance "
+             "of the tests is 1 cm).")
+    return L
+
+
 DOC = "docs/axial.md"
 BEGIN, END = "<!-- axred:table:begin -->", "<!-- axred:table:end -->"
 
 
-def doc_block(text: str) -> str:
-    """The generated table block of docs/axial.md (between BEGIN and END)."""
-    a, b = text.index(BEGIN) + len(BEGIN), text.index(END)
+ANCF_BEGIN, ANCF_END = "<!-- axred:ancf:begin -->", "<!-- axred:ancf:end -->"
+
+
+def doc_block(text: str, begin=BEGIN, end=END) -> str:
+    """A generated block of docs/axial.md (between the markers begin and end)."""
+    a, b = text.index(begin) + len(begin), text.index(end)
     return text[a:b].strip("\n")
 
 
-def update_doc(path, data) -> None:
-    """Write section(data) between the markers of the doc at `path`."""
+def update_doc(path, data, begin=BEGIN, end=END, render=None) -> None:
+    """Write render(data) (default: section) between the markers of the doc at `path`."""
     from flexbeam.io import atomic_write_text
 
     p = Path(path)
     text = p.read_text(encoding="utf-8")
-    a, b = text.index(BEGIN) + len(BEGIN), text.index(END)
-    atomic_write_text(p, text[:a] + "\n" + "\n".join(section(data)) + "\n" + text[b:])
+    a, b = text.index(begin) + len(begin), text.index(end)
+    atomic_write_text(p, text[:a] + "\n" + "\n".join((render or section)(data)) + "\n" + text[b:])
 
 
 def main(argv=None) -> int:
@@ -156,7 +202,16 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path(DEFAULT))
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--quick", action="store_true", help="one case, 10 s")
+    ap.add_argument("--ancf", action="store_true", help=f"the Exudyn cross-check instead (writes {ANCF_DEFAULT})")
     a = ap.parse_args(argv)
+    if a.ancf:
+        out = Path(ANCF_DEFAULT) if a.out == Path(DEFAULT) else a.out
+        data = measure_ancf(log=lambda k, m: print(f"[{k}] {m}", file=sys.stderr, flush=True))
+        write_json(out, data)
+        if out == Path(ANCF_DEFAULT) and Path(DOC).exists():
+            update_doc(DOC, data, ANCF_BEGIN, ANCF_END, section_ancf)
+        print("\n".join(section_ancf(data)))
+        return 0
     cases = CASES[:1] if a.quick else CASES
     rows = measure(cases, repeats=a.repeats, t_end=10.0 if a.quick else None,
                    log=lambda k, m: print(f"[{k}] {m}", file=sys.stderr, flush=True))
