@@ -264,3 +264,18 @@ def test_reduced_against_ancf_live():
     r = measure_ancf((("freespin", 1.2, 20.0),))["rows"][0]
     assert r["reduced"]["position_m"] <= 0.01
     assert r["reduced"]["position_m"] <= 2 * r["integrated"]["position_m"] + 0.002
+
+
+def test_cli_model_auto_runs_the_reduced_axial_dofs(tmp_path, capsys):
+    import json
+
+    from flexbeam.cli import main
+
+    out = tmp_path / "auto.csv"
+    assert main(["simulate", "freespin", "--set", "t_end=10", "--model", "auto", "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "(reduced)" in err
+    meta = json.loads(out.with_suffix(".meta.json").read_text())
+    assert "axial dofs reduced" in meta["method_reason"] and meta["n_axial"] >= 1
+    assert main(["simulate", "freespin", "--set", "t_end=1", "--model", "F", "--axial", "auto", "--out", str(out)]) == 0
+    assert "axial='auto': reduced" in json.loads(out.with_suffix(".meta.json").read_text())["method_reason"]
