@@ -279,3 +279,22 @@ def test_cli_model_auto_runs_the_reduced_axial_dofs(tmp_path, capsys):
     assert "axial dofs reduced" in meta["method_reason"] and meta["n_axial"] >= 1
     assert main(["simulate", "freespin", "--set", "t_end=1", "--model", "F", "--axial", "auto", "--out", str(out)]) == 0
     assert "axial='auto': reduced" in json.loads(out.with_suffix(".meta.json").read_text())["method_reason"]
+
+
+@pytest.mark.slow
+def test_error_scales_as_eps_squared():
+    """The reduction is a singular perturbation in ε = ω/ω_a1: on the spin-up (θ̇ varies, so q̈_s ≠ 0),
+    an axially softer beam (area / 4 and / 16: ω_a1 / 2 and / 4, bending and mass unchanged) moves
+    the tracked points from the integrated run by ≈ 4x and 16x (measured 4.1x, 18x)."""
+    if not fast.HAVE_NUMBA:
+        pytest.skip("numba not installed")
+    A = builtin_defaults("spinup")["beam.area"]
+    errs = []
+    for f in (1.0, 0.25, 0.0625):
+        sc = builtin_scene("spinup", fac=0.8, **{"beam.area": A * f})
+        kw = dict(n_axial=2, n_bending=4, rtol=1e-11, atol=1e-11, backend="numba")
+        ref = flexbeam.simulate(sc, "F", method="DOP853", **kw)
+        red = flexbeam.simulate(sc, "F", axial="reduced", **kw)
+        errs.append(_point_error(red, ref))
+    r1, r2 = errs[1] / errs[0], errs[2] / errs[1]
+    assert 2.5 < r1 < 6.5 and 2.5 < r2 < 6.5, errs
