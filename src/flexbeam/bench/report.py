@@ -9,8 +9,8 @@ from .common import MODEL_HELP, fmt_m, fmt_s, save_figure, write_csv
 from .workprecision import cheapest
 
 COLORS = {"Un": "tab:gray", "Z": "tab:orange", "Sz": "tab:green", "F": "tab:blue", "F-ax": "tab:purple",
-          "F-qs": "tab:cyan"}
-MARKERS = {"Un": "s", "Z": "D", "Sz": "^", "F": "o", "F-ax": "v", "F-qs": "P"}
+          "F-qs": "tab:cyan", "F-red": "tab:red"}
+MARKERS = {"Un": "s", "Z": "D", "Sz": "^", "F": "o", "F-ax": "v", "F-qs": "P", "F-red": "X"}
 THRESHOLDS = (10.0, 1.0, 0.1, 0.01)
 ERR_CAP = 1e4  # runs with an infinite error are drawn here
 
@@ -37,7 +37,7 @@ def _exp(r):
 
 def _setting(r):
     s = f"n_b={r['n_b']}"
-    if r["model"] in ("Un", "Z", "F", "F-qs"):
+    if r["model"] in ("Un", "Z", "F", "F-qs", "F-red"):
         s += f", n_a={r['n_a']}"
     return s + f", rtol={r['rtol']:.0e}"
 
