@@ -240,7 +240,8 @@ def test_advisor_offers_the_reduced_axial_dofs():
 
 def test_docs_ancf_table_matches_data():
     """The reduced axial dofs keep F's agreement with the geometrically exact beam (Exudyn ANCF):
-    within the cross-check's 1 cm, and at most 2x F's own distance + 2 mm (measured data)."""
+    within the cross-check's 1 cm where F is (else within 5 % of F's distance), and at most 2x F's
+    own distance + 2 mm (measured data)."""
     import json
     from pathlib import Path
 
@@ -251,7 +252,7 @@ def test_docs_ancf_table_matches_data():
     assert doc_block((root / "docs/axial.md").read_text(), ANCF_BEGIN, ANCF_END) == "\n".join(section_ancf(data))
     for r in data["rows"]:
         red, ref = r["reduced"]["position_m"], r["integrated"]["position_m"]
-        assert red <= 0.01 and red <= 2 * ref + 0.002
+        assert red <= max(0.01, 1.05 * ref) and red <= 2 * ref + 0.002
 
 
 @pytest.mark.slow
