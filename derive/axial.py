@@ -190,27 +190,32 @@ def parts(B, axial_on, ops):
     return out
 
 
-def driver_text(module: str) -> str:
-    """Compiled functions of the reduced axial dofs appended to the driver of `module` (eom_<letters>):
-    the real ones for an axial model, stubs (never called: the runtime refuses) otherwise."""
-    axial_model = module.split("_", 1)[1].startswith("a")
-    return (DRIVER if axial_model else STUB).replace("@MODULE@", module)
+#: entry points of the reduced axial dofs in the driver of an axial model
+ENTRY = ("run_reduced", "deriv_reduced", "reduced_full")
 
 
-STUB = r'''
-
-# -- reduced axial dofs (derive/axial.py): this model has no axial dofs ----------------------------
-@_inline
-def reduced_into(t, yr, out, n, na, I, LD, t_hi, W):
-    """Stub: a model without axial dofs has nothing to reduce."""
-    raise ValueError("reduced axial dofs need a model with the axial effect")
+def _axial_module(module: str) -> bool:
+    return module.split("_", 1)[1].startswith("a")
 
 
-@_jit
-def reduced_full(t, yr, n, na, I, LD, t_hi):
-    """Stub: a model without axial dofs has nothing to reduce."""
-    raise ValueError("reduced axial dofs need a model with the axial effect")
-'''
+def entry_points(module: str) -> tuple:
+    """Entry points added to the driver of `module` (eom_<letters>): ENTRY for an axial model."""
+    return ENTRY if _axial_module(module) else ()
+
+
+def driver_text(module: str, base: str) -> str:
+    """Compiled functions of the reduced axial dofs appended to the driver text `base` of an axial
+    model (nothing otherwise): reduced_solve and its wrappers, and run_reduced, the DOP853 loop of
+    `base` (its text, renamed) on the reduced right-hand side. A separate loop keeps the compile
+    time of the integrated model's `run` unchanged: the reduced one compiles on its first use."""
+    if not _axial_module(module):
+        return ""
+    a = base.index("@_jit\ndef run(")
+    loop = (base[a:].replace("def run(", "def run_reduced(", 1).replace("deriv_into(", "reduced_deriv_into(")
+            .replace("DOP853 from t to t_end (as scipy.integrate.DOP853).",
+                     "DOP853 from t to t_end on the reduced axial dofs (qs = n_a of them; the loop of run)."))
+    return DRIVER.replace("@MODULE@", module) + "\n\n" + loop
+
 
 DRIVER = r'''
 
@@ -315,6 +320,20 @@ def reduced_into(t, yr, out, n, na, I, LD, t_hi, W):
     for i in range(3, nr):
         out[i] = yr[nr + i]
         out[nr + i] = X[2, na + i]
+
+
+@_inline
+def reduced_deriv_into(t, y, out, n, qs, I, LD, t_hi, W):
+    """deriv_into of the reduced axial dofs (qs = n_a reduced dofs)."""
+    reduced_into(t, y, out, n, qs, I, LD, t_hi, W)
+
+
+@_jit
+def deriv_reduced(t, y, n, qs, I, LD, t_hi):
+    """(ν̇_r, ν̈_r) of the reduced axial dofs at y = (ν_r, ν̇_r), in a new array."""
+    out = np.empty(y.shape[0])
+    reduced_into(t, y, out, n, qs, I, LD, t_hi, workspace(n, LD[2]))
+    return out
 
 
 @_jit

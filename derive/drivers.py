@@ -21,7 +21,7 @@ from . import axial as axred
 
 #: functions of a driver that the runtime calls (compiled and cached on disk); the others are
 #: inlined into them
-ENTRY_POINTS = ("run", "deriv", "jacobian", "condense", "samples", "reduced_full")
+ENTRY_POINTS = ("run", "deriv", "jacobian", "condense", "samples")
 
 
 def module_hash(text: str) -> str:
@@ -36,9 +36,9 @@ def driver_name(module: str) -> str:
 
 def driver_module(module: str, module_text: str, header: str) -> str:
     """Text of the driver of generated module `module` (e.g. 'eom_ickr') whose text is module_text."""
-    return (_TEMPLATE.replace("@MODULE@", module).replace("@HASH@", module_hash(module_text))
-            .replace("@HEADER@", header).replace("@ENTRY@", repr(ENTRY_POINTS))
-            + axred.driver_text(module))  # issue 14: reduced axial dofs (derive/axial.py)
+    base = (_TEMPLATE.replace("@MODULE@", module).replace("@HASH@", module_hash(module_text))
+            .replace("@HEADER@", header).replace("@ENTRY@", repr(ENTRY_POINTS + axred.entry_points(module))))
+    return base + axred.driver_text(module, base)  # issue 14: reduced axial dofs (derive/axial.py)
 
 
 _TEMPLATE = r'''"""Compiled driver (numba) of flexbeam_generated.@MODULE@: loads, DOP853, Jacobian, outputs.
@@ -259,10 +259,8 @@ def condense(t, yr, n, na, I, LD, t_hi):
 @numba.njit
 def deriv_into(t, y, out, n, qs, I, LD, t_hi, W):
     """(ν̇, ν̈) into out: M ν̈ = f + F_ext (no allocation), or with qs quasi-static axial dofs
-    the condensed system (allocates in condense); qs < 0: -qs reduced axial dofs (derive/axial.py)."""
-    if qs < 0:
-        reduced_into(t, y, out, n, -qs, I, LD, t_hi, W)
-    elif qs == 0:
+    the condensed system (allocates in condense)."""
+    if qs == 0:
         full_force_into(t, y[:n], y[n:], n, I, LD, t_hi, W)
         for i in range(n):
             out[i] = y[n + i]

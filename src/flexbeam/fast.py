@@ -270,8 +270,11 @@ def warm_up(model, scene, qs=0, dop853=True) -> float:
         y = np.zeros(2 * nr)
         if dop853:
             tip = np.ascontiguousarray(model.points([0.0]).phi)
-            drv.run(y, 0.0, 1e-3, 0.0, np.zeros(1), 0, np.zeros((1, 2 * nr)), 1e-6, 1e-6,
-                    math.inf, n, qs, I, LD, tip, 3, 1e9, 1e9, False, 0, *coefficients())
+            loop = drv.run_reduced if qs < 0 else drv.run
+            loop(y, 0.0, 1e-3, 0.0, np.zeros(1), 0, np.zeros((1, 2 * nr)), 1e-6, 1e-6,
+                 math.inf, n, abs(qs), I, LD, tip, 3, 1e9, 1e9, False, 0, *coefficients())
+        elif qs < 0:
+            drv.deriv_reduced(0.0, y, n, -qs, I, LD, 1.0)
         else:
             drv.deriv(0.0, y, n, qs, I, LD, 1.0)
             if not qs:

@@ -478,10 +478,11 @@ class _ReducedRHS:
 class _CompiledRHS:
     """f(t, y) and its analytic Jacobian from the numba-compiled kernels (for SciPy's solvers)."""
 
-    def __init__(self, scene, model: Model, qs: int = 0):
+    def __init__(self, scene, model: Model, qs: int = 0, reduced: bool = False):
         from . import fast
 
         self.drv = fast.driver(model.module.__name__)
+        self.reduced = reduced
         self.n = model.n
         self.I = fast.integral_tuple(model.integrals)
         self.LD = fast.loads(scene, model)
@@ -492,7 +493,8 @@ class _CompiledRHS:
 
     def __call__(self, t, y):
         self.nfev += 1
-        return self.drv.deriv(t, y, self.n, self.qs, self.I, self.LD, min(self.t_hi, 1e300))
+        f = self.drv.deriv_reduced if self.reduced else self.drv.deriv
+        return f(t, y, self.n, self.qs, self.I, self.LD, min(self.t_hi, 1e300))
 
     def jac(self, t, y):
         self.njev += 1
@@ -988,7 +990,7 @@ class _Run:
     def integrate_scipy(self, y0, jacobian, compiled=False):
         mdl = self.mdl
         if compiled:
-            rhs = _CompiledRHS(self.scene, mdl, -self.qs if self.reduced else self.qs)
+            rhs = _CompiledRHS(self.scene, mdl, self.qs, self.reduced)
         elif self.reduced:
             rhs = _ReducedRHS(mdl, self.loads, self.qs)
         else:
@@ -1058,9 +1060,8 @@ class _Run:
                 te = min(b, t + chunk)
                 if b - te < 1e-9 * max(1.0, b):
                     te = b
-                t, y, h, self.k, st, nf, ns, nrej, tinv = drv.run(
-                    y, t, te, h, self.ts, self.k, self.Y, self.rtol, self.atol, self.max_step, n,
-                    -self.qs if self.reduced else self.qs, I, LD, tipphi,
+                t, y, h, self.k, st, nf, ns, nrej, tinv = (drv.run_reduced if self.reduced else drv.run)(
+                    y, t, te, h, self.ts, self.k, self.Y, self.rtol, self.atol, self.max_step, n, self.qs, I, LD, tipphi,
                     self.ie, DIVERGED_DEFLECTION * L, VALID_DEFLECTION * L, self.stop_on_invalid, 10**9, *coeffs)
                 self.nfev += nf
                 self.nsteps += ns
