@@ -146,9 +146,13 @@ class TestBuiltins:
             assert description and callable(builder)
             scene = builtin_scene(name)
             assert scene.name == name
+            assert dict(scene.params) == builtin_defaults(name)
+            json.dumps(dict(scene.params))  # JSON-serialisable for the result metadata
+            if name == "kane":  # a hub scene (docs/hub.md): its own tables and Kane's beam
+                assert scene.appendages[0].beam.length == 10.0 and scene.dt_out == 0.05
+                continue
             assert scene.points[:3] == (("l", -100.0), ("m", 0.0), ("r", 100.0))
             assert scene.dt_out == 0.1
-            assert dict(scene.params) == builtin_defaults(name)
             json.dumps(dict(scene.params))  # JSON-serialisable for the result metadata
 
     def test_transport(self):
