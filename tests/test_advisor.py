@@ -160,7 +160,8 @@ def test_advice_is_a_dataclass_with_what_simulate_needs():
     assert adv.predicted_error <= adv.tolerance
     assert adv.tracked_points == ("l", "m", "r")
     kw = adv.simulate_kwargs()
-    assert set(kw) == {"effects", "n_axial", "n_bending", "method", "output_foreshortening"}
+    assert set(kw) == {"effects", "n_axial", "n_bending", "method", "output_foreshortening", "axial"}
+    assert kw["axial"] in ("dynamic", "reduced")  # explicit: simulate()'s default auto may decide otherwise
     d = json.loads(json.dumps(adv.to_dict(), default=str))
     assert d["n_bending"] == adv.n_bending and set(d["effects"]) == set(adv.effects)
     assert any("bending modes" in r for r in adv.reasons)

@@ -8,6 +8,8 @@ the stretch along the motion; whole runs with the integrated axial dofs (compile
 import importlib
 import math
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -174,7 +176,7 @@ def test_initial_layer_numpy_short_run():
 
     sc = builtin_scene("freespin", fac=1.2, t_end=5.0)
     kw = dict(n_axial=2, n_bending=4, rtol=1e-9, backend="numpy")
-    ref = flexbeam.simulate(sc, "F", method="DOP853", **kw)
+    ref = flexbeam.simulate(sc, "F", method="DOP853", axial="dynamic", **kw)
     red = flexbeam.simulate(sc, "F", axial="reduced", **kw)
     assert ref.ok and red.ok and "initial layer" in red.method_reason and "angular momentum" in red.method_reason
     e = _point_error(red, ref)
@@ -208,6 +210,67 @@ def test_auto_reduces_where_the_bound_holds():
     assert not ok and "jumps" in why
     r = flexbeam.simulate(builtin_scene("freespin", fac=0.8, t_end=0.5), "F", n_axial=2, axial="auto")
     assert "axial='auto': reduced" in r.method_reason
+
+
+def test_the_default_is_auto_and_says_what_it_chose():
+    """simulate()'s default axial='auto': reduced on a slow free spin, integrated where the bound
+    does not hold (a jumping axial load), 'none' without axial dofs; Result.axial and the meta say it."""
+    r = flexbeam.simulate(builtin_scene("freespin", fac=0.8, t_end=0.5), "F", n_axial=2)
+    assert r.axial == "reduced" and r.meta()["axial"] == "reduced" and "axial='auto': reduced" in r.method_reason
+    ref = flexbeam.simulate(builtin_scene("freespin", fac=0.8, t_end=0.5), "F", n_axial=2, axial="dynamic")
+    assert ref.axial == "dynamic" and "axial='auto'" not in ref.method_reason
+    assert _point_error(r, ref) < 1e-3  # the same motion, to the reduction's error
+    p = flexbeam.simulate(builtin_scene("endpulse", t_end=0.5), "F", n_axial=2)
+    assert p.axial == "dynamic" and "axial='auto': integrated" in p.method_reason and "jumps" in p.method_reason
+    n = flexbeam.simulate(builtin_scene("freespin", fac=0.8, t_end=0.5), "Sz")
+    assert n.axial == "none" and n.meta()["axial"] == "none"
+
+
+@pytest.mark.parametrize("fac", [0.8, 1.2])
+def test_reduced_output_with_the_layer_conserves_energy_and_angular_momentum(fac):
+    """The closed-form initial layer breathes the stretch; the output's θ̇ follows it at constant
+    angular momentum (θ̇ J(q_s + δq) = θ̇_s J(q_s)). Without that the energy of the output state
+    oscillated by 5e-4 (fac 0.8) to 1.2e-3 (fac 1.2) relative: ½θ̇²δJ unbalanced, first order in δq."""
+    sc = builtin_scene("freespin", fac=fac, t_end=20.0)
+    red = flexbeam.simulate(sc, "F", n_axial=2, axial="reduced")
+    assert "initial layer" in red.method_reason
+    E, H = red.energy, red.angular_momentum
+    assert np.max(np.abs(E / E[0] - 1.0)) < 1e-8 and np.max(np.abs(H / H[0] - 1.0)) < 1e-8
+    ref = flexbeam.simulate(sc, "F", n_axial=2, axial="dynamic")
+    assert E[0] == pytest.approx(ref.energy[0], rel=1e-8) and H[0] == pytest.approx(ref.angular_momentum[0], rel=1e-8)
+
+
+def test_spin_rate_bound_covers_the_rate_a_spin_up_reaches():
+    """A spin-up from rest starts at θ̇ = 0: the bound counts the rate the torque gives (the old
+    check looked at the initial rate only and would have reduced a spin-up to any rate)."""
+    from flexbeam.simulate import axial_reduction_check, spin_rate_bound
+
+    sc = builtin_scene("spinup", fac=0.8, t_end=30.0)
+    r = flexbeam.simulate(sc, "F", n_axial=2, axial="dynamic")
+    top = float(np.max(np.abs(r.nud[:, 2])))
+    b = spin_rate_bound(sc)
+    assert top <= b <= 1.1 * top  # an upper bound, and a tight one for a body couple
+    assert spin_rate_bound(builtin_scene("freespin", fac=0.8)) == pytest.approx(0.8 * 1.2566, rel=1e-3)
+    mdl = load_model("F", n_axial=2, n_bending=4)
+    ok, why, eps = axial_reduction_check(mdl, builtin_scene("spinup", fac=30.0))  # to 37.7 rad/s = 0.31 ω_a1
+    assert not ok and eps > 0.25 and "not slow enough" in why
+
+
+def test_references_stay_integrated():
+    """The advisor's reference, the cross-check and a sweep's reference integrate the axial dofs
+    whatever the default."""
+    import inspect
+
+    from flexbeam import crosscheck, sweep
+
+    assert inspect.signature(crosscheck.run_model).parameters["axial"].default == "dynamic"
+    spec = sweep.SweepSpec(scene="freespin", models=sweep.parse_models("Sz,F"), grid=[sweep.parse_grid("fac=0.8")],
+                           base_set={"t_end": 1.0})
+    spec.reference = sweep.parse_reference("F:n_bending=6", spec.models)
+    plan = sweep.plan(spec, Path("unused"))
+    roles = {(r.role, r.task.label): r.task.axial for r in plan.runs}
+    assert roles[("run", "F")] == "auto" and roles[("reference", "F")] == "dynamic"
+    assert roles[("run", "Sz")] == "dynamic"  # no axial dofs: one run id whatever the option
 
 
 def test_docs_table_matches_data():
@@ -280,6 +343,11 @@ def test_cli_model_auto_runs_the_reduced_axial_dofs(tmp_path, capsys):
     assert "axial dofs reduced" in meta["method_reason"] and meta["n_axial"] >= 1
     assert main(["simulate", "freespin", "--set", "t_end=1", "--model", "F", "--axial", "auto", "--out", str(out)]) == 0
     assert "axial='auto': reduced" in json.loads(out.with_suffix(".meta.json").read_text())["method_reason"]
+    # the CLI's default is auto too; --axial dynamic integrates
+    assert main(["simulate", "freespin", "--set", "t_end=1", "--model", "F", "--out", str(out)]) == 0
+    assert json.loads(out.with_suffix(".meta.json").read_text())["axial"] == "reduced"
+    assert main(["simulate", "freespin", "--set", "t_end=1", "--model", "F", "--axial", "dynamic", "--out", str(out)]) == 0
+    assert json.loads(out.with_suffix(".meta.json").read_text())["axial"] == "dynamic"
 
 
 @pytest.mark.slow

@@ -208,8 +208,8 @@ def test_default_method_follows_the_backend():
     """F on transport (axial dofs at rest, moved by the loads): Radau on the NumPy backend, the
     compiled DOP853 on the numba backend -- and the two agree (both resolve the same equations)."""
     sc = builtin_scene("transport", t_end=20.0)
-    a = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, backend="numpy")
-    b = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, backend="numba")
+    a = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, backend="numpy", axial="dynamic")
+    b = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, backend="numba", axial="dynamic")
     assert (a.method, a.backend) == ("Radau", "numpy") and "stiff" in a.method_reason
     assert (b.method, b.backend) == ("DOP853", "numba") and "compiled explicit" in b.method_reason
     for p in a.points:

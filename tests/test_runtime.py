@@ -242,7 +242,8 @@ def test_free_spin_conserves_energy_and_momenta(preset, n_axial, method):
 def test_free_spin_conserves_with_the_implicit_method():
     # F with an axial dof: Radau with the generated Jacobian; a short horizon. (The default here is
     # DOP853: the spin excites the undamped axial vibration, see simulate.default_method.)
-    res = flexbeam.simulate(builtin_scene("freespin", t_end=1.0), "F", n_axial=1, n_bending=3, method="Radau")
+    res = flexbeam.simulate(builtin_scene("freespin", t_end=1.0), "F", n_axial=1, n_bending=3, method="Radau",
+                            axial="dynamic")
     assert res.method == "Radau" and res.njev > 0 and res.nlu > 0
     assert np.abs(res.energy / res.energy[0] - 1.0).max() < 1e-7
     assert np.abs(res.angular_momentum / res.angular_momentum[0] - 1.0).max() < 1e-7

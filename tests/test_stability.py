@@ -192,12 +192,13 @@ def test_stiff_axial_implicit_with_generated_jacobian_short():
     independent explicit DOP853 run held to a much tighter tolerance (measured: 6e-10 m for both,
     where Sz instead of F is 0.1 m off)."""
     sc = builtin_scene("transport", t_end=30.0)
-    res = flexbeam.simulate(sc, "F", n_axial=3, n_bending=4, method="Radau", backend=FAST)
+    ax = dict(axial="dynamic")  # the stiff axial dofs integrated (the default would reduce them here)
+    res = flexbeam.simulate(sc, "F", n_axial=3, n_bending=4, method="Radau", backend=FAST, **ax)
     assert res.ok and res.method.startswith("Radau")
     assert res.njev > 0 and res.nfev > 0 and res.nlu > 0
-    fd = flexbeam.simulate(sc, "F", n_axial=3, n_bending=4, method="Radau", jacobian="fd", backend="numpy", t_end=5.0)
+    fd = flexbeam.simulate(sc, "F", n_axial=3, n_bending=4, method="Radau", jacobian="fd", backend="numpy", t_end=5.0, **ax)
     assert fd.ok
-    ref = flexbeam.simulate(sc, "F", n_axial=3, n_bending=4, method="DOP853", rtol=1e-11, atol=1e-11, backend=FAST)
+    ref = flexbeam.simulate(sc, "F", n_axial=3, n_bending=4, method="DOP853", rtol=1e-11, atol=1e-11, backend=FAST, **ax)
     assert ref.ok and len(ref.t) == len(res.t)
     assert _point_distance(res, ref) < 1e-6
     assert _point_distance(fd, ref) < 1e-6

@@ -120,8 +120,7 @@ class Advice:
         """Keyword arguments for :func:`flexbeam.simulate` that run the advised configuration."""
         kw = {"effects": self.effects, "n_axial": self.n_axial, "n_bending": self.n_bending,
               "method": self.method, "output_foreshortening": self.output_foreshortening}
-        if self.axial != "dynamic":
-            kw["axial"] = self.axial
+        kw["axial"] = self.axial  # explicit: simulate's default 'auto' may decide otherwise
         return kw
 
     def to_dict(self) -> dict:
@@ -508,7 +507,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     if scene.initial.axial:
         pilot_eff = frozenset(EFFECTS)
     res = simulate(scene, effects=pilot_eff, n_axial=na_min if "axial" in pilot_eff else None, n_bending=npil,
-                   rtol=PILOT_RTOL, atol=PILOT_RTOL, backend=backend)
+                   rtol=PILOT_RTOL, atol=PILOT_RTOL, backend=backend, axial="dynamic")
     compiled = res.backend == "numba"
     w1 = first_bending_frequency(beam)
     reasons = []

@@ -65,7 +65,7 @@ def run_case(label, scene, tol_rel=TOL_REL, tol_abs=TOL_ABS) -> dict:
 
     adv = advise(scene, tol_rel=tol_rel, tol_abs=tol_abs)
     run = simulate(scene, **adv.simulate_kwargs())
-    ref = simulate(scene, "F", n_axial=REFERENCE_AXIAL, n_bending=REFERENCE_BENDING)
+    ref = simulate(scene, "F", n_axial=REFERENCE_AXIAL, n_bending=REFERENCE_BENDING, axial="dynamic")
     err = tracked_error(run, ref) if run.ok and ref.ok else math.inf
     return {
         "case": label, "scene": scene.name, "advice": adv.model_name, "effects": sorted(adv.effects),

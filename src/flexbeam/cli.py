@@ -145,10 +145,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "meta file: DOP853 without stiff axial dofs, else Radau with the generated "
                    "Jacobian)")
     s.add_argument("--axial", choices=("dynamic", "quasistatic", "dynamic-equilibrium", "reduced", "auto"),
-                   default="dynamic",
-                   help="axial dofs: integrated (default), statically condensed (no stiff modes), "
-                   "integrated from their quasi-static equilibrium, reduced (stretch and its rate on the "
-                   "slow manifold, docs/axial.md), or auto (reduced where its error bound holds)")
+                   default=None,
+                   help="axial dofs: auto (default: reduced where its error bound holds, else integrated; "
+                   "with --model auto, the advisor's choice), integrated (dynamic), statically condensed "
+                   "(no stiff modes), integrated from their quasi-static equilibrium, or reduced (stretch "
+                   "and its rate on the slow manifold, docs/axial.md)")
     s.add_argument("--backend", choices=("auto", "numpy", "numba"), default="auto",
                    help="generated code as NumPy + SciPy, or compiled with numba (auto: numba if installed)")
     s.add_argument("--rtol", type=_positive_float("--rtol"), metavar="X",
@@ -305,7 +306,7 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
         args.n_axial, args.n_bending = advice.n_axial, advice.n_bending
         if args.method is None:
             args.method = advice.method
-        if advice.axial != "dynamic" and args.axial == "dynamic":
+        if args.axial is None:  # what the advisor validated (its candidates are integrated or reduced)
             args.axial = advice.axial
         args.output_foreshortening = args.output_foreshortening or advice.output_foreshortening
         _note(err, f"--model auto: {advice.model_name}, n_axial = {advice.n_axial}"
@@ -326,7 +327,7 @@ def _cmd_simulate(args: argparse.Namespace, err: TextIO) -> int:
                           force=True if args.progress else None)
     kwargs = dict(n_axial=args.n_axial, n_bending=args.n_bending, effects=effects,
                   method=args.method, rtol=args.rtol, atol=args.atol, progress=bar,
-                  stop_on_invalid=args.stop_on_invalid, axial=args.axial, backend=args.backend,
+                  stop_on_invalid=args.stop_on_invalid, axial=args.axial or "auto", backend=args.backend,
                   compile_notice=args.progress is not False, output_foreshortening=args.output_foreshortening)
     if args.basis is not None:
         kwargs["basis"] = args.basis

@@ -192,17 +192,18 @@ class _ModelRun:
 
 
 def run_model(scene, model="F", *, n_axial=None, n_bending=None, effects=None, method=None,
-              rtol=None, atol=None, progress=None) -> _ModelRun:
+              rtol=None, atol=None, progress=None, axial="dynamic") -> _ModelRun:
     """The model side of the crosscheck: :func:`flexbeam.simulate` sampled at the scene's output
     times, plus the work and angular impulse of its loads (from an internal grid of at most
-    :data:`BALANCE_STEP` when the scene has loads)."""
+    :data:`BALANCE_STEP` when the scene has loads). The axial dofs are integrated by default (the
+    cross-check validates the model itself; the reduction has its own, docs/axial.md)."""
     from flexbeam.simulate import simulate
 
     has_loads = bool(scene.point_forces or scene.generalized)
     k = 2 * max(1, math.ceil(scene.dt_out / (2 * BALANCE_STEP) - 1e-9)) if has_loads else 1
     fine = dataclasses.replace(scene, dt_out=scene.dt_out / k) if k > 1 else scene
     res = simulate(fine, model, n_axial=n_axial, n_bending=n_bending, effects=effects,
-                   method=method, rtol=rtol, atol=atol, progress=progress)
+                   method=method, rtol=rtol, atol=atol, progress=progress, axial=axial)
     W, I = _model_balance(res, scene)
     ts = np.asarray(scene.output_times(), float)
     idx = np.arange(0, len(res.t), k)

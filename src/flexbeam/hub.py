@@ -421,18 +421,17 @@ class HubResult:
         return cols
 
     def meta(self) -> dict:
+        from .simulate import run_record
+
         sc, m = self.scene, self.model
         return {
-            "status": self.status, "message": self.message, "scene": sc.name, "params": dict(sc.params),
+            **run_record(self, head=True), "scene": sc.name, "params": dict(sc.params),
             "configuration": "hub", "model": m.name,
             "effects": [e for e in EFFECTS if e in m.effects], "n_axial": m.n_axial, "n_bending": m.n_bending,
             "appendages": len(m.appendages), "hub": dataclasses.asdict(sc.hub),
             "motion": sc.motion.describe() if hasattr(sc.motion, "describe") else ("free" if sc.motion is None else "prescribed"),
-            "basis": m.basis.describe(), "method": self.method, "method_reason": self.method_reason,
-            "backend": self.backend, "rtol": self.rtol, "atol": self.atol, "nfev": self.nfev, "njev": self.njev,
-            "nlu": self.nlu, "nsteps": self.nsteps, "cpu_time": self.cpu_time, "wall_time": self.wall_time,
-            "t_reached": float(self.t[-1]) if len(self.t) else 0.0,
-            "warnings": [{"t": t, "message": msg} for t, msg in self.warnings], "output_foreshortening": False,
+            "basis": m.basis.describe(), "axial": "dynamic" if m.n_axial else "none",
+            **run_record(self), "output_foreshortening": False,
         }
 
 

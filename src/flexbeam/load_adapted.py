@@ -100,7 +100,7 @@ def modal_min(spin_rate: float, n_bending: int, basis: str, backend: str = "auto
 
     sc = moment_scene(spin_rate)
     m = load_model("F", n_axial=2, n_bending=n_bending, beam=BEAM, basis=scene_basis(sc, basis))
-    r = simulate(sc, m, backend=backend, compile_notice=False)
+    r = simulate(sc, m, backend=backend, compile_notice=False, axial="dynamic")
     if r.status != "success":
         raise RuntimeError(f"F run failed ({basis}, n = {n_bending}, {spin_rate} rad/s): {r.message}")
     v = tip_deflection(r, m)

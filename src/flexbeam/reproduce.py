@@ -59,12 +59,12 @@ def _log(msg: str) -> None:
     print(f"[reproduce] {msg}", file=sys.stderr, flush=True)
 
 
-def _run(scene, model: str, st: Settings):
+def _run(scene, model: str, st: Settings, **kw):
     import flexbeam
 
     na = None if model == "Sz" else st.n_axial
     t0 = time.perf_counter()
-    res = flexbeam.simulate(scene, model, n_axial=na, n_bending=st.n_bending, rtol=st.rtol)
+    res = flexbeam.simulate(scene, model, n_axial=na, n_bending=st.n_bending, rtol=st.rtol, **kw)
     _log(f"{scene.name} {dict(scene.params).get('fac', '')} {model}: {res.status} "
          f"({res.method}, nfev {res.nfev}, {time.perf_counter() - t0:.1f} s wall)")
     return res
@@ -97,7 +97,7 @@ def case1_metrics(res) -> dict:
     L = res.model.beam.length
     out: dict = {"model": res.model.name, "status": res.status, "cpu_time": res.cpu_time,
                  "wall_time": res.wall_time,
-                 "nfev": res.nfev, "method": res.method,
+                 "nfev": res.nfev, "method": res.method, "axial": res.axial,
                  "n_axial": res.model.n_axial, "n_bending": res.model.n_bending}
     t_off = res.scene.params["T_e"] + res.scene.params["tau"]
     for wname, w in (("window", WINDOW1), ("residual", (t_off, WINDOW1[1]))):
@@ -248,7 +248,7 @@ def case2_metrics(res, fac: float) -> dict:
     m = _window(res, WINDOW2)
     out: dict = {"model": res.model.name, "fac": fac, "status": res.status,
                  "message": res.message, "t_reached": float(res.t[-1]) if len(res.t) else 0.0,
-                 "cpu_time": res.cpu_time, "nfev": res.nfev, "method": res.method,
+                 "cpu_time": res.cpu_time, "nfev": res.nfev, "method": res.method, "axial": res.axial,
                  "warnings": [{"t": t, "message": w} for t, w in res.warnings]}
     d = _end_deflections(res)
     out["max_end_deflection"] = float(np.abs(d).max())
@@ -412,6 +412,21 @@ def _deflection_figure(results2: dict, path: Path, omega_c: float) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
+def reduced_vs_integrated(runs, st: Settings) -> list[dict]:
+    """Every run whose axial dofs the default reduced, rerun with them integrated
+    (axial='dynamic'): the largest distance of the ends and the midpoint over the whole run."""
+    rows = []
+    for label, res in runs:
+        if res.axial != "reduced":
+            continue
+        ref = _run(res.scene, res.model.name, st, axial="dynamic")
+        k = min(len(res.t), len(ref.t))
+        d = max(float(np.max(np.hypot(*(res.points[p][:k] - ref.points[p][:k]).T))) for p in ("l", "m", "r"))
+        rows.append({"case": label, "model": res.model.name, "status": [res.status, ref.status],
+                     "distance_m": d, "cpu_reduced_s": res.cpu_time, "cpu_integrated_s": ref.cpu_time})
+    return rows
+
+
 # --------------------------------------------------------------------------------------------
 def run_all(out: Path, st: Settings) -> dict:
     from flexbeam.modes import first_bending_frequency, Beam
@@ -459,13 +474,23 @@ def run_all(out: Path, st: Settings) -> dict:
         agree[fac] = _agreement(results2, fac)
     _deflection_figure(results2, figs / "case2_spinup_deflection.png", omega_c)
 
+    red = reduced_vs_integrated([("case 1", r) for r in results1.values()]
+                                + [(f"case 2 fac {f:g}", r) for (f, _), r in results2.items()], st)
+    _log("reduced against integrated axial dofs done")
+
     # tables -------------------------------------------------------------------------------
     elapsed = time.perf_counter() - t_start
     head = ("# Reproduction of the paper's comparisons: numbers\n\n"
             "Written by `python -m flexbeam.reproduce"
             + (" --quick" if st.quick else "") + "`"
             f" (n_bending = {st.n_bending}, n_axial = {st.n_axial} for the models with axial "
-            f"dofs, rtol = {st.rtol or 1e-8:g}; {elapsed:.0f} s wall).\n")
+            f"dofs, rtol = {st.rtol or 1e-8:g}; {elapsed:.0f} s wall).\n\n"
+            "Axial dofs as `simulate()`'s default `axial='auto'` treated them (docs/axial.md): "
+            + "; ".join(f"{lab}: " + ", ".join(f"{r.model.name} {r.axial}" for r in runs if r.model.n_axial)
+                        for lab, runs in (("case 1", list(results1.values())),
+                                          *((f"case 2 fac {f:g}", [results2[(f, m)] for m in CASE2_MODELS])
+                                            for f in CASE2_FACS)))
+            + ".\n")
     md = [head, "## Case 1: transport, ends near the target\n", _case1_tables(m1)]
     md += ["", "Parasitic torque of the dead thruster forces on the deflected arms over the start "
            "of the transport (0–10 s):", ""]
@@ -486,13 +511,23 @@ def run_all(out: Path, st: Settings) -> dict:
     for fac, a in agree.items():
         md.append(f"- fac = {fac:g}: " + ", ".join(f"{k}–F {v:.3g} m" for k, v in a.items()))
     md.append("")
-    (data / "reproduce_summary.md").write_text("\n".join(md) + "\n", encoding="utf-8")
+    md += ["## Reduced against integrated axial dofs\n",
+           "Each run above whose axial dofs the default reduced, rerun with them integrated "
+           "(`axial='dynamic'`): largest distance of the ends and the midpoint over the whole run, "
+           "and the CPU time of both.", "",
+           "| case | model | distance [m] | CPU reduced [s] | CPU integrated [s] |", "|---|---|---|---|---|"]
+    for r in red:
+        md.append(f"| {r['case']} | {r['model']} | {r['distance_m']:.2g} | {r['cpu_reduced_s']:.3f} | "
+                  f"{r['cpu_integrated_s']:.3f} |")
+    md.append("")
+    from flexbeam.io import atomic_write_text
+
+    atomic_write_text(data / "reproduce_summary.md", "\n".join(md) + "\n")
     summary = {"settings": st.__dict__, "omega_c": omega_c, "case1": m1,
                "case1_parasitic_torque": par, "case1_tau_sensitivity": sens, "case2": m2,
                "case2_agreement": {f"{k:g}": v for k, v in agree.items()},
-               "wall_time": elapsed}
-    (data / "reproduce_summary.json").write_text(json.dumps(summary, indent=2) + "\n",
-                                                 encoding="utf-8")
+               "reduced_vs_integrated": red, "wall_time": elapsed}
+    atomic_write_text(data / "reproduce_summary.json", json.dumps(summary, indent=2) + "\n")
     _log(f"done in {elapsed:.0f} s: {data / 'reproduce_summary.md'}")
     return summary
 

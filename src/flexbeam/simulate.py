@@ -51,12 +51,47 @@ REDUCED_EPS_MAX = 0.25
 REDUCED_BENDING_MAX = 0.5
 
 
+def _abs_integral(prof, t_end: float, n: int = 4000) -> float:
+    """∫₀^t_end |prof(t)| dt by the trapezoid rule on a grid that contains the breakpoints."""
+    if prof.is_zero:
+        return 0.0
+    ts = np.union1d(np.linspace(0.0, t_end, n + 1), [b for b in prof.breakpoints if 0.0 < b < t_end])
+    vals = np.abs(np.array([prof(float(t)) for t in ts]))
+    return float(np.sum(0.5 * (vals[1:] + vals[:-1]) * np.diff(ts)))
+
+
+def spin_rate_bound(scene) -> float:
+    """An upper bound of |θ̇| over the run [rad/s]: (|H₀| + ∫|τ| dt) / J_s with H₀ = J_s θ̇₀ and τ
+    every moment the loads can exert about the centroid (point moments, generalized θ loads, and
+    |x|·|f| of each point force: its arm along the undeformed beam). J_s = M L²/12 is the rigid
+    inertia, a lower bound of J (the centrifugal stretch only raises it), so the bound holds for any
+    spin-up or slew, not only for the initial rate (a spin-up from rest starts at θ̇ = 0)."""
+    J = float(scene.beam.J_s)
+    t_end = float(scene.t_end)
+    h = abs(J * float(scene.initial.omega))
+    for pm in scene.point_moments:
+        h += _abs_integral(pm.moment, t_end)
+    for g in scene.generalized:
+        if g.dof == "theta":
+            h += _abs_integral(g.profile, t_end)
+    for pf in scene.point_forces:
+        arm = abs(float(pf.x))
+        if arm == 0.0:
+            continue
+        if pf.frame == "body":  # a follower: only its transverse component turns the beam
+            h += arm * _abs_integral(pf.fy, t_end)
+        else:
+            h += arm * (_abs_integral(pf.fx, t_end) + _abs_integral(pf.fy, t_end))
+    return h / J
+
+
 def axial_reduction_check(model: Model, scene, controller=None) -> tuple[bool, str, float]:
     """(ok, why, ε): may the axial dofs of `model` be reduced on `scene` (axial='reduced')?
 
     The reduction keeps the stretch and its rate on the slow manifold of the axial block, dropping
     M_qq q̈: a singular perturbation with error O(ε²), ε = ω_slow / ω_a1, where ω_slow is the
-    fastest slow time scale that drives the axial dofs: the initial spin rate (the centrifugal
+    fastest slow time scale that drives the axial dofs: the highest spin rate the run can reach
+    (spin_rate_bound: the initial rate plus what the loads' moments can add; the centrifugal
     stretch θ̇² Sxψ and the softening K_qq(θ̇) = Kψ − θ̇² Mψψ) and the loads' shortest smooth
     segment (2π / gap); the highest bending frequency kept (the Coriolis forcing 2θ̇ Mψφ η̇) must
     stay below REDUCED_BENDING_MAX ω_a1. It refuses
@@ -69,8 +104,8 @@ def axial_reduction_check(model: Model, scene, controller=None) -> tuple[bool, s
     if controller or getattr(scene, "controllers", ()):
         return False, "closed loop: the held commands jump at every sample instant", math.inf
     wa = float(model.frequencies["axial"][0])
-    w = [abs(scene.initial.omega)]
     t_end = float(scene.t_end)
+    w = [spin_rate_bound(scene)]
     for pf in scene.point_forces:
         axial_part = [pf.fx] + ([pf.fy] if pf.frame != "body" else [])  # dead loads rotate into the axis
         for prof in axial_part:
@@ -182,6 +217,9 @@ class Result:
     output_foreshortening: bool = False
     advice: dict | None = None
     control: object = None  #: a flexbeam.control.ControlRecord for closed-loop runs
+    #: how the axial dofs were treated: 'dynamic', 'dynamic-equilibrium', 'reduced', 'quasistatic'
+    #: ('none' without axial dofs); axial='auto' resolves to 'reduced' or 'dynamic'
+    axial: str = "dynamic"
 
     @property
     def ok(self) -> bool:
@@ -211,34 +249,41 @@ class Result:
     def meta(self) -> dict:
         sc = self.scene
         return {
-            "status": self.status,
-            "message": self.message,
+            **run_record(self, head=True),
             "scene": getattr(sc, "name", str(sc)),
             "params": dict(getattr(sc, "params", {})),
             "model": self.model.name,
-            "effects": [e for e in ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary") if e in self.model.effects],
+            "effects": [e for e in EFFECT_ORDER if e in self.model.effects],
             "n_axial": self.model.n_axial,
             "n_bending": self.model.n_bending,
             "basis": self.model.basis.to_dict() | {"description": self.model.basis.describe()},
-            "method": self.method,
-            "method_reason": self.method_reason,
-            "backend": self.backend,
+            "axial": self.axial,
+            **run_record(self),
             "compile_time": self.compile_time,
-            "rtol": self.rtol,
-            "atol": self.atol,
-            "nfev": self.nfev,
-            "njev": self.njev,
-            "nlu": self.nlu,
-            "nsteps": self.nsteps,
-            "cpu_time": self.cpu_time,
-            "wall_time": self.wall_time,
-            "t_reached": float(self.t[-1]) if len(self.t) else 0.0,
-            "warnings": [{"t": t, "message": m} for t, m in self.warnings],
             "output_foreshortening": self.output_foreshortening,
             **({"advice": self.advice} if self.advice is not None else {}),
             **({"controllers": list(self.control.controllers), "control_samples": int(len(self.control.t))}
                if self.control is not None else {}),
         }
+
+
+#: the effects in the order the meta files list them
+EFFECT_ORDER = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
+
+
+def run_record(res, head: bool = False) -> dict:
+    """The bookkeeping every run's meta file carries (flexbeam.simulate.Result, flexbeam.hub.HubResult):
+    head=True the status and message (first in the file), else the integrator's record: method and
+    its reason, backend, tolerances, counters, CPU and wall time, the time reached, the warnings."""
+    if head:
+        return {"status": res.status, "message": res.message}
+    return {
+        "method": res.method, "method_reason": res.method_reason, "backend": res.backend,
+        "rtol": res.rtol, "atol": res.atol, "nfev": res.nfev, "njev": res.njev, "nlu": res.nlu,
+        "nsteps": res.nsteps, "cpu_time": res.cpu_time, "wall_time": res.wall_time,
+        "t_reached": float(res.t[-1]) if len(res.t) else 0.0,
+        "warnings": [{"t": t, "message": m} for t, m in res.warnings],
+    }
 
 
 class _Loads:
@@ -563,7 +608,7 @@ def simulate(
     stop_on_invalid=False,
     t_end=None,
     backend="auto",
-    axial="dynamic",
+    axial="auto",
     compile_notice=True,
     output_foreshortening=False,
     controller=None,
@@ -583,13 +628,14 @@ def simulate(
     points with the kinematic shortening w_c = −½ηᵀC(x)η of the bending (the points of the
     first-order kinematics, the dynamics unchanged); what the advisor asks for when foreshortening
     matters to the point positions only;
-    axial: 'dynamic' (default) or 'quasistatic' (the axial dofs statically condensed: no
-    axial inertia, so the stiff axial modes leave the integration); 'reduced' (the stretch and its
-    rate on the slow manifold, derive/axial.py: the Coriolis and angular-momentum terms of q̇ kept,
-    error O(ε²), ε = ω_slow/ω_a1; the start projected at the scene's angular momentum and its free
-    axial vibration added to the output in closed form; docs/axial.md); 'auto' ('reduced' where
-    axial_reduction_check says its error bound holds, else 'dynamic'; the reason in
-    method_reason); 'dynamic-equilibrium' (integrated from the quasi-static stretch); compile_notice: say on stderr
+    axial: 'auto' (default: 'reduced' where axial_reduction_check says its error bound holds, else
+    'dynamic'; the choice in Result.axial, the reason in method_reason); 'dynamic' (the axial dofs
+    integrated: the reference, and what a spin near an axial frequency or fast axial loads need);
+    'reduced' (the stretch and its rate on the slow manifold, derive/axial.py: the Coriolis and
+    angular-momentum terms of q̇ kept, error O(ε²), ε = ω_slow/ω_a1; the start projected at the
+    scene's angular momentum and its free axial vibration added to the output in closed form;
+    docs/axial.md); 'quasistatic' (statically condensed: no axial inertia and q̇ = 0);
+    'dynamic-equilibrium' (integrated from the quasi-static stretch); compile_notice: say on stderr
     when the numba backend compiles the model (only when that takes over 1 s, i.e. on its first
     use on this machine; flexbeam.progress.CompileNotice).
     controller: closed loop (docs/control.md). None: the scene's ``[[controller]]`` tables (if any);
@@ -637,8 +683,8 @@ def simulate(
         raise OptionError(
             f"axial = {axial!r}: choose 'dynamic' (axial dofs integrated from the scene's initial state), "
             "'dynamic-equilibrium' (integrated, starting from the quasi-static axial equilibrium), "
-            "'reduced' (stretch and its rate on the slow manifold, docs/axial.md) or "
-            "'quasistatic' (statically condensed, q̇ = 0)"
+            "'reduced' (stretch and its rate on the slow manifold, docs/axial.md), "
+            "'quasistatic' (statically condensed, q̇ = 0) or 'auto' (the default: reduced where its error bound holds)"
         )
     axial_note = ""
     if axial == "auto":  # reduced where its error bound holds, else integrated
@@ -786,6 +832,7 @@ def simulate(
         cpu_time=cpu, wall_time=wall, warnings=sorted(run.warnings), backend=backend_used, compile_time=compile_time,
         output_foreshortening=bool(output_foreshortening and "foreshortening" not in mdl.effects),
         control=loop.record() if loop is not None else None,
+        axial=axial if mdl.n_axial else "none",
     )
 
 
@@ -798,7 +845,8 @@ def _add_initial_layer(mdl, layer, ts, Y):
     momentum, θ̇ = H/J, and its centrifugal load feeds back). Its modes vary slowly with θ̇ and q_s:
     WKB amplitudes √(ω_k(0)/ω_k(t)) and phases ∫ω_k dt. The layer moves the points by ψ(x)δq; its
     feedback on the slow motion averages out (the slow start already has the scene's angular
-    momentum, _ReducedRHS.project). Vectorised over the samples (J, s linearised in q about t = 0:
+    momentum, _ReducedRHS.project), except in θ̇, which follows the breathing at constant angular
+    momentum, θ̇ = H/J (the phase it adds is O(θ̇ δJ/(J ω_a)), left out). Vectorised over the samples (J, s linearised in q about t = 0:
     J is quadratic in q, its change along the run is O(q) ≪ J)."""
     n, na = mdl.n, mdl.n_axial
     nu0, nud0, dq0, dqd0 = layer
@@ -848,8 +896,13 @@ def _add_initial_layer(mdl, layer, ts, Y):
     b = (V[0].T @ Mq @ dqd0) / np.where(w[0] > 0, w[0], 1.0)
     amp = np.sqrt(w[0][None] / np.where(w > 0, w, 1.0))
     c, sn = np.cos(phase), np.sin(phase)
-    Y[:, iq] += np.einsum("kij,kj->ki", V, amp * (a * c + b * sn))[1:]
+    lq = np.einsum("kij,kj->ki", V, amp * (a * c + b * sn))[1:]
+    Y[:, iq] += lq
     Y[:, n + 3:n + 3 + na] += np.einsum("kij,kj->ki", V, amp * w * (b * c - a * sn))[1:]
+    # the rotation answers the breathing at constant angular momentum: θ̇ J(q_s + δq) = θ̇_s J(q_s)
+    # (without it the output's energy and H oscillate to first order in δq: ½θ̇²δJ is not balanced)
+    dJ = 2.0 * np.einsum("ki,ki->k", lq, s[1:]) + np.einsum("ki,ij,kj->k", lq, H, lq)
+    Y[:, n + 2] *= J[1:] / (J[1:] + dJ)
 
 
 def _foreshortened_points(mdl, nus, scene):

@@ -82,7 +82,7 @@ INSTALL_HINT = ("flexbeam sweep runs on Dask (dask.distributed), which is not in
 _MODEL_PRESETS = ("Un", "Z", "Sz", "F")
 _EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
 _BACKENDS = ("auto", "numpy", "numba")
-_AXIAL = ("dynamic", "quasistatic", "dynamic-equilibrium")
+_AXIAL = ("auto", "dynamic", "reduced", "quasistatic", "dynamic-equilibrium")
 _STATUS_FINAL_ERRORS = ("error", "worker-died")
 
 
@@ -143,7 +143,8 @@ class SweepSpec:
     atol: float | None = None
     method: str | None = None
     backend: str = "auto"
-    axial: str = "dynamic"
+    axial: str = "auto"  #: of the model runs; a reference integrates its axial dofs ('dynamic') unless
+    #: this is 'quasistatic' or 'dynamic-equilibrium'
     reference: Reference | None = None
     metrics: tuple = tuple(METRICS)
     marks: tuple = ()
@@ -701,13 +702,16 @@ def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
     runs: list[PlannedRun] = []
     rundir = (out / "runs").resolve()
 
-    def task_for(scene, toml, m: ModelChoice, na, nb, rtol) -> RunTask:
+    ref_axial = "dynamic" if spec.axial in ("auto", "reduced") else spec.axial  # the reference: integrated
+
+    def task_for(scene, toml, m: ModelChoice, na, nb, rtol, axial=spec.axial) -> RunTask:
         na = (na if na is not None else 2) if m.has_axial else 0
         check_model(m, na, nb, scene.beam)
+        axial = axial if m.has_axial else "dynamic"  # no axial dofs: one run id whatever the option
         rid = _run_id(m.label, toml, m.effects, na, nb, rtol, spec.atol, spec.method,
-                      spec.backend, spec.axial, gen_hash[m.effects])
+                      spec.backend, axial, gen_hash[m.effects])
         return RunTask(rid, scene, m.label, m.effects, na, nb, rtol, spec.atol, spec.method,
-                       spec.backend, spec.axial, str(rundir / f"{rid}.csv"))
+                       spec.backend, axial, str(rundir / f"{rid}.csv"))
 
     for ip, (scene, values) in enumerate(zip(scenes, points)):
         toml = scene.to_toml()
@@ -727,7 +731,7 @@ def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
                         t.n_axial if m.has_axial else default_na)
                     rnb = ref.n_bending if ref.n_bending is not None else nb
                     rrt = ref.rtol if ref.rtol is not None else rtol
-                    rt = task_for(scene, toml, ref.model, rna, rnb, rrt)
+                    rt = task_for(scene, toml, ref.model, rna, rnb, rrt, ref_axial)
                     ref_id = rt.run_id
                     if rt.run_id not in seen and not any(
                             r.task.run_id == rt.run_id for r in point_runs):

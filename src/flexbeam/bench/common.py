@@ -42,6 +42,8 @@ class ModelSpec:
         kw = dict(n_bending=n_bending)
         if self.axial:
             kw["n_axial"] = n_axial
+            if simulate_supports("axial"):  # the integrated axial dofs unless the spec says otherwise
+                kw["axial"] = "dynamic"  # (simulate's default 'auto' would reduce them on most scenes)
         kw.update(dict(self.extra))
         return kw
 

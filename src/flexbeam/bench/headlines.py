@@ -117,6 +117,8 @@ def render_intro(results: dict) -> str:
     s = f"the paper's transport maneuver (230 s, 4 bending modes) in {fmt_s(t1['ours_cpu_s'])} of CPU" if t1 else ""
     if f:
         s += f" with the simplified zero-order model, {fmt_s(f['cpu_s'])} with the first-order model and {f['n_a']} axial modes"
+        if f.get("axial") == "reduced":
+            s += " (reduced to their slow manifold, the default where its error bound holds)"
     return s
 
 

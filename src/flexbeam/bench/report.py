@@ -487,15 +487,18 @@ def render(results: dict) -> str:
                 "dropped while the stretch grows during the spin-up, and the phase error accumulates afterwards.\n")
         if wp.get("default_method"):
             a("### Default method vs DOP853 (F, n_b = {0}, n_a = {1}, rtol 1e-8)\n".format(cfg.get("nb_fixed"), cfg.get("na_fixed")))
-            a("The runtime's default method for F (`method=None`, backend 'auto'; `simulate.default_method`): "
+            a("The runtime's defaults for F (`method=None`, `axial='auto'`, backend 'auto'): the axial dofs are reduced "
+              "to the slow manifold where `simulate.axial_reduction_check` says the error bound holds (then DOP853 "
+              "has no stiff modes left; the column 'axial' says which), else integrated with `simulate.default_method`: "
               "DOP853 when the initial spin excites the axial dofs; when they start at rest, the compiled DOP853 on "
               "the numba backend (up to a ratio of 100 between the highest axial and bending frequencies) and Radau "
               "with the generated analytic Jacobian on the NumPy backend. Where the default is not Radau, a Radau "
               "run (generated Jacobian, compiled right-hand side) is added for comparison: the previous default, "
               "and the reason for the present one.\n")
-            a(_table(["scene", "method (backend)", "default?", "CPU", "nfev / njev / steps", "error", "DOP853 (numba) CPU",
-                      "nfev", "error"],
-                     [[d["scene"], f"{d['method']} ({d.get('backend', '')})", "yes" if d.get("is_default", True) else "no",
+            a(_table(["scene", "axial", "method (backend)", "default?", "CPU", "nfev / njev / steps", "error",
+                      "DOP853 (numba) CPU", "nfev", "error"],
+                     [[d["scene"], d.get("axial", "dynamic"), f"{d['method']} ({d.get('backend', '')})",
+                       "yes" if d.get("is_default", True) else "no",
                        fmt_s(d["cpu_s"]), f"{d['nfev']} / {d['njev']} / {d['nsteps']}", fmt_m(d["error_m"]),
                        fmt_s(d["dop853_cpu_s"]), d["dop853_nfev"], fmt_m(d["dop853_error_m"])]
                       for d in wp["default_method"]]))

@@ -69,9 +69,9 @@ def run(ctx: Context) -> dict:
                                       + (f" (compile {res.compile_time:.1f} s)" if res.compile_time > 1 else ""))
             rows.append(dict(scene=sspec.key, sweep=sweep, **cache[key]))
         if cfg.default_method_run:
-            # one run of the runtime's default method (simulate.default_method), plus Radau if that is not it
+            # one run of the runtime's defaults (simulate.default_method, axial='auto'), plus Radau if that is not it
             fspec = ModelSpec("F", "F", True)
-            res = run_sim(scene, fspec, cfg.nb_fixed, cfg.na_fixed, rtol=1e-8, method=None, backend="auto")
+            res = run_sim(scene, fspec, cfg.nb_fixed, cfg.na_fixed, rtol=1e-8, method=None, backend="auto", axial="auto")
             err, k = end_error(ends(res), ref)
             dop = cache.get(("F", cfg.nb_fixed, cfg.na_fixed, 1e-8))
             if dop is None:
@@ -85,6 +85,7 @@ def run(ctx: Context) -> dict:
                 e_r, _ = end_error(ends(rr), ref)
                 defaults.append(dict(
                     scene=sspec.key, model="F", n_b=cfg.nb_fixed, n_a=cfg.na_fixed, rtol=1e-8, method=rr.method,
+                    axial=getattr(rr, "axial", "dynamic"),
                     backend=rr.backend, is_default=i == 0, reason=rr.method_reason, status=rr.status, error_m=e_r,
                     cpu_s=rr.cpu_time, nfev=rr.nfev, njev=rr.njev, nlu=rr.nlu, nsteps=rr.nsteps,
                     dop853_cpu_s=dop["cpu_s"], dop853_error_m=dop["error_m"], dop853_nfev=dop["nfev"],
