@@ -14,10 +14,10 @@ check-derive:      ## fail with a diff if generated/ is stale
 	$(PYTHON) -m derive --check
 
 test:              ## default test run (CI): everything but the slow cases
-	$(PYTHON) -m pytest -m "not slow"
+	$(PYTHON) -m pytest -m "not slow" -n 2
 
 test-all:          ## including the slow cases
-	$(PYTHON) -m pytest
+	$(PYTHON) -m pytest -n 2
 
 bench:             ## full benchmark, writes bench/REPORT.md and README's headlines (from bench/data)
 	$(PYTHON) -m flexbeam.bench --full
