@@ -29,13 +29,17 @@ BUILD = dict(CASES)
 
 
 def _ref(scene):
-    return flexbeam.simulate(scene, "F", n_axial=REFERENCE_AXIAL, n_bending=REFERENCE_BENDING)
+    return flexbeam.simulate(scene, "F", n_axial=REFERENCE_AXIAL, n_bending=REFERENCE_BENDING, axial="dynamic")
 
 
 # --------------------------------------------------------------------------------------------
 # validation against the full answer
 # --------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("label", QUICK)
+#: the quick cases in the default run (the dearest are slow: the full validation is slow anyway)
+DEFAULT_QUICK = ("endpulse",)
+
+
+@pytest.mark.parametrize("label", [q if q in DEFAULT_QUICK else pytest.param(q, marks=pytest.mark.slow) for q in QUICK])
 def test_quick_cases_within_tolerance(label):
     row = run_case(label, BUILD[label]())
     assert row["advised_status"] == "success" and row["reference_status"] == "success"
@@ -101,6 +105,7 @@ def test_foreshortening_kinematics_prediction_on_transport():
     assert 0.7 * actual <= predicted <= 1.5 * actual, (predicted, actual)
 
 
+@pytest.mark.slow
 def test_truncation_prediction_is_conservative_and_tight():
     """F without axial dofs on transport at n_b = 2, 4, 6 against the reference: the predicted
     truncation error is at least the measured one and at most 5 times it."""

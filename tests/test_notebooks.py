@@ -147,7 +147,12 @@ def notebook_env(monkeypatch):
     plt.close("all")
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+#: notebooks that take minutes (03 runs 8 scenes x 5 models + the advisor): slow cases
+SLOW_NOTEBOOKS = ("03_effects.ipynb",)
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.name in SLOW_NOTEBOOKS else p
+                                  for p in NOTEBOOKS], ids=lambda p: p.name)
 def test_code_cells_run_in_order(path, notebook_env):
     plt = notebook_env
     namespace = {"__name__": "__notebook__"}
