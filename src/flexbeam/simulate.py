@@ -51,13 +51,24 @@ REDUCED_EPS_MAX = 0.25
 REDUCED_BENDING_MAX = 0.5
 
 
-def _abs_integral(prof, t_end: float, n: int = 4000) -> float:
-    """∫₀^t_end |prof(t)| dt by the trapezoid rule on a grid that contains the breakpoints."""
+_GL = np.polynomial.legendre.leggauss(32)
+
+
+def _abs_integral(prof, t_end: float) -> float:
+    """∫₀^t_end |prof(t)| dt: 32-point Gauss–Legendre on each smooth piece (between the profile's
+    breakpoints, inside its support), so a run with loads pays ~1 ms for it, not a dense grid."""
     if prof.is_zero:
         return 0.0
-    ts = np.union1d(np.linspace(0.0, t_end, n + 1), [b for b in prof.breakpoints if 0.0 < b < t_end])
-    vals = np.abs(np.array([prof(float(t)) for t in ts]))
-    return float(np.sum(0.5 * (vals[1:] + vals[:-1]) * np.diff(ts)))
+    lo, hi = (max(0.0, float(v)) if i == 0 else min(t_end, float(v)) for i, v in enumerate(prof.support))
+    if not lo < hi:
+        return 0.0
+    cuts = sorted({lo, hi, *(float(b) for b in prof.breakpoints if lo < b < hi)})
+    x, w = _GL
+    total = 0.0
+    for a, b in zip(cuts, cuts[1:]):
+        h = 0.5 * (b - a)
+        total += h * sum(wk * abs(prof(a + h * (xk + 1.0))) for xk, wk in zip(x, w))
+    return float(total)
 
 
 def spin_rate_bound(scene) -> float:
