@@ -240,6 +240,15 @@ def test_reduced_output_with_the_layer_conserves_energy_and_angular_momentum(fac
     assert E[0] == pytest.approx(ref.energy[0], rel=1e-8) and H[0] == pytest.approx(ref.angular_momentum[0], rel=1e-8)
 
 
+def test_docs_state_the_bound_the_code_uses():
+    from flexbeam.simulate import REDUCED_BENDING_MAX, REDUCED_EPS_MAX
+
+    root = Path(__file__).resolve().parents[1]
+    readme, doc = (root / "README.md").read_text(), (root / "docs/axial.md").read_text()
+    assert f"first axial frequency ≤ {REDUCED_EPS_MAX:g}" in readme
+    assert f"/ ω_a1\n  ≤ {REDUCED_EPS_MAX:g}" in doc and f"at most {REDUCED_BENDING_MAX:g} ω_a1" in doc
+
+
 def test_spin_rate_bound_covers_the_rate_a_spin_up_reaches():
     """A spin-up from rest starts at θ̇ = 0: the bound counts the rate the torque gives (the old
     check looked at the initial rate only and would have reduced a spin-up to any rate)."""

@@ -83,8 +83,17 @@ def render(results: dict) -> str:
             if r["model"] == "F" and not r["is_default"] and r["method"] == "Radau" and r.get("dop853_cpu_s"):
                 ratios.append(r["cpu_s"] / r["dop853_cpu_s"])
         if ratios:
-            L.append(f"- The default integrator for F on the compiled backend (DOP853) is {min(ratios):.0f}–"
-                     f"{max(ratios):.0f}× faster than Radau with the generated Jacobian on the standard scenes.")
+            L.append(f"- With integrated axial dofs, the default integrator for F on the compiled backend (DOP853) is "
+                     f"{min(ratios):.0f}–{max(ratios):.0f}× faster than Radau with the generated Jacobian on the "
+                     "standard scenes.")
+        red = [r for r in rows if r["model"] == "F" and r["is_default"] and r.get("axial") == "reduced"
+               and r.get("dop853_cpu_s")]
+        if red:
+            gain = [r["dop853_cpu_s"] / r["cpu_s"] for r in red]
+            L.append(f"- The default `axial='auto'` reduced F's axial dofs on {len(red)} of the {len({r['scene'] for r in rows})} "
+                     f"standard scenes: {min(gain):.1f}–{max(gain):.1f}× less CPU than integrating them (DOP853, same "
+                     f"setting), end-point error at most {fmt_m(max(r['error_m'] for r in red))} against the reference "
+                     f"(integrated: at most {fmt_m(max(r['dop853_error_m'] for r in red))}).")
     nv = bl.get("naive")
     if nv:
         done = [r for r in nv["rows"] if r.get("derive_s")]
