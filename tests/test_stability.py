@@ -212,14 +212,14 @@ LONG_TRANSPORT_TOL = 1e-6
 @pytest.mark.parametrize("scene, t_end, rtol", [("transport", 230.0, 1e-8), ("freespin", 600.0, 1e-6)])
 def test_stiff_axial_implicit_long(scene, t_end, rtol):
     sc = builtin_scene(scene, t_end=t_end)
-    res = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, method="Radau", rtol=rtol, backend=FAST)
+    res = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, method="Radau", rtol=rtol, backend=FAST, axial="dynamic")
     assert res.ok, res.message
     assert res.njev > 0 and res.nfev > 0
     if scene == "freespin":
         assert rel_drift(res.energy) < 1e-4
     else:  # the whole transport against an explicit DOP853 run at a much tighter tolerance
         ref = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, method="DOP853", rtol=1e-11, atol=1e-11,
-                                backend=FAST)
+                                backend=FAST, axial="dynamic")
         assert ref.ok and _point_distance(res, ref) < LONG_TRANSPORT_TOL
 
 
@@ -261,7 +261,7 @@ def test_default_methods_are_chosen_and_reported():
 # -- 6. long runs -----------------------------------------------------------------------------------------------------
 @pytest.mark.slow
 def test_long_free_spin_2000s_energy_drift():
-    res = flexbeam.simulate(builtin_scene("freespin", fac=0.8, t_end=2000.0), "F", backend=FAST)
+    res = flexbeam.simulate(builtin_scene("freespin", fac=0.8, t_end=2000.0), "F", backend=FAST, axial="dynamic")
     assert res.ok, res.message
     assert rel_drift(res.energy) < 1e-6
     assert rel_drift(res.angular_momentum) < 1e-8
