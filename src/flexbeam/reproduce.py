@@ -164,7 +164,7 @@ def _case1_tables(metrics: list[dict]) -> str:
         "end) + the elastic part (the bending deflection u2 seen along X).",
         "",
         "| model | θ − π/2, mean [rad] | θ range [rad] | mean X − 200, left / right [m] | "
-        "elastic X range, left / right [m] | max end deflection \|u2\| [m] | θ(230 s) − π/2 "
+        "elastic X range, left / right [m] | max end deflection \\|u2\\| [m] | θ(230 s) − π/2 "
         "[rad] | θ̇ after 205 s [rad/s] | wall time [s] |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
