@@ -371,7 +371,7 @@ def test_error_scales_as_eps_squared():
     for f in (1.0, 0.25, 0.0625):
         sc = builtin_scene("spinup", fac=0.8, **{"beam.area": A * f})
         kw = dict(n_axial=2, n_bending=4, rtol=1e-11, atol=1e-11, backend="numba")
-        ref = flexbeam.simulate(sc, "F", method="DOP853", **kw)
+        ref = flexbeam.simulate(sc, "F", method="DOP853", axial="dynamic", **kw)
         red = flexbeam.simulate(sc, "F", axial="reduced", **kw)
         errs.append(_point_error(red, ref))
     r1, r2 = errs[1] / errs[0], errs[2] / errs[1]
