@@ -425,13 +425,13 @@ class HubResult:
 
         sc, m = self.scene, self.model
         return {
-            **run_record(self, head=True), "scene": sc.name, "params": dict(sc.params),
+            **run_record(self), "scene": sc.name, "params": dict(sc.params),
             "configuration": "hub", "model": m.name,
             "effects": [e for e in EFFECTS if e in m.effects], "n_axial": m.n_axial, "n_bending": m.n_bending,
             "appendages": len(m.appendages), "hub": dataclasses.asdict(sc.hub),
             "motion": sc.motion.describe() if hasattr(sc.motion, "describe") else ("free" if sc.motion is None else "prescribed"),
             "basis": m.basis.describe(), "axial": "dynamic" if m.n_axial else "none",
-            **run_record(self), "output_foreshortening": False,
+            "output_foreshortening": False,
         }
 
 

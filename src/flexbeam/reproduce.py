@@ -415,15 +415,16 @@ def _deflection_figure(results2: dict, path: Path, omega_c: float) -> None:
 def reduced_vs_integrated(runs, st: Settings) -> list[dict]:
     """Every run whose axial dofs the default reduced, rerun with them integrated
     (axial='dynamic'): the largest distance of the ends and the midpoint over the whole run."""
+    from flexbeam.advisor_check import tracked_error
+
     rows = []
     for label, res in runs:
         if res.axial != "reduced":
             continue
         ref = _run(res.scene, res.model.name, st, axial="dynamic")
-        k = min(len(res.t), len(ref.t))
-        d = max(float(np.max(np.hypot(*(res.points[p][:k] - ref.points[p][:k]).T))) for p in ("l", "m", "r"))
         rows.append({"case": label, "model": res.model.name, "status": [res.status, ref.status],
-                     "distance_m": d, "cpu_reduced_s": res.cpu_time, "cpu_integrated_s": ref.cpu_time})
+                     "distance_m": tracked_error(res, ref), "cpu_reduced_s": res.cpu_time,
+                     "cpu_integrated_s": ref.cpu_time})
     return rows
 
 
@@ -474,8 +475,9 @@ def run_all(out: Path, st: Settings) -> dict:
         agree[fac] = _agreement(results2, fac)
     _deflection_figure(results2, figs / "case2_spinup_deflection.png", omega_c)
 
-    red = reduced_vs_integrated([("case 1", r) for r in results1.values()]
-                                + [(f"case 2 fac {f:g}", r) for (f, _), r in results2.items()], st)
+    labelled = ([("case 1", r) for r in results1.values()]
+                + [(f"case 2 fac {f:g}", r) for (f, _), r in results2.items()])
+    red = reduced_vs_integrated(labelled, st)
     _log("reduced against integrated axial dofs done")
 
     # tables -------------------------------------------------------------------------------
@@ -486,10 +488,9 @@ def run_all(out: Path, st: Settings) -> dict:
             f" (n_bending = {st.n_bending}, n_axial = {st.n_axial} for the models with axial "
             f"dofs, rtol = {st.rtol or 1e-8:g}; {elapsed:.0f} s wall).\n\n"
             "Axial dofs as `simulate()`'s default `axial='auto'` treated them (docs/axial.md): "
-            + "; ".join(f"{lab}: " + ", ".join(f"{r.model.name} {r.axial}" for r in runs if r.model.n_axial)
-                        for lab, runs in (("case 1", list(results1.values())),
-                                          *((f"case 2 fac {f:g}", [results2[(f, m)] for m in CASE2_MODELS])
-                                            for f in CASE2_FACS)))
+            + "; ".join(f"{lab}: " + ", ".join(f"{r.model.name} {r.axial}" for lb, r in labelled
+                                               if lb == lab and r.model.n_axial)
+                        for lab in dict.fromkeys(lb for lb, _ in labelled))
             + ".\n")
     md = [head, "## Case 1: transport, ends near the target\n", _case1_tables(m1)]
     md += ["", "Parasitic torque of the dead thruster forces on the deflected arms over the start "

@@ -22,7 +22,7 @@ import numpy as np
 from scipy import integrate
 
 from .errors import OptionError, SolverError
-from .model import Model, ModelWarning, load_model
+from .model import EFFECTS, Model, ModelWarning, load_model
 from .modes import Basis
 
 METHODS = {
@@ -59,7 +59,8 @@ def _abs_integral(prof, t_end: float) -> float:
     breakpoints, inside its support), so a run with loads pays ~1 ms for it, not a dense grid."""
     if prof.is_zero:
         return 0.0
-    lo, hi = (max(0.0, float(v)) if i == 0 else min(t_end, float(v)) for i, v in enumerate(prof.support))
+    t0, t1 = prof.support
+    lo, hi = max(0.0, float(t0)), min(t_end, float(t1))
     if not lo < hi:
         return 0.0
     cuts = sorted({lo, hi, *(float(b) for b in prof.breakpoints if lo < b < hi)})
@@ -260,16 +261,15 @@ class Result:
     def meta(self) -> dict:
         sc = self.scene
         return {
-            **run_record(self, head=True),
+            **run_record(self),
             "scene": getattr(sc, "name", str(sc)),
             "params": dict(getattr(sc, "params", {})),
             "model": self.model.name,
-            "effects": [e for e in EFFECT_ORDER if e in self.model.effects],
+            "effects": [e for e in EFFECTS if e in self.model.effects],
             "n_axial": self.model.n_axial,
             "n_bending": self.model.n_bending,
             "basis": self.model.basis.to_dict() | {"description": self.model.basis.describe()},
             "axial": self.axial,
-            **run_record(self),
             "compile_time": self.compile_time,
             "output_foreshortening": self.output_foreshortening,
             **({"advice": self.advice} if self.advice is not None else {}),
@@ -278,17 +278,12 @@ class Result:
         }
 
 
-#: the effects in the order the meta files list them
-EFFECT_ORDER = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
-
-
-def run_record(res, head: bool = False) -> dict:
-    """The bookkeeping every run's meta file carries (flexbeam.simulate.Result, flexbeam.hub.HubResult):
-    head=True the status and message (first in the file), else the integrator's record: method and
-    its reason, backend, tolerances, counters, CPU and wall time, the time reached, the warnings."""
-    if head:
-        return {"status": res.status, "message": res.message}
+def run_record(res) -> dict:
+    """The bookkeeping every run's meta file starts with (flexbeam.simulate.Result,
+    flexbeam.hub.HubResult): status and message, method and its reason, backend, tolerances,
+    counters, CPU and wall time, the time reached, the warnings."""
     return {
+        "status": res.status, "message": res.message,
         "method": res.method, "method_reason": res.method_reason, "backend": res.backend,
         "rtol": res.rtol, "atol": res.atol, "nfev": res.nfev, "njev": res.njev, "nlu": res.nlu,
         "nsteps": res.nsteps, "cpu_time": res.cpu_time, "wall_time": res.wall_time,
