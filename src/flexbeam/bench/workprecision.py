@@ -85,7 +85,7 @@ def run(ctx: Context) -> dict:
                 e_r, _ = end_error(ends(rr), ref)
                 defaults.append(dict(
                     scene=sspec.key, model="F", n_b=cfg.nb_fixed, n_a=cfg.na_fixed, rtol=1e-8, method=rr.method,
-                    axial=getattr(rr, "axial", "dynamic"),
+                    axial=rr.axial,
                     backend=rr.backend, is_default=i == 0, reason=rr.method_reason, status=rr.status, error_m=e_r,
                     cpu_s=rr.cpu_time, nfev=rr.nfev, njev=rr.njev, nlu=rr.nlu, nsteps=rr.nsteps,
                     dop853_cpu_s=dop["cpu_s"], dop853_error_m=dop["error_m"], dop853_nfev=dop["nfev"],
