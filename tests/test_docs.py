@@ -20,10 +20,15 @@ Markers, an HTML comment on the line right before a block (use sparingly):
   must occur in the block, so a marker cannot go stale silently).
 
 New files in docs/ are picked up automatically (glob docs/*.md).
+
+An example that needs an optional extra which is not installed (Exudyn for the cross-check) skips
+the rest of its file with the reason: a python block by the ``MissingExtra`` it raises, a
+``flexbeam`` command by the extra its subcommand needs (``EXTRA_COMMANDS``).
 """
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import shlex
@@ -34,6 +39,8 @@ from pathlib import Path
 
 import pytest
 
+from flexbeam.errors import MissingExtra
+
 ROOT = Path(__file__).resolve().parents[1]
 FILES = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
 
@@ -42,6 +49,9 @@ _MARKER = re.compile(r"^<!--\s*(not-tested|doc-test)\s*:\s*(.*?)\s*-->\s*$")
 #: first words of bash lines that are not examples to run here (installs, builds, the test run)
 _SKIP = ("pip", "python -m pip", "make", "python -m pytest", "pytest", "git", "cd", "source",
          ".ci/run", "python -m derive", "python -m flexbeam.bench", "export")
+
+#: subcommands that need an optional extra: subcommand -> (import name, extra)
+EXTRA_COMMANDS = {"crosscheck": ("exudyn", "crosscheck")}
 
 
 @dataclass
@@ -160,6 +170,11 @@ def _run_bash(block: Block, cwd: Path) -> int:
                             "nor a known install/build line: add it to _SKIP in tests/test_docs.py "
                             "or mark the block <!-- not-tested: reason -->")
             args = words[1:]
+            if args and args[0] in EXTRA_COMMANDS:
+                module, name = EXTRA_COMMANDS[args[0]]
+                if importlib.util.find_spec(module) is None:
+                    pytest.skip(f"{block.where()}: `flexbeam {args[0]}` needs the optional extra "
+                                f"[{name}] ({module} is not installed)")
             if extra and args and args[0] in ("simulate", "crosscheck"):
                 args = args + extra
             proc = subprocess.run([sys.executable, "-m", "flexbeam.cli", *args], cwd=cwd,
@@ -209,10 +224,9 @@ def test_doc_examples_run(path, tmp_path, monkeypatch):
             code = _substituted(block)
             try:
                 exec(compile(code, block.where(), "exec"), namespace)
-            except ModuleNotFoundError as exc:
-                if exc.name in ("exudyn",):
-                    pytest.skip(f"{block.where()} needs the optional {exc.name}")
-                raise
+            except MissingExtra as exc:
+                pytest.skip(f"{block.where()} needs the optional extra [{exc.extra}] "
+                            f"({exc.module} is not installed): {exc}")
             counts["python"] += 1
         elif block.lang in ("bash", "sh", "console", "shell"):
             counts["bash"] += _run_bash(block, tmp_path)

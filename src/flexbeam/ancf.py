@@ -19,7 +19,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from flexbeam.errors import OptionError, SolverError
+from flexbeam.errors import MissingExtra, OptionError, SolverError
 from flexbeam.modes import Beam, axial_modes, bending_modes
 
 EXUDYN_TESTED = "1.13.6"
@@ -65,8 +65,8 @@ def _exudyn():
         import exudyn
         from exudyn import itemInterface
     except ImportError as exc:
-        raise OptionError(f"the crosscheck needs Exudyn, which is not installed ({exc}): "
-                          f"{_INSTALL_HINT}") from None
+        raise MissingExtra(f"the crosscheck needs Exudyn, which is not installed ({exc}): "
+                           f"{_INSTALL_HINT}", module="exudyn", extra="crosscheck") from None
     return exudyn, itemInterface
 
 

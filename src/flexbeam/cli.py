@@ -518,8 +518,10 @@ def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
     from flexbeam import crosscheck as xc
 
     if not xc.exudyn_available():
-        raise OptionError("the crosscheck needs Exudyn, which is not installed: "
-                          "pip install 'flexbeam[crosscheck]'")
+        from flexbeam.errors import MissingExtra
+
+        raise MissingExtra("the crosscheck needs Exudyn, which is not installed: "
+                           "pip install 'flexbeam[crosscheck]'", module="exudyn", extra="crosscheck")
     model = args.model if args.model is not None else ("F" if effects is None else None)
     if effects is not None and args.model is not None:
         _note(err, f"both --model {args.model} and --effects given: using the effects "

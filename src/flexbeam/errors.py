@@ -24,3 +24,15 @@ class OptionError(FlexbeamError, ValueError):
 
 class SolverError(FlexbeamError, RuntimeError):
     """The time integration or another numerical procedure failed."""
+
+
+class MissingExtra(OptionError):
+    """An optional dependency (a pip extra) that the requested capability needs is not installed.
+
+    ``module`` is the missing import name, ``extra`` the ``flexbeam[...]`` extra that brings it.
+    """
+
+    def __init__(self, message: str, *, module: str, extra: str):
+        super().__init__(message)
+        self.module = module
+        self.extra = extra
