@@ -107,14 +107,18 @@ def test_rigid_body_balance_and_backends_agree():
 
 
 def test_moment_equals_a_close_force_couple_in_a_run():
-    """A pair of opposite body forces ±M/(2d) at ±d (the issue's stand-in, d = 0.05 m) gives the
-    same tip deflection to O(d²): -0.01415 m with 4 bending modes (the issue's measurement)."""
+    """A pair of opposite body forces ±M/(2d) at ±d (load_projection_body) converges to the point
+    moment (load_projection_moment, another generated path) as d -> 0, at the rate O(d²) of the
+    pair's error: halving d divides the tip-deflection difference by about 4."""
     model = load_model("F", n_axial=2, n_bending=4, beam=BEAM)
     vm = tip_deflection(simulate(moment_scene(), model, backend="numpy"), model)
-    vp = tip_deflection(simulate(pair_scene(0.05), model, backend="numpy"), model)
-    assert vm.min() == pytest.approx(-0.01415, abs=5e-5)
-    assert abs(vm.min() - vp.min()) < 2e-3 * abs(vp.min())
-    assert abs(vm.min() - vp.min()) > 0.0  # the pair is not exactly the moment (O(d²), strain)
+    errs = []
+    for d in (0.1, 0.05):
+        vp = tip_deflection(simulate(pair_scene(d), model, backend="numpy"), model)
+        errs.append(np.max(np.abs(vm - vp)))
+    assert abs(vm.min()) > 1e-3                 # the moment bends the beam
+    assert errs[1] < 2e-3 * abs(vm.min())       # the close pair is the moment
+    assert 3.0 < errs[0] / errs[1] < 5.0        # ... and it converges to it as d²
 
 
 def test_unsupported_consumers_refuse_point_moments():
