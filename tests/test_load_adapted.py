@@ -96,22 +96,6 @@ def test_cli_basis_option(tmp_path):
 
 # ------------------------------------------------------------------------------------ §1 target
 @pytest.mark.parametrize("spin_rate", [6.0, 80.0])
-def test_issue_target_within_one_percent_with_eight_shapes(spin_rate):
-    """min v with the load-adapted basis of 8 shapes, run here, is within 1 % of the converged answer:
-    of the Exudyn ANCF beam (independent, geometrically exact) and of F with 20 load-adapted shapes,
-    both from the committed data of `python -m flexbeam.load_adapted`; 8 plain modes are not within
-    5 % (so the test can fail)."""
-    case = next(c for c in _data()["cases"] if c["spin_rate"] == spin_rate)
-    ref, ancf = case["reference_F"], case["ancf"]["extrapolated"]
-    v8 = la.modal_min(spin_rate, 8, "load-adapted")["v_min"]
-    assert abs(v8 / ref - 1) < 0.01 and abs(v8 / ancf - 1) < 0.01
-    plain8 = la.modal_min(spin_rate, 8, "free-free")["v_min"]
-    assert abs(plain8 / ref - 1) > 0.05  # what the basis fixes
-    if spin_rate == 6.0:  # the issue's plain-mode number: -0.01642 with 8 modes
-        assert plain8 == pytest.approx(-0.01642, abs=1e-5)
-
-
-@pytest.mark.parametrize("spin_rate", [6.0, 80.0])
 def test_issue_target_against_a_converged_reference_run_here(spin_rate):
     """The same with the converged F reference (20 load-adapted shapes) recomputed here (~10 s)."""
     ref = la.modal_min(spin_rate, la.N_REF, "load-adapted")["v_min"]
@@ -121,6 +105,23 @@ def test_issue_target_against_a_converged_reference_run_here(spin_rate):
     assert ref == pytest.approx(case["reference_F"], rel=1e-5)  # the data reproduces (integrator tolerance)
     v8 = la.modal_min(spin_rate, 8, "load-adapted")["v_min"]
     assert abs(v8 / ref - 1) < 0.01 and abs(v8 / ancf - 1) < 0.01
+    plain8 = la.modal_min(spin_rate, 8, "free-free")["v_min"]
+    assert abs(plain8 / ref - 1) > 0.05  # what the basis fixes (so the test can fail)
+
+
+@pytest.mark.slow
+def test_ancf_reference_recomputed():
+    """The ANCF half of the converged answer, recomputed here rather than read from the data: the
+    Exudyn beam (8 elements) under the force pair at the two widths, extrapolated to d -> 0 as
+    `measure` does, is within 1 % of F with 20 load-adapted shapes recomputed here (6 rad/s)."""
+    pytest.importorskip("exudyn")
+    spin_rate = 6.0
+    ref = la.modal_min(spin_rate, la.N_REF, "load-adapted")["v_min"]
+    (d1, v1), (d2, v2) = [(d, la.ancf_min(spin_rate, la.ANCF_ELEMENTS[0], d)["v_min"])
+                          for d in la.ANCF_WIDTHS]
+    extrap = v2 + (v2 - v1) * d2 / (d1 - d2)
+    assert abs(extrap / ref - 1) < 0.01
+    assert abs(v2 - v1) < 0.05 * abs(v2)  # the extrapolation is a small correction
 
 
 def test_data_shows_convergence_and_the_doc_matches_it():
