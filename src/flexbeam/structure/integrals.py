@@ -1,0 +1,321 @@
+"""Modes, modal integrals and modal damping of a :class:`~flexbeam.structure.member.Member`.
+
+:func:`member_modes` solves the finite-element eigenproblems (flexbeam.structure.fe) and returns a
+:class:`MemberModes`: the :class:`flexbeam.modes.ModalIntegrals` of the member (same fields, same
+definitions as flexbeam.modes, lumped bodies included), the modal damping matrices, the
+frequencies and ``point_eval(xs)`` (a :class:`flexbeam.modes.PointEval` by FE interpolation).
+
+Definitions with lumped bodies (m_j, J_j at x_j, frame coordinate x):
+
+* every mass-weighted integral gets Σ m_j (·)(x_j): J0 (+ Σ J_j too), Sxpsi, Sxphi, Spsi, Sphi,
+  Mpsipsi, Mphiphi, Mpsiphi, G, Cmean, S0; Mb = total mass;
+* Rphiphi = ∫ γI φ'ᵀφ' ds + Σ J_j φ'ᵀφ'(x_j);
+* the eigenproblem's mass includes the lumped rotary inertias (not the section's γI: the
+  Euler–Bernoulli modes of flexbeam.modes), so the modes are normalised to
+  Mphiphi + Σ J_j φ'ᵀφ'(x_j) = I (= Mphiphi when no body has an inertia) and Mpsipsi = I;
+  Kphi = diag(ω_b²), Kpsi = diag(ω_a²);
+* free-free: the elastic modes are M-orthogonal to the rigid modes: Spsi = Sphi = 0 and
+  Sxphi + Σ J_j φ'(x_j) = 0 (:attr:`MemberModes.rotary_first_moment` is the second term).
+
+Signs as flexbeam.modes: bending modes positive at the right end (free-free) / tip (clamped-free);
+axial modes positive at the left end (free-free) / rising from the root (clamped-free).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+
+from flexbeam.errors import OptionError, ParameterError
+from flexbeam.modes import MAX_MODES, Basis, ModalIntegrals, PointEval
+from flexbeam.structure import fe
+from flexbeam.structure.member import Member
+
+__all__ = ["MemberModes", "ModalDamping", "member_modes", "DEFAULT_RTOL", "elements_for"]
+
+#: default target relative accuracy of the frequencies (and, measured, of the integrals)
+DEFAULT_RTOL = 1e-10
+#: eigenvalue error of the elements ≈ C (k h)^4 (k: local wavenumber of the highest mode); measured
+#: on the uniform free-free beam (tests/test_structure_modes.py::test_mesh_rule_meets_rtol)
+_C_BENDING = 1.0 / 720.0
+_C_AXIAL = 1.0 / 2880.0
+
+
+def _readonly(a) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def _sym(a):
+    return 0.5 * (a + a.T)
+
+
+def _gram(a, w, b=None):
+    if b is None:
+        return _sym((a * w[:, None]).T @ a)
+    return (a * w[:, None]).T @ b
+
+
+@dataclass(frozen=True, eq=False)
+class ModalDamping:
+    """Damping matrices of the modal coordinates (mass-normalised modes): D = β K + diag(2 ζ_k ω_k)
+    (ζ_k the member's modal ratios), so that M ν̈ + D ν̇ + K ν = Q per member."""
+
+    Dpsi: np.ndarray  #: (na, na)
+    Dphi: np.ndarray  #: (nb, nb)
+
+    def zeta(self, frequencies: dict) -> dict:
+        """Damping ratios ζ_k = D_kk / (2 ω_k) per family."""
+        return {"axial": np.diag(self.Dpsi) / (2.0 * frequencies["axial"]),
+                "bending": np.diag(self.Dphi) / (2.0 * frequencies["bending"])}
+
+
+@dataclass(frozen=True, eq=False)
+class MemberModes:
+    """Modes of a member on a finite-element mesh (see the module docstring)."""
+
+    member: Member
+    mesh: fe.Mesh
+    integrals: ModalIntegrals
+    damping: ModalDamping
+    frequencies: dict  #: {"axial": (na,), "bending": (nb,)} [rad/s]
+    rotary_first_moment: np.ndarray  #: (nb,) Σ J_j φ'(x_j) (+ ∫γI φ' ds: 0 in the modes' mass)
+    _Vb: np.ndarray  #: (2 nn, nb) bending dof vectors
+    _Va: np.ndarray  #: (2 ne + 1, na) axial dof vectors
+
+    @property
+    def n_axial(self) -> int:
+        return self.integrals.n_axial
+
+    @property
+    def n_bending(self) -> int:
+        return self.integrals.n_bending
+
+    def _to_s(self, xs, what="xs") -> np.ndarray:
+        try:
+            x = np.asarray(xs, dtype=float)
+        except (TypeError, ValueError):
+            raise ParameterError(f"{what} = {xs!r} is not an array of positions in m") from None
+        if x.ndim == 0:
+            x = x.reshape(1)
+        if x.ndim != 1:
+            raise ParameterError(f"{what} must be a scalar or a 1-D array of positions, got shape "
+                                 f"{x.shape}")
+        lo, hi = self.member.domain()
+        tol = 1e-9 * self.member.length
+        bad = ~np.isfinite(x) | (x < lo - tol) | (x > hi + tol)
+        if np.any(bad):
+            j = int(np.flatnonzero(bad)[0])
+            raise ParameterError(f"{what}[{j}] = {float(x[j])!r} m is not on the member: material "
+                                 f"points lie in [{lo!r}, {hi!r}] m (frame coordinate x)")
+        x = np.clip(x, lo, hi)
+        return x, np.clip(x - self.member.offset, 0.0, self.member.length)
+
+    def _eval(self, s: np.ndarray):
+        e, xi = self.mesh.locate(s)
+        h = self.mesh.h[e]
+        bd, ad = self.mesh.bending_dofs()[e], self.mesh.axial_dofs()[e]
+        Vb, Va = self._Vb[bd], self._Va[ad]  # (P, 4, nb), (P, 3, na)
+        phi = np.einsum("pa,pak->pk", fe.hermite(xi, h, 0), Vb)
+        dphi = np.einsum("pa,pak->pk", fe.hermite(xi, h, 1), Vb)
+        psi = np.einsum("pa,pak->pk", fe.lagrange2(xi, h, 0), Va)
+        return phi, dphi, psi
+
+    def C_at(self, s: np.ndarray) -> np.ndarray:
+        """C(s_p) = ∫_0^{s_p} φ'ᵀφ' ds (member coordinate from the left end / root), (P, nb, nb)."""
+        nb = self.n_bending
+        out = np.zeros((s.size, nb, nb))
+        if nb == 0:
+            return out
+        _, sq, wq = fe.quadrature(self.mesh)
+        dmain = self._eval(sq.ravel())[1].reshape(sq.shape + (nb,))
+        t, w = fe._gauss01(3)
+        nodes = self.mesh.nodes
+        for p, sp in enumerate(s):
+            e, _ = self.mesh.locate(np.array([sp]))
+            e = int(e[0])
+            full = _gram(dmain[:e].reshape(-1, nb), wq[:e].ravel()) if e else 0.0
+            a = nodes[e]
+            d = sp - a
+            part = 0.0
+            if d > 0.0:
+                ds = self._eval(a + d * t)[1]
+                part = _gram(ds, d * w)
+            out[p] = full + part
+        return out
+
+    def point_eval(self, xs) -> PointEval:
+        """ψ, φ, φ' and C at frame coordinates ``xs`` [m] (FE interpolation)."""
+        x, s = self._to_s(xs)
+        phi, dphi, psi = self._eval(s)
+        return PointEval(x=_readonly(x), psi=_readonly(psi), phi=_readonly(phi),
+                         dphi=_readonly(dphi), C=_readonly(self.C_at(s)),
+                         basis=self.integrals.basis)
+
+
+def _check_count(name, n) -> int:
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or not 0 <= int(n) <= MAX_MODES:
+        raise OptionError(f"{name} = {n!r} is not allowed: it must be an integer in 0..{MAX_MODES}")
+    return int(n)
+
+
+def elements_for(member: Member, omega_b: float, omega_a: float, rtol: float):
+    """Largest element length per section for eigenvalue error <= rtol at the frequencies
+    omega_b (bending) and omega_a (axial) [rad/s] (rule C (k h)^4 <= rtol, local wavenumber k)."""
+    kh_b = (rtol / _C_BENDING) ** 0.25
+    kh_a = (rtol / _C_AXIAL) ** 0.25
+
+    def size(sec):
+        k = 1e-300
+        for mp, ei, ea in zip(sec.mass_per_length, sec.EI, sec.EA):
+            if omega_b > 0.0:
+                k = max(k, (omega_b**2 * mp / ei) ** 0.25 / kh_b)
+            if omega_a > 0.0:
+                k = max(k, omega_a * math.sqrt(mp / ea) / kh_a)
+        return 1.0 / k
+
+    return size
+
+
+def _solve(member: Member, mesh: fe.Mesh, na: int, nb: int, refine: bool = True):
+    mats = fe.assemble(member, mesh)
+    clamped = member.attachment == "clamped-free"
+    fb = (0, 1) if clamped else ()
+    fa = (0,) if clamped else ()
+    rb = None if clamped else fe.rigid_modes(mesh, "bending")
+    ra = None if clamped else fe.rigid_modes(mesh, "axial")
+    lam_b, Vb = fe.solve_modes(mats["Kb"], mats["Mb"], nb, fb, rb,
+                               fe.Operator(member, mesh, "bending") if refine else None)
+    lam_a, Va = fe.solve_modes(mats["Ka"], mats["Ma"], na, fa, ra,
+                               fe.Operator(member, mesh, "axial") if refine else None)
+    # signs as flexbeam.modes
+    ref_b = Vb[-2]  # w at the right end / tip
+    ref_a = (4.0 * Va[1] - Va[2]) if clamped else Va[0]  # slope at the root / value at the left end
+    for V, ref in ((Vb, ref_b), (Va, ref_a)):
+        big = np.abs(V).max(axis=0, initial=0.0)
+        weak = np.abs(ref) < 1e-8 * big * max(1.0, member.length)
+        idx = np.argmax(np.abs(V), axis=0)
+        ref = np.where(weak, V[idx, np.arange(V.shape[1])], ref)
+        V *= np.where(ref < 0.0, -1.0, 1.0)
+    return mats, lam_b, Vb, lam_a, Va
+
+
+def member_modes(member: Member, n_axial: int, n_bending: int, rtol: float = DEFAULT_RTOL,
+                 n_elements: int | None = None) -> MemberModes:
+    """Modes and modal integrals of ``member`` for ``n_axial`` axial and ``n_bending`` bending modes.
+
+    Mesh: automatic for a relative eigenvalue error <= ``rtol`` of the highest mode asked (a coarse
+    solve estimates its frequency, then every section gets elements short enough for its local
+    wavenumber; the integrals reach about the same accuracy, tests/test_structure_modes.py), or
+    ``n_elements`` elements in all (spread by length; nodes at every break and lumped body).
+    """
+    if not isinstance(member, Member):
+        raise ParameterError(f"member_modes needs a flexbeam.structure.Member, got {member!r}")
+    na, nb = _check_count("n_axial", n_axial), _check_count("n_bending", n_bending)
+    if isinstance(rtol, bool) or not isinstance(rtol, numbers.Real) or not 1e-14 <= rtol < 1e-1:
+        raise OptionError(f"rtol = {rtol!r} is not allowed: it must be a number in [1e-14, 0.1)")
+    if n_elements is None:
+        coarse = fe.make_mesh(member, max(16, 4 * (max(na, nb) + 2)))
+        _, lb, _, la, _ = _solve(member, coarse, na, nb, refine=False)
+        wb = math.sqrt(lb[-1]) if nb else 0.0
+        wa = math.sqrt(la[-1]) if na else 0.0
+        mesh = fe.make_mesh(member, elements_for(member, wb, wa, float(rtol)))
+    else:
+        if isinstance(n_elements, bool) or not isinstance(n_elements, numbers.Integral) \
+                or n_elements < 1:
+            raise OptionError(f"n_elements = {n_elements!r} is not allowed: it must be an integer "
+                              ">= 1 (or None for the automatic mesh)")
+        mesh = fe.make_mesh(member, int(n_elements))
+    mats, lam_b, Vb, lam_a, Va = _solve(member, mesh, na, nb)
+    return _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va)
+
+
+def _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va) -> MemberModes:
+    na, nb = Va.shape[1], Vb.shape[1]
+    off = member.offset
+    xi, sq, wq = fe.quadrature(mesh)
+    ne, nq = sq.shape
+    mp = fe.section_values(member, mesh, sq, "mass_per_length").ravel()
+    rot = fe.section_values(member, mesh, sq, "rotary").ravel()
+    ei = fe.section_values(member, mesh, sq, "EI").ravel()
+    ea = fe.section_values(member, mesh, sq, "EA").ravel()
+    h = np.repeat(mesh.h, nq)
+    xq = sq.ravel() + off
+    w = wq.ravel()
+    bd = np.repeat(mesh.bending_dofs(), nq, axis=0)
+    ad = np.repeat(mesh.axial_dofs(), nq, axis=0)
+    xiq = np.tile(xi, ne)
+    Vbq, Vaq = Vb[bd], Va[ad]
+    phi, dphi, ddphi = (np.einsum("pa,pak->pk", fe.hermite(xiq, h, d), Vbq) for d in (0, 1, 2))
+    psi, dpsi = (np.einsum("pa,pak->pk", fe.lagrange2(xiq, h, d), Vaq) for d in (0, 1))
+
+    # lumped bodies: values at their nodes (exact: nodal dofs)
+    bn = np.array(mesh.body_nodes, dtype=int)
+    bm = np.array([b.mass for b in member.bodies])
+    bJ = np.array([b.inertia for b in member.bodies])
+    bx = mesh.nodes[bn] + off if bn.size else np.zeros(0)
+    phi_b, dphi_b, psi_b = Vb[2 * bn], Vb[2 * bn + 1], Va[2 * bn]
+
+    gm = mp * w
+    J0 = float(np.sum(gm * xq**2) + np.sum(bm * bx**2) + np.sum(bJ))
+    Sxpsi = (gm * xq) @ psi + (bm * bx) @ psi_b
+    Sxphi = (gm * xq) @ phi + (bm * bx) @ phi_b
+    Spsi = gm @ psi + bm @ psi_b
+    Sphi = gm @ phi + bm @ phi_b
+    S0 = 0.0 if member.attachment == "free-free" else float(np.sum(gm * xq) + np.sum(bm * bx))
+    Mpsipsi = _gram(psi, gm) + _gram(psi_b, bm)
+    Mphiphi = _gram(phi, gm) + _gram(phi_b, bm)
+    Mpsiphi = _gram(psi, gm, phi) + _gram(psi_b, bm, phi_b)
+    Rphiphi = _gram(dphi, rot * w) + _gram(dphi_b, bJ)
+    Kpsi = _gram(dpsi, ea * w)
+    Kphi = _gram(ddphi, ei * w)
+
+    # G = Σ_q v_q C(s_q) (v = m' x w) + Σ_j m_j x_j C(s_j); Cmean likewise with v = m' w.
+    # C(s_q) = Σ_{elements before} ∫ φ'ᵀφ' + ∫_{element start}^{s_q} φ'ᵀφ' (3-point nested rule).
+    t3, w3 = fe._gauss01(3)
+    d = (sq - mesh.nodes[:-1, None]).ravel()  # partial lengths
+    ysub = (np.repeat(mesh.nodes[:-1], nq)[:, None] + d[:, None] * t3[None, :]).ravel()
+    esub = np.repeat(np.arange(ne), nq * 3)
+    xisub = (ysub - mesh.nodes[esub]) / mesh.h[esub]
+    dphi_sub = np.einsum("pa,pak->pk", fe.hermite(xisub, mesh.h[esub], 1), Vb[mesh.bending_dofs()[esub]])
+
+    def weighted_C(v):  # Σ_q v_q C(s_q), v (ne*nq,)
+        ve = v.reshape(ne, nq).sum(axis=1)
+        later = np.cumsum(ve[::-1])[::-1] - ve  # Σ over later elements
+        wmain = (wq * later[:, None]).ravel()
+        wsub = (v * d)[:, None] * w3[None, :]
+        return _gram(dphi, wmain) + _gram(dphi_sub, wsub.ravel())
+
+    modes_tmp = MemberModes(member, mesh, None, None, {}, None, Vb, Va)
+    Cb = modes_tmp.C_at(mesh.nodes[bn]) if bn.size else np.zeros((0, nb, nb))
+    G = weighted_C(gm * xq) + np.einsum("j,jab->ab", bm * bx, Cb)
+    Cmean = weighted_C(gm) + np.einsum("j,jab->ab", bm, Cb)
+
+    I = ModalIntegrals(
+        L=float(member.length), Mb=float(member.mass), J0=J0,
+        Sxpsi=_readonly(Sxpsi), Sxphi=_readonly(Sxphi),
+        Mpsipsi=_readonly(Mpsipsi), Mphiphi=_readonly(Mphiphi), Rphiphi=_readonly(Rphiphi),
+        Mpsiphi=_readonly(Mpsiphi), G=_readonly(_sym(G)), Kpsi=_readonly(Kpsi),
+        Kphi=_readonly(Kphi), Cmean=_readonly(_sym(Cmean)), n_axial=na, n_bending=nb,
+        S0=S0, Spsi=_readonly(Spsi), Sphi=_readonly(Sphi),
+        basis=Basis(family=member.attachment, root=member.root),
+    )
+    freq = {"axial": _readonly(np.sqrt(lam_a)), "bending": _readonly(np.sqrt(lam_b))}
+    dmp = member.damping
+
+    def dmat(K, om, ratios):
+        z = np.zeros(om.size)
+        k = min(len(ratios), om.size)
+        z[:k] = ratios[:k]
+        return _readonly(dmp.beta * K + np.diag(2.0 * z * om))
+
+    D = ModalDamping(Dpsi=dmat(Kpsi, freq["axial"], dmp.axial),
+                     Dphi=dmat(Kphi, freq["bending"], dmp.bending))
+    for a in (Vb, Va):
+        a.setflags(write=False)
+    return MemberModes(member=member, mesh=mesh, integrals=I, damping=D, frequencies=freq,
+                       rotary_first_moment=_readonly(bJ @ dphi_b), _Vb=Vb, _Va=Va)
