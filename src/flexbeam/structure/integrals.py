@@ -126,27 +126,26 @@ class MemberModes:
         return phi, dphi, psi
 
     def C_at(self, s: np.ndarray) -> np.ndarray:
-        """C(s_p) = ∫_0^{s_p} φ'ᵀφ' ds (member coordinate from the left end / root), (P, nb, nb)."""
-        nb = self.n_bending
-        out = np.zeros((s.size, nb, nb))
-        if nb == 0:
-            return out
+        """C(s_p) = ∫_0^{s_p} φ'ᵀφ' ds (member coordinate from the left end / root), (P, nb, nb):
+        whole elements by their Gauss rule (cumulated), the partial one by a 3-point rule (exact:
+        φ' is quadratic per element)."""
+        s = np.asarray(s, dtype=float)
+        nb = self._Vb.shape[1]
+        if nb == 0 or s.size == 0:
+            return np.zeros((s.size, nb, nb))
         _, sq, wq = fe.quadrature(self.mesh)
-        dmain = self._eval(sq.ravel())[1].reshape(sq.shape + (nb,))
+        ne, nq = sq.shape
+        d = self._eval(sq.ravel())[1].reshape(ne, nq, nb)
+        per = np.einsum("eqa,eq,eqb->eab", d, wq, d)
+        start = np.concatenate([np.zeros((1, nb, nb)), np.cumsum(per, axis=0)[:-1]])
+        e, _ = self.mesh.locate(s)
+        a = self.mesh.nodes[e]
         t, w = fe._gauss01(3)
-        nodes = self.mesh.nodes
-        for p, sp in enumerate(s):
-            e, _ = self.mesh.locate(np.array([sp]))
-            e = int(e[0])
-            full = _gram(dmain[:e].reshape(-1, nb), wq[:e].ravel()) if e else 0.0
-            a = nodes[e]
-            d = sp - a
-            part = 0.0
-            if d > 0.0:
-                ds = self._eval(a + d * t)[1]
-                part = _gram(ds, d * w)
-            out[p] = full + part
-        return out
+        length = s - a
+        ds = self._eval((a[:, None] + length[:, None] * t[None, :]).ravel())[1]
+        ds = ds.reshape(s.size, t.size, nb)
+        part = np.einsum("pja,pj,pjb->pab", ds, length[:, None] * w[None, :], ds)
+        return start[e] + part
 
     def point_eval(self, xs) -> PointEval:
         """ψ, φ, φ' and C at frame coordinates ``xs`` [m] (FE interpolation)."""
