@@ -77,19 +77,31 @@ def test_uniform_member_matches_analytic_modes(family, root):
 
 
 def test_mesh_rule_meets_rtol_and_converges_as_h4():
-    """The automatic mesh keeps the frequency error below the stated rtol; the error falls as h⁴."""
-    from flexbeam.modes import bending_frequencies
+    """The automatic mesh keeps the error of ω² below the stated rtol (bending and axial, each
+    driving the mesh on its own); the error falls as h⁴."""
+    from flexbeam.modes import axial_frequencies, bending_frequencies
 
     member = Member.uniform(BEAM)
-    wb = bending_frequencies(BEAM, 4)
+    wb, wa = bending_frequencies(BEAM, 4), axial_frequencies(BEAM, 4)
     for rtol in (1e-5, 1e-7):
-        mm = member_modes(member, 0, 4, rtol=rtol)
-        err = np.abs(mm.frequencies["bending"] / wb - 1.0).max()
-        assert err <= rtol, (rtol, err, mm.mesh.n_elements)
-        assert err >= 1e-3 * rtol  # and not wastefully finer
+        for na, nb, ref, fam in ((0, 4, wb, "bending"), (4, 0, wa, "axial")):
+            mm = member_modes(member, na, nb, rtol=rtol)
+            err = np.abs((mm.frequencies[fam] / ref) ** 2 - 1.0).max()
+            assert 1e-2 * rtol <= err <= rtol, (fam, rtol, err, mm.mesh.n_elements)
     e = [np.abs(member_modes(member, 0, 4, n_elements=n).frequencies["bending"] / wb - 1).max()
          for n in (20, 40)]
     assert 12.0 < e[0] / e[1] < 20.0, e
+
+
+def test_runtime_does_not_import_sympy():
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom flexbeam.modes import Beam\n"
+            "from flexbeam.structure import Member, member_modes\n"
+            "member_modes(Member.uniform(Beam()), 1, 2, n_elements=10)\n"
+            "assert 'sympy' not in sys.modules, 'sympy imported'")
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 # ------------------------------------------------------------------------------------------
@@ -316,7 +328,8 @@ def test_centroid_constraint_and_normalisation_with_lumped_bodies():
 
 
 def test_signs_match_flexbeam_modes():
-    """Right end / tip positive bending modes; axial positive at the left end / rising at the root."""
+    """Bending modes positive at the right end / tip; axial positive at the left end / rising
+    from the root (the conventions of flexbeam.modes)."""
     for att in ("free-free", "clamped-free"):
         member = three_piece_member(att, (LumpedBody(5.0, 1.0, 0.2),))
         mm = member_modes(member, 3, 5, n_elements=60)

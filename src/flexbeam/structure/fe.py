@@ -9,7 +9,9 @@
   integrands are polynomials of degree <= 7).
 
 Nodes sit at every end, section break and lumped body (Member.breaks); each segment between two
-breaks gets elements of equal length.
+breaks gets elements of equal length.  The eigenproblem (:func:`solve_modes`): shift-invert
+Lanczos, refined in long double by :class:`Operator` (strain-form K v, M v), rigid content
+projected out, a final Rayleigh–Ritz step.
 """
 
 from __future__ import annotations
@@ -21,8 +23,8 @@ import numpy as np
 
 from flexbeam.errors import OptionError, SolverError
 
-__all__ = ["Mesh", "make_mesh", "hermite", "lagrange2", "assemble", "solve_modes", "Operator", "rigid_modes", "quadrature", "section_values",
-           "GAUSS"]
+__all__ = ["Mesh", "make_mesh", "hermite", "lagrange2", "assemble", "solve_modes", "Operator",
+           "rigid_modes", "quadrature", "section_values", "GAUSS"]
 
 #: Gauss–Legendre points per element (exact to degree 9)
 GAUSS = 5

@@ -36,12 +36,14 @@ from flexbeam.structure.member import Member
 
 __all__ = ["MemberModes", "ModalDamping", "member_modes", "DEFAULT_RTOL", "elements_for"]
 
-#: default target relative accuracy of the frequencies (and, measured, of the integrals)
+#: default target relative error of the eigenvalues ω² of the highest mode asked for (the
+#: frequencies' is half of it; the integrals reach about the same, docs/structure.md)
 DEFAULT_RTOL = 1e-10
-#: eigenvalue error of the elements ≈ C (k h)^4 (k: local wavenumber of the highest mode); measured
-#: on the uniform free-free beam (tests/test_structure_modes.py::test_mesh_rule_meets_rtol)
+#: eigenvalue error of the elements ≈ C (k h)^4 (k: local wavenumber of the highest mode, h the
+#: element length); measured on the uniform free-free beam: 1/770 (Hermite cubic, bending) and
+#: 1/720 (quadratic, axial); tests/test_structure_modes.py::test_mesh_rule_meets_rtol_and_...
 _C_BENDING = 1.0 / 720.0
-_C_AXIAL = 1.0 / 2880.0
+_C_AXIAL = 1.0 / 720.0
 
 
 def _readonly(a) -> np.ndarray:
@@ -83,7 +85,8 @@ class MemberModes:
     integrals: ModalIntegrals
     damping: ModalDamping
     frequencies: dict  #: {"axial": (na,), "bending": (nb,)} [rad/s]
-    rotary_first_moment: np.ndarray  #: (nb,) Σ J_j φ'(x_j) (+ ∫γI φ' ds: 0 in the modes' mass)
+    #: (nb,) Σ J_j φ'(x_j): free-free, Sxphi + this = 0 (orthogonality to the rigid rotation)
+    rotary_first_moment: np.ndarray
     _Vb: np.ndarray  #: (2 nn, nb) bending dof vectors
     _Va: np.ndarray  #: (2 ne + 1, na) axial dof vectors
 
@@ -205,9 +208,9 @@ def _solve(member: Member, mesh: fe.Mesh, na: int, nb: int, refine: bool = True)
 
 def member_modes(member: Member, n_axial: int, n_bending: int, rtol: float = DEFAULT_RTOL,
                  n_elements: int | None = None) -> MemberModes:
-    """Modes and modal integrals of ``member`` for ``n_axial`` axial and ``n_bending`` bending modes.
+    """Modes and modal integrals of ``member``: ``n_axial`` axial, ``n_bending`` bending modes.
 
-    Mesh: automatic for a relative eigenvalue error <= ``rtol`` of the highest mode asked (a coarse
+    Mesh: automatic for a relative error <= ``rtol`` of ω² of the highest mode asked (a coarse
     solve estimates its frequency, then every section gets elements short enough for its local
     wavenumber; the integrals reach about the same accuracy, tests/test_structure_modes.py), or
     ``n_elements`` elements in all (spread by length; nodes at every break and lumped body).
@@ -280,7 +283,8 @@ def _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va) -> MemberModes:
     ysub = (np.repeat(mesh.nodes[:-1], nq)[:, None] + d[:, None] * t3[None, :]).ravel()
     esub = np.repeat(np.arange(ne), nq * 3)
     xisub = (ysub - mesh.nodes[esub]) / mesh.h[esub]
-    dphi_sub = np.einsum("pa,pak->pk", fe.hermite(xisub, mesh.h[esub], 1), Vb[mesh.bending_dofs()[esub]])
+    dphi_sub = np.einsum("pa,pak->pk", fe.hermite(xisub, mesh.h[esub], 1),
+                         Vb[mesh.bending_dofs()[esub]])
 
     def weighted_C(v):  # Σ_q v_q C(s_q), v (ne*nq,)
         ve = v.reshape(ne, nq).sum(axis=1)

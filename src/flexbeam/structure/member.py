@@ -89,8 +89,8 @@ class Section:
         ea = _linear(f"{where}: EA", self.EA, "N", True)
         ei = _linear(f"{where}: EI", self.EI, "N m^2", True)
         if self.rotary is not None and self.radius_of_gyration is not None:
-            raise ParameterError(f"{where}: give the rotary inertia either as rotary = γI [kg m] or "
-                                 "as radius_of_gyration [m], not both")
+            raise ParameterError(f"{where}: give the rotary inertia either as rotary = γI [kg m] "
+                                 "or as radius_of_gyration [m], not both")
         if self.radius_of_gyration is not None:
             rg = _number(f"{where}: radius_of_gyration", self.radius_of_gyration, "m", False)
             rot = (m[0] * rg**2, m[1] * rg**2)
@@ -302,7 +302,7 @@ class Member:
 
     @property
     def centroid(self) -> float:
-        """Member coordinate s_c of the centroid of the whole member (lumped bodies included) [m]."""
+        """Member coordinate s_c of the centroid of the whole member (bodies included) [m]."""
         first = sum(s.first_moment for s in self.sections) + sum(b.mass * b.x for b in self.bodies)
         return first / self.mass
 
