@@ -271,7 +271,7 @@ def simpson_integrals(mm, n=2001):
     member = mm.member
     off = member.offset
     out = {"S": 0.0, "Sx": 0.0, "M": 0.0, "MJ": 0.0, "J0": 0.0, "Sphi": 0.0, "Sxphi": 0.0,
-           "Spsi": 0.0, "Rot": 0.0}
+           "Spsi": 0.0, "Rot": 0.0, "G": 0.0, "Cmean": 0.0, "R": 0.0, "Mpsiphi": 0.0}
     for sec in member.sections:
         s = np.linspace(sec.x0, sec.x1, n)
         P = mm.point_eval(s + off)
@@ -285,6 +285,12 @@ def simpson_integrals(mm, n=2001):
         out["Spsi"] = out["Spsi"] + simp(mp[:, None] * P.psi)
         out["Sxphi"] = out["Sxphi"] + simp((mp * x)[:, None] * P.phi)
         out["M"] = out["M"] + simp(mp[:, None, None] * P.phi[:, :, None] * P.phi[:, None, :])
+        out["Mpsiphi"] = out["Mpsiphi"] + simp(mp[:, None, None] * P.psi[:, :, None]
+                                               * P.phi[:, None, :])
+        out["G"] = out["G"] + simp((mp * x)[:, None, None] * P.C)
+        out["Cmean"] = out["Cmean"] + simp(mp[:, None, None] * P.C)
+        rot = sec.value("rotary", s)
+        out["R"] = out["R"] + simp(rot[:, None, None] * P.dphi[:, :, None] * P.dphi[:, None, :])
     for b in member.bodies:
         P = mm.point_eval([b.x + off])
         x = b.x + off
@@ -296,6 +302,10 @@ def simpson_integrals(mm, n=2001):
         out["Sxphi"] = out["Sxphi"] + b.mass * x * P.phi[0]
         out["M"] = out["M"] + b.mass * np.outer(P.phi[0], P.phi[0])
         out["MJ"] = out["MJ"] + b.inertia * np.outer(P.dphi[0], P.dphi[0])
+        out["R"] = out["R"] + b.inertia * np.outer(P.dphi[0], P.dphi[0])
+        out["Mpsiphi"] = out["Mpsiphi"] + b.mass * np.outer(P.psi[0], P.phi[0])
+        out["G"] = out["G"] + b.mass * x * P.C[0]
+        out["Cmean"] = out["Cmean"] + b.mass * P.C[0]
         out["Rot"] = out["Rot"] + b.inertia * P.dphi[0]
     return out
 
@@ -323,6 +333,10 @@ def test_centroid_constraint_and_normalisation_with_lumped_bodies():
     np.testing.assert_allclose(q["M"] + q["MJ"], np.eye(5), atol=1e-9)
     np.testing.assert_allclose(I.Mphiphi, q["M"], atol=1e-9)
     np.testing.assert_allclose(I.Mpsipsi, np.eye(3), atol=1e-12)
+    # the other mass-weighted integrals with the bodies, by the same own quadrature
+    for f in ("G", "Cmean", "Mpsiphi"):
+        assert rel_err(getattr(I, f), q[f], 1.0) <= 1e-8, f
+    assert rel_err(I.Rphiphi, q["R"], 1.0) <= 1e-8
     np.testing.assert_allclose(I.Kphi, np.diag(mm.frequencies["bending"] ** 2),
                                atol=1e-10 * mm.frequencies["bending"][-1] ** 2)
 

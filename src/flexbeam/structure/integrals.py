@@ -137,18 +137,25 @@ class MemberModes:
         if nb == 0 or s.size == 0:
             return np.zeros((s.size, nb, nb))
         _, sq, wq = fe.quadrature(self.mesh)
-        ne, nq = sq.shape
-        d = self._eval(sq.ravel())[1].reshape(ne, nq, nb)
-        per = np.einsum("eqa,eq,eqb->eab", d, wq, d)
-        start = np.concatenate([np.zeros((1, nb, nb)), np.cumsum(per, axis=0)[:-1]])
         e, _ = self.mesh.locate(s)
+        # whole elements before each point: cumulate element blocks between the points' elements
+        # (memory ~ points × nb², not elements × nb²)
+        starts = {}
+        acc = np.zeros((nb, nb))
+        prev = 0
+        for ek in np.unique(e):
+            if ek > prev:
+                d = self._eval(sq[prev:ek].ravel())[1]
+                acc = acc + _gram(d, wq[prev:ek].ravel())
+            starts[int(ek)] = acc
+            prev = ek
         a = self.mesh.nodes[e]
         t, w = fe._gauss01(3)
         length = s - a
         ds = self._eval((a[:, None] + length[:, None] * t[None, :]).ravel())[1]
         ds = ds.reshape(s.size, t.size, nb)
         part = np.einsum("pja,pj,pjb->pab", ds, length[:, None] * w[None, :], ds)
-        return start[e] + part
+        return np.array([starts[int(ek)] for ek in e]) + part
 
     def point_eval(self, xs) -> PointEval:
         """ψ, φ, φ' and C at frame coordinates ``xs`` [m] (FE interpolation)."""
