@@ -395,6 +395,58 @@ def test_tabulated_member_is_linear_between_stations():
     assert 10.0 < d1 / d2 < 22.0
 
 
+def shooting_frequencies(member, n, kind):
+    """Frequencies of a member with properties varying along it, by shooting: the field equations
+    of :func:`transfer_frequencies` integrated with solve_ivp (DOP853, rtol 1e-11) from the left
+    end (free-free), the end condition's determinant solved by brentq.  No lumped bodies."""
+    assert not member.bodies
+
+    knots = np.array([s.x0 for s in member.sections] + [member.length])
+    table = {name: np.array([getattr(s, name)[0] for s in member.sections]
+                            + [getattr(member.sections[-1], name)[1]])
+             for name in ("mass_per_length", "EA", "EI")}
+
+    def prop(name, s):  # the table, interpolated linearly by np.interp
+        return float(np.interp(s, knots, table[name]))
+
+    def end_value(w):
+        w2 = w * w
+        if kind == "bending":
+            def f(s, y):
+                y = y.reshape(4, 2)
+                return np.array([y[1], y[2] / prop("EI", s), y[3],
+                                 w2 * prop("mass_per_length", s) * y[0]]).ravel()
+            y0 = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0], [0.0, 0.0]]).ravel()
+        else:
+            def f(s, y):
+                return np.array([y[1] / prop("EA", s), -w2 * prop("mass_per_length", s) * y[0]])
+            y0 = np.array([1.0, 0.0])
+        cuts = [s.x0 for s in member.sections] + [member.length]
+        y = y0
+        for a, b in zip(cuts[:-1], cuts[1:]):  # one solve per piece (kinks at the table points)
+            y = scipy.integrate.solve_ivp(f, (a, b), y, method="DOP853", rtol=1e-11,
+                                          atol=1e-13).y[:, -1]
+        return np.linalg.det(y.reshape(4, 2)[2:]) if kind == "bending" else y[1]
+
+    grid = np.geomspace(0.1, 2.5, 25) if kind == "bending" else np.geomspace(1.0, 10.0, 15)
+    v = np.array([end_value(w) for w in grid])
+    roots = [brentq(end_value, grid[i], grid[i + 1], xtol=1e-12, rtol=1e-11)
+             for i in np.flatnonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0)]
+    assert len(roots) >= n, roots
+    return np.array(roots[:n])
+
+
+def test_tabulated_member_vs_shooting():
+    """Linearly tabulated (tapered) properties against an ODE shooting solution."""
+    tab = Member.tabulated([0.0, 4.0, 10.0], mass_per_length=[2.0, 1.4, 1.0],
+                           EA=[300.0, 220.0, 150.0], EI=[4.0, 2.5, 1.5])
+    mm = member_modes(tab, 2, 3, rtol=1e-8)
+    np.testing.assert_allclose(mm.frequencies["bending"], shooting_frequencies(tab, 3, "bending"),
+                               rtol=1e-6)
+    np.testing.assert_allclose(mm.frequencies["axial"], shooting_frequencies(tab, 2, "axial"),
+                               rtol=1e-6)
+
+
 @pytest.mark.parametrize("make,match", [
     (lambda: Section(0, 1, 1.0, 1.0, -5.0), r"EI = -5.0 N m\^2 is not physical"),
     (lambda: Section(0, 1, 0.0, 1.0, 1.0), "mass_per_length = 0.0 kg/m is not physical"),
