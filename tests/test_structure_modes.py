@@ -478,6 +478,12 @@ def test_member_modes_option_errors():
         member_modes(member, 0, 61)
     with pytest.raises(OptionError, match="rtol"):
         member_modes(member, 0, 2, rtol=0.0)
+    from flexbeam.structure import integrals
+
+    with pytest.MonkeyPatch.context() as mp:  # the guard against huge automatic meshes
+        mp.setattr(integrals, "MAX_ELEMENTS", 50)
+        with pytest.raises(OptionError, match="larger rtol or fewer modes"):
+            member_modes(member, 0, 4, rtol=1e-10)
     with pytest.raises(OptionError, match="n_elements"):
         member_modes(member, 0, 2, n_elements=0)
     with pytest.raises(OptionError, match="finer mesh"):

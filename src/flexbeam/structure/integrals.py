@@ -39,6 +39,8 @@ __all__ = ["MemberModes", "ModalDamping", "member_modes", "DEFAULT_RTOL", "eleme
 #: default target relative error of the eigenvalues ω² of the highest mode asked for (the
 #: frequencies' is half of it; the integrals reach about the same, docs/structure.md)
 DEFAULT_RTOL = 1e-10
+#: largest automatic mesh (elements)
+MAX_ELEMENTS = 100_000
 #: eigenvalue error of the elements ≈ C (k h)^4 (k: local wavenumber of the highest mode, h the
 #: element length); measured on the uniform free-free beam: 1/770 (Hermite cubic, bending) and
 #: 1/720 (quadratic, axial); tests/test_structure_modes.py::test_mesh_rule_meets_rtol_and_...
@@ -206,7 +208,7 @@ def _solve(member: Member, mesh: fe.Mesh, na: int, nb: int, refine: bool = True)
     ref_a = (4.0 * Va[1] - Va[2]) if clamped else Va[0]  # slope at the root / value at the left end
     for V, ref in ((Vb, ref_b), (Va, ref_a)):
         big = np.abs(V).max(axis=0, initial=0.0)
-        weak = np.abs(ref) < 1e-8 * big * max(1.0, member.length)
+        weak = np.abs(ref) < 1e-6 * big  # (never for a free end or a clamped root; a guard)
         idx = np.argmax(np.abs(V), axis=0)
         ref = np.where(weak, V[idx, np.arange(V.shape[1])], ref)
         V *= np.where(ref < 0.0, -1.0, 1.0)
@@ -225,14 +227,19 @@ def member_modes(member: Member, n_axial: int, n_bending: int, rtol: float = DEF
     if not isinstance(member, Member):
         raise ParameterError(f"member_modes needs a flexbeam.structure.Member, got {member!r}")
     na, nb = _check_count("n_axial", n_axial), _check_count("n_bending", n_bending)
-    if isinstance(rtol, bool) or not isinstance(rtol, numbers.Real) or not 1e-14 <= rtol < 1e-1:
-        raise OptionError(f"rtol = {rtol!r} is not allowed: it must be a number in [1e-14, 0.1)")
+    if isinstance(rtol, bool) or not isinstance(rtol, numbers.Real) or not 1e-12 <= rtol < 1e-1:
+        raise OptionError(f"rtol = {rtol!r} is not allowed: it must be a number in [1e-12, 0.1) "
+                          "(the relative error of ω² of the highest mode)")
     if n_elements is None:
         coarse = fe.make_mesh(member, max(16, 4 * (max(na, nb) + 2)))
         _, lb, _, la, _ = _solve(member, coarse, na, nb, refine=False)
         wb = math.sqrt(lb[-1]) if nb else 0.0
         wa = math.sqrt(la[-1]) if na else 0.0
         mesh = fe.make_mesh(member, elements_for(member, wb, wa, float(rtol)))
+        if mesh.n_elements > MAX_ELEMENTS:
+            raise OptionError(f"rtol = {rtol!r} with {na} axial and {nb} bending modes needs "
+                              f"{mesh.n_elements} elements (more than {MAX_ELEMENTS}): ask for a "
+                              "larger rtol or fewer modes")
     else:
         if isinstance(n_elements, bool) or not isinstance(n_elements, numbers.Integral) \
                 or n_elements < 1:
