@@ -4,7 +4,8 @@
     python -m derive --out DIR       # write elsewhere (tests regenerate into a temporary folder)
     python -m derive --check         # compare with generated/, print a diff, exit 1 if different
 
-Writes one NumPy module per effect set (eom_<letters>.py), its compiled driver for the numba
+Writes one NumPy module per effect set (eom_<letters>.py), the C99 kernels of the free beam's
+models for the C backend (eom_<letters>.c, derive/ckernels.py), its compiled driver for the numba
 backend (fast_<letters>.py, derive/drivers.py), the registry (__init__.py) and the catalogue of
 terms (terms.py). The output is byte-stable: no dates, no host names; every file carries the command, the hash of
 the derivation sources and the SymPy version.
@@ -23,7 +24,7 @@ from pathlib import Path
 
 import sympy as sp
 
-from . import codegen, drivers
+from . import ckernels, codegen, drivers
 from .beam import DESCRIPTIONS, FLOATING
 from .virtual_work import EFFECTS, VirtualWork
 
@@ -77,15 +78,18 @@ def _derive(name: str):
 
 
 def _generate(task):
-    """Model texts of a chunk of effect sets of one description (a worker task): [(effects, name, text, ops)]."""
+    """Model texts of a chunk of effect sets of one description (a worker task):
+    [(effects, name, text, ops, C text or None)]."""
     dname, deriv, chunk = task
     d = {x.name: x for x in DESCRIPTIONS}[dname]
     out = []
     for eff in chunk:
         base = codegen.module_name(eff)
         name = base if d is FLOATING else d.prefix + base.split("_", 1)[1]
-        text, ops = codegen.generate_module(deriv, eff, CONTENT, module_header(), description=d)
-        out.append((eff, name, stamp(text), ops))
+        c_parts = [] if d is FLOATING else None
+        text, ops = codegen.generate_module(deriv, eff, CONTENT, module_header(), description=d, c_parts=c_parts)
+        ctext = stamp(ckernels.c_module(name, c_parts, "axial" in eff, module_header())) if c_parts else None
+        out.append((eff, name, stamp(text), ops, ctext))
     return out
 
 
@@ -121,8 +125,8 @@ def render(progress=True) -> dict[str, str]:
                   f"descriptions on {n} process(es)", file=sys.stderr, flush=True)
         texts = {}
         for chunk in run(_generate, tasks):
-            for eff, name, text, ops in chunk:
-                texts[name] = (eff, text, ops)
+            for eff, name, text, ops, ctext in chunk:
+                texts[name] = (eff, text, ops, ctext)
     finally:
         if pool is not None:
             pool.shutdown()
@@ -133,8 +137,9 @@ def render(progress=True) -> dict[str, str]:
     configs = {}  # description name -> [(effects, module)] of the descriptions other than FLOATING
     for eff in sets:
         name = codegen.module_name(eff)
-        _, text, _ = texts[name]
+        _, text, _, ctext = texts[name]
         files[f"{name}.py"] = text
+        files[ckernels.c_name(name)] = ctext
         files[f"{drivers.driver_name(name)}.py"] = stamp(drivers.driver_module(name, text, module_header()))
         registry.append((eff, name))
         for d in DESCRIPTIONS:
@@ -224,12 +229,12 @@ def write(files: dict[str, str], out: Path) -> None:
         text = files[name]
         if path.exists() and path.read_text() == text:
             continue
-        fd, tmp = tempfile.mkstemp(dir=out, prefix=".tmp-", suffix=".py")
+        fd, tmp = tempfile.mkstemp(dir=out, prefix=".tmp-", suffix=path.suffix)
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
         os.replace(tmp, path)
     keep = set(files)
-    for pattern in ("eom_*.py", "fast_*.py"):  # eom_hub_* included
+    for pattern in ("eom_*.py", "eom_*.c", "fast_*.py"):  # eom_hub_* included
         for stale in out.glob(pattern):
             if stale.name not in keep:
                 stale.unlink()
@@ -243,7 +248,7 @@ def compare(files: dict[str, str], out: Path) -> list[str]:
         old = path.read_text() if path.exists() else ""
         if old != files[name]:
             diffs.append("".join(difflib.unified_diff(old.splitlines(True), files[name].splitlines(True), f"a/{name}", f"b/{name}")))
-    existing = {p.name for p in out.glob("*.py")}
+    existing = {p.name for p in out.glob("*.py")} | {p.name for p in out.glob("*.c")}
     for extra in sorted(existing - set(files)):
         diffs.append(f"only in {out}: {extra}\n")
     return diffs

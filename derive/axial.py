@@ -154,7 +154,7 @@ def reduced_blocks(B):
     return system, stretch
 
 
-def parts(B, axial_on, ops):
+def parts(B, axial_on, ops, c_parts=None):
     """Generated source parts (NumPy kernels + loop kernels) appended to an axial model module."""
     if not axial_on:
         return []
@@ -176,7 +176,7 @@ def parts(B, axial_on, ops):
     )
     out.append(src)
     out.append(loops.loop_kernel("reduced_system", ["nu", "nud", *INTEGRAL_ARGS], "I",
-                                 "the reduced axial system (derive/axial.py).", system, ["M", "f"]))
+                                 "the reduced axial system (derive/axial.py).", system, ["M", "f"], c_parts))
     src, ops["stretch"] = function(
         "stretch", ["nu", "nud", "nudd"],
         "Quasi-static stretch (derive/axial.py): K_qq(θ̇) in M[iq, iq] and the right-hand side "
@@ -186,7 +186,7 @@ def parts(B, axial_on, ops):
     )
     out.append(src)
     out.append(loops.loop_kernel("stretch", ["nu", "nud", "nudd", *INTEGRAL_ARGS], "I",
-                                 "the quasi-static stretch system (derive/axial.py).", stretch, ["M", "f"]))
+                                 "the quasi-static stretch system (derive/axial.py).", stretch, ["M", "f"], c_parts))
     return out
 
 

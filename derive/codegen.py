@@ -273,12 +273,14 @@ def block_target(row, col):
     return f"M[{SLICE[row]}, {SLICE[col]}]"
 
 
-def generate_module(deriv: Derivation, effects, source_hash: str, header: str, description=FLOATING) -> tuple[str, dict]:
+def generate_module(deriv: Derivation, effects, source_hash: str, header: str, description=FLOATING, c_parts=None) -> tuple[str, dict]:
     """Text of the model module of one effect set of one beam description (and its op counts).
 
     The free beam's modules (derive.beam.FLOATING) also carry the numba loop kernels of the compiled
     drivers; a clamped description's (derive.beam.HUB) are NumPy models assembled per appendage by
     flexbeam.hub and take the hub integrals (HUB_ARGS) too.
+    c_parts: a list that receives the C99 twins of the loop kernels (derive/loops.py c_kernel), the
+    kernels of the C backend (derive/ckernels.py writes them into eom_<letters>.c).
     """
     effects = frozenset(effects)
     hub = description.clamped
@@ -365,7 +367,7 @@ SYMPY_VERSION = "{sp.__version__}"
     blocks = [("M", r, c, e) for (r, c), e in sorted(B.M.items(), key=lambda kv: (ROWS.index(kv[0][0]), ROWS.index(kv[0][1])))]
     blocks += [("f", r, None, e) for r, e in f_rows.items() if not _is_zero(e)]
     if not hub:
-        parts.append(loops.loop_kernel("rhs", ["nu", "nud", *INTEGRAL_ARGS], "I", "M and f of M nu'' = f.", blocks, ["M", "f"]))
+        parts.append(loops.loop_kernel("rhs", ["nu", "nud", *INTEGRAL_ARGS], "I", "M and f of M nu'' = f.", blocks, ["M", "f"], c_parts))
 
     # -- residual Jacobians --------------------------------------------------------------------------
     pos = {"x": sp.Symbol("x_b", real=True), "y": sp.Symbol("y_b", real=True), "theta": sp.Symbol("theta", real=True), "q": modal.q, "eta": modal.eta}
@@ -431,7 +433,7 @@ SYMPY_VERSION = "{sp.__version__}"
     blocks = [("F", r, None, Lrows[r]) for r in rows if r in Lrows]
     if not hub:
         parts.append(loops.loop_kernel("load_projection_body", ["nu", *POINT_ARGS, "bx", "by"], "P",
-                                   "generalized forces of point forces with body components (bx, by).", blocks, ["F"]))
+                                   "generalized forces of point forces with body components (bx, by).", blocks, ["F"], c_parts))
     outs = []
     for r in rows:
         if r not in Lrows:
@@ -464,7 +466,7 @@ SYMPY_VERSION = "{sp.__version__}"
     blocks = [("F", r, None, Mrows[r]) for r in rows if r in Mrows]
     if not hub:
         parts.append(loops.loop_kernel("load_projection_moment", ["nu", *MOMENT_ARGS, "m"], "P",
-                                   "generalized forces of point moments m.", blocks, ["F"]))
+                                   "generalized forces of point moments m.", blocks, ["F"], c_parts))
 
     # -- point kinematics ------------------------------------------------------------------------------
     pk = {}
@@ -487,7 +489,7 @@ SYMPY_VERSION = "{sp.__version__}"
     )
     parts.append(src)
     if not hub:  # the free beam only: the hub runtime integrates its axial dofs
-        parts += axred.parts(B, axial, ops)  # issue 14: reduced axial dofs (derive/axial.py)
+        parts += axred.parts(B, axial, ops, c_parts)  # issue 14: reduced axial dofs (derive/axial.py)
     parts.append(f"OPS = {dict(sorted(ops.items()))!r}\n")
     return "\n\n".join(p.rstrip("\n") + "\n" for p in parts).replace("\n\n\n\n", "\n\n\n"), ops
 

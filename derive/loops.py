@@ -88,10 +88,13 @@ class _Names:
         return f"k{self.k}"
 
 
-def _element(f, a, b):
-    """(code, extra loops) of element (a, b) of factor f; a, b are index codes or None (unit dim)."""
+def _element(f, a, b, lang="py"):
+    """(code, extra loops) of element (a, b) of factor f; a, b are index codes or None (unit dim).
+
+    lang "c": row-major flat indexing of the C kernels (the column count is the symbolic dimension).
+    """
     if isinstance(f, sp.Transpose):
-        return _element(f.arg, b, a)
+        return _element(f.arg, b, a, lang)
     name = f.name
     r, c = f.shape
     if name == "onesP":
@@ -105,10 +108,12 @@ def _element(f, a, b):
         return f"{arr}[{off} + {i}]", []
     if len(idx) == 0:
         return name, []
+    if lang == "c" and len(idx) == 2:
+        return f"{name}[({idx[0]})*{_dim(c)} + {idx[1]}]", []
     return f"{name}[{', '.join(idx)}]", []
 
 
-def term_code(factors, i, j, names):
+def term_code(factors, i, j, names, lang="py"):
     """(loops, product code) of element (i, j) of a chain of factors.
 
     loops: list of (index variable, bound) of the inner sums, outermost first.
@@ -124,23 +129,27 @@ def term_code(factors, i, j, names):
             loops.append((v, d))
     parts = []
     for m, f in enumerate(factors):
-        code, extra = _element(f, idx[m], idx[m + 1])
+        code, extra = _element(f, idx[m], idx[m + 1], lang)
         if extra:  # Σ_p b_p C[p, a, b]
             p = names.new()
             loops.append((p, "npt"))
             aa, bb = (idx[m], idx[m + 1]) if not isinstance(f, sp.Transpose) else (idx[m + 1], idx[m])
-            code = f"C[{p}, {aa}, {bb}]*{CONTRACTED[extra[0]]}[{p}]"
+            code = (f"C[{p}, {aa}, {bb}]*{CONTRACTED[extra[0]]}[{p}]" if lang == "py" else
+                    f"C[({p}*nb + {aa})*nb + {bb}]*{CONTRACTED[extra[0]]}[{p}]")
         if code:
             parts.append(code)
     return loops, "*".join(parts) if parts else "1.0"
 
 
-def scalar_cse(outputs):
-    """Joint CSE of the scalar coefficients of all terms: (lines, [(target, [(coef code, factors)])])."""
+def scalar_cse(outputs, pairs=None):
+    """Joint CSE of the scalar coefficients of all terms: (lines, [(target, [(coef code, factors)])]);
+    pairs: a list that receives the (symbol, expression) pairs of the lines (for the C kernels)."""
     expanded = [(t, expand(e)) for t, e in outputs]
     coefs = [c for _, ts in expanded for c, _ in ts]
     repl, reduced = sp.cse(coefs, symbols=sp.numbered_symbols("c"), order="canonical") if coefs else ([], [])
     lines = [f"{_printer.doprint(s)} = {_printer.doprint(e)}" for s, e in repl]
+    if pairs is not None:
+        pairs.extend(repl)
     out, k = [], 0
     for t, ts in expanded:
         row = []
@@ -156,37 +165,97 @@ def _num(c):
     return repr(float(c)) if not c.is_Integer else str(int(c))
 
 
-def _coef_prefix(c):
+def _coef_prefix(c, pr=None):
     """(sign, code) so that a term is written `acc += code*product` or `acc -= ...`."""
+    pr = pr or _printer
     if c == 1:
         return "+", ""
     if c == -1:
         return "-", ""
     if isinstance(c, sp.Mul) and c.args[0] == -1:
-        return "-", _printer.parenthesize(-c, 50) + "*"
+        return "-", pr.parenthesize(-c, 50) + "*"
     if c.is_Number and c < 0:
         return "-", _num(-c) + "*"
     if c.is_Number:
         return "+", _num(c) + "*"
-    return "+", _printer.parenthesize(c, 50) + "*"
+    return "+", pr.parenthesize(c, 50) + "*"
 
 
-def block_lines(array, row, col, rdim, cdim, terms, names):
+class _Py:
+    """Statement syntax of the Python (numba) loop kernels."""
+
+    printer = _printer
+    end = ""
+
+    @staticmethod
+    def loop(v, d):
+        return f"for {v} in range({d}):"
+
+    @staticmethod
+    def close():
+        return None
+
+    @staticmethod
+    def target(array, idx):
+        return f"{array}[" + ", ".join(idx) + "]"
+
+    @staticmethod
+    def init(name, code):
+        return f"{name} = {code}"
+
+
+class _C:
+    """Statement syntax of the C99 kernels (row-major flat arrays, M is n x n)."""
+
+    end = ";"
+
+    def __init__(self):
+        from .cprinter import CPrinter
+
+        self.printer = CPrinter()
+
+    @staticmethod
+    def loop(v, d):
+        return f"for (int {v} = 0; {v} < {d}; ++{v}) {{"
+
+    @staticmethod
+    def close():
+        return "}"
+
+    @staticmethod
+    def target(array, idx):
+        if len(idx) == 2:
+            return f"{array}[({idx[0]})*n + {idx[1]}]"
+        return f"{array}[{idx[0]}]"
+
+    @staticmethod
+    def init(name, code):
+        return f"double {name} = {code};"
+
+
+def block_lines(array, row, col, rdim, cdim, terms, names, lang=_Py):
     """Loops computing one output block: array[row..., col...] = Σ terms.
 
     row/col: (offset code, dim) with dim a loop bound or None for a single index.
     terms: [(coefficient, factors)] whose chains have shape (rdim, cdim).
+    lang: the statement syntax (_Py for the numba loop kernels, a _C for the C kernels): the same
+    loop structure, terms and order in both.
     """
+    L = lang
+    e = L.end
     lines = []
     ind = ""
+    closes = []
     i = j = None
     if rdim is not None:
         i = "i"
-        lines.append(f"for i in range({rdim}):")
+        lines.append(L.loop("i", rdim))
+        closes.append(ind)
         ind += "    "
     if cdim is not None:
         j = "j"
-        lines.append(ind + f"for j in range({cdim}):")
+        lines.append(ind + L.loop("j", cdim))
+        closes.append(ind)
         ind += "    "
     # group by loop structure (fused loop nests)
     groups = {}
@@ -195,7 +264,7 @@ def block_lines(array, row, col, rdim, cdim, terms, names):
         if not fs:
             loops, prod = [], "1.0"
         else:
-            loops, prod = term_code(fs, i, j, names)
+            loops, prod = term_code(fs, i, j, names, "py" if L is _Py else "c")
         key = tuple(d for _, d in loops)
         if key not in groups:
             groups[key] = (loops, [])
@@ -206,38 +275,48 @@ def block_lines(array, row, col, rdim, cdim, terms, names):
             if v != gv:
                 prod = _rename(prod, v, gv)
         groups[key][1].append((c, prod))
-    target = f"{array}[" + ", ".join(_index(off, v) for off, v in ((row[0], i), (col[0], j)) if off is not None) + "]"
-    init = _sum_code(groups[()][1]) if () in groups else "0.0"
+    target = L.target(array, [_index(off, v) for off, v in ((row[0], i), (col[0], j)) if off is not None])
+    init = _sum_code(groups[()][1], L.printer) if () in groups else "0.0"
     if order == [()]:  # no inner sums: one assignment
-        return lines + [ind + f"{target} = {init}"]
-    body = [ind + f"acc = {init}"]
-    for key in order:
-        if key == ():
-            continue
-        loops, tl = groups[key]
-        li = ind
-        for v, d in loops:
-            body.append(li + f"for {v} in range({d}):")
-            li += "    "
-        for c, prod in tl:
-            sign, code = _term(c, prod)
-            body.append(li + f"acc {sign}= {code}")
-    lines += body
-    lines.append(ind + f"{target} = acc")
+        lines.append(ind + f"{target} = {init}{e}")
+    else:
+        lines.append(ind + (f"acc = {init}" if L is _Py else f"double acc = {init};"))
+        for key in order:
+            if key == ():
+                continue
+            loops, tl = groups[key]
+            li = ind
+            inner = []
+            for v, d in loops:
+                lines.append(li + L.loop(v, d))
+                inner.append(li)
+                li += "    "
+            for c, prod in tl:
+                sign, code = _term(c, prod, L.printer)
+                lines.append(li + f"acc {sign}= {code}{e}")
+            if L is not _Py:
+                lines += [x + "}" for x in reversed(inner)]
+        lines.append(ind + f"{target} = acc{e}")
+    if L is not _Py:
+        if rdim is None and cdim is None and order != [()]:
+            lines = ["{"] + ["    " + x for x in lines] + ["}"]
+        elif order != [()]:  # acc is declared inside the innermost output loop: already scoped
+            pass
+        lines += [x + "}" for x in reversed(closes)]
     return lines
 
 
-def _term(c, prod):
+def _term(c, prod, pr=None):
     """(sign, code) of the term c·prod, written `acc += code` or `acc -= code`."""
-    sign, cc = _coef_prefix(c)
+    sign, cc = _coef_prefix(c, pr)
     return sign, (cc[:-1] if prod == "1.0" and cc else cc + prod)
 
 
-def _sum_code(tl):
+def _sum_code(tl, pr=None):
     """Code of Σ c·prod for terms without inner sums."""
     out = ""
     for c, prod in tl:
-        sign, code = _term(c, prod)
+        sign, code = _term(c, prod, pr)
         out += (f" {sign} " if out else ("-" if sign == "-" else "")) + code
     return out
 
@@ -261,14 +340,21 @@ SCALAR_STATE = {
 }
 
 
-def loop_kernel(name, args, kind, doc, blocks, arrays):
+#: scalar arguments of the kernels (everything else is an array)
+SCALARS = ("Mb", "J0")
+
+
+def loop_kernel(name, args, kind, doc, blocks, arrays, c_out=None):
     """Source of an allocation-free loop kernel ``_{name}_into(args..., arrays...)``.
 
     blocks: list of (array, row, col, expr) with row/col keys of POS (col None for vectors);
     arrays: the output arrays (zeroed first, then every nonzero block written).
+    c_out: a list to which the C99 twin of the kernel (c_kernel, same CSE, loops and term order) is
+    appended.
     """
     outputs = [((a, r, c), e) for a, r, c, e in blocks]
-    cse, terms = scalar_cse(outputs)
+    pairs = []
+    cse, terms = scalar_cse(outputs, pairs)
     syms = set()
     for _, e in outputs:
         if hasattr(e, "free_symbols"):
@@ -281,8 +367,21 @@ def loop_kernel(name, args, kind, doc, blocks, arrays):
     body += cse
     for a in arrays:
         body.append(f"{a}[:] = 0.0" if a in ("f", "F", "Q") else f"{a}[:, :] = 0.0")
+    blk, ops = _blocks(outputs, terms, _Py)
+    body += blk
+    head = [f"def _{name}_into({', '.join(list(args) + list(arrays))}):",
+            f'    """Loop kernel of `{name}`: {doc} Writes {", ".join(arrays)} in place, allocates nothing '
+            f'(compiled backend). {ops} terms."""']
+    if c_out is not None:
+        c_out.append(c_kernel(name, args, kind, doc, arrays, outputs, terms, syms, ops, pairs))
+    return "\n".join(head + ["    " + ln for ln in body] + ["    return None"]) + "\n"
+
+
+def _blocks(outputs, terms, lang):
+    """(lines, term count) of all output blocks in the syntax lang."""
     names = _Names()
     ops = 0
+    body = []
     for (array, r, c), ts in terms:
         if not ts:
             continue
@@ -296,9 +395,33 @@ def loop_kernel(name, args, kind, doc, blocks, arrays):
         for cf, fs in ts:
             if not fs and (rdim or cdim):
                 raise ValueError(f"scalar term {cf} in the non-scalar block {array}[{r}, {c}]")
-        body += block_lines(array, row, col, rdim, cdim, ts, names)
+        body += block_lines(array, row, col, rdim, cdim, ts, names, lang)
         ops += len(ts)
-    head = [f"def _{name}_into({', '.join(list(args) + list(arrays))}):",
-            f'    """Loop kernel of `{name}`: {doc} Writes {", ".join(arrays)} in place, allocates nothing '
-            f'(compiled backend). {ops} terms."""']
-    return "\n".join(head + ["    " + ln for ln in body] + ["    return None"]) + "\n"
+    return body, ops
+
+
+def c_signature(name, args, kind, arrays):
+    """C prototype of kernel `name`: dimensions first, then the arguments of the loop kernel."""
+    dims = ["int na", "int nb"] + (["int npt"] if kind == "P" else [])
+    ps = [f"double {a}" if a in SCALARS else f"const double *{a}" for a in args]
+    ps += [f"double *{a}" for a in arrays]
+    return f"static inline void fb_{name}_into({', '.join(dims + ps)})"
+
+
+def c_kernel(name, args, kind, doc, arrays, outputs, terms, syms, ops, cse_pairs):
+    """C99 twin of loop_kernel's kernel: the same CSE'd coefficients and loop nests, row-major flat
+    arrays (M is n x n, n = 3 + na + nb), no allocation."""
+    C = _C()
+    body = ["const int n = 3 + na + nb;", "const int oe = 3 + na;", "(void)n; (void)oe;"]
+    for s, ln in SCALAR_STATE.items():
+        if s in syms:
+            v, rhs = ln.split(" = ")
+            body.append(f"const double {v} = {rhs};")
+    body += [f"const double {C.printer.doprint(s)} = {C.printer.doprint(e)};" for s, e in cse_pairs]
+    for a in arrays:
+        size = "n" if a in ("f", "F", "Q") else "n*n"
+        body.append(f"for (int z = 0; z < {size}; ++z) {a}[z] = 0.0;")
+    blk, _ = _blocks(outputs, terms, C)
+    body += blk
+    head = [f"/* `{name}`: {doc} Writes {', '.join(arrays)}; {ops} terms. */", c_signature(name, args, kind, arrays) + " {"]
+    return "\n".join(head + ["    " + ln for ln in body] + ["}"]) + "\n"

@@ -143,7 +143,9 @@ def test_regeneration_is_byte_identical(tmp_path):
     env = dict(os.environ, PYTHONHASHSEED="0")
     r = subprocess.run([sys.executable, "-m", "derive", "--out", str(tmp_path), "--quiet"], cwd=ROOT, env=env, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    diffs = derive_main.compare({p.name: p.read_text() for p in tmp_path.glob("*.py")}, ROOT / "generated")
+    made = sorted(tmp_path.glob("*.py")) + sorted(tmp_path.glob("*.c"))  # the C kernels too (issue 23)
+    assert any(p.suffix == ".c" for p in made)
+    diffs = derive_main.compare({p.name: p.read_text() for p in made}, ROOT / "generated")
     assert not diffs, "".join(diffs)[:4000]
 
 
@@ -173,8 +175,8 @@ def test_model_files_carry_their_own_content_hash():
     import hashlib
 
     gen_dir = Path(__file__).resolve().parents[1] / "generated"
-    files = sorted(gen_dir.glob("eom_*.py")) + sorted(gen_dir.glob("fast_*.py"))
-    assert len(files) >= 128
+    files = sorted(gen_dir.glob("eom_*.py")) + sorted(gen_dir.glob("fast_*.py")) + sorted(gen_dir.glob("eom_*.c"))
+    assert len(files) >= 192
     for p in files[::9]:
         text = p.read_text()
         m = re.search(r"content hash ([0-9a-f]{16})", text)

@@ -508,7 +508,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         pilot_eff = frozenset(EFFECTS)
     res = simulate(scene, effects=pilot_eff, n_axial=na_min if "axial" in pilot_eff else None, n_bending=npil,
                    rtol=PILOT_RTOL, atol=PILOT_RTOL, backend=backend, axial="dynamic")
-    compiled = res.backend == "numba"
+    compiled = res.backend in ("c", "numba")
     w1 = first_bending_frequency(beam)
     reasons = []
     if res.status != "success" or len(res.t) < 2:

@@ -150,8 +150,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "with --model auto, the advisor's choice), integrated (dynamic), statically condensed "
                    "(no stiff modes), integrated from their quasi-static equilibrium, or reduced (stretch "
                    "and its rate on the slow manifold, docs/axial.md)")
-    s.add_argument("--backend", choices=("auto", "numpy", "numba"), default="auto",
-                   help="generated code as NumPy + SciPy, or compiled with numba (auto: numba if installed)")
+    s.add_argument("--backend", choices=("auto", "c", "numpy", "numba"), default="auto",
+                   help="generated code compiled to C (built by the system compiler on first use), as NumPy + "
+                   "SciPy, or compiled with numba (optional); auto: c where a C compiler exists, else numpy")
     s.add_argument("--rtol", type=_positive_float("--rtol"), metavar="X",
                    help="relative tolerance (default 1e-8)")
     s.add_argument("--atol", type=_positive_float("--atol"), metavar="X",
@@ -186,7 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tolerance_args(ad)
     ad.add_argument("--n-axial", type=_count("--n-axial"), metavar="N", help="fix the number of axial modes")
     ad.add_argument("--n-bending", type=_count("--n-bending"), metavar="N", help="fix the number of bending modes")
-    ad.add_argument("--backend", choices=("auto", "numpy", "numba"), default="auto", help="backend of the pilot run")
+    ad.add_argument("--backend", choices=("auto", "c", "numpy", "numba"), default="auto", help="backend of the pilot run")
     ad.add_argument("--json", action="store_true", help="print the advice as JSON")
 
     sc = sub.add_parser("scenes", help="list the built-in scenes, or describe/validate one",

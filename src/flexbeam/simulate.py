@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -702,8 +703,8 @@ def simulate(
             axial_note = f"; axial='auto': {'reduced' if ok else 'integrated'} axial dofs, {why}"
     backend_used = None
     if method is None:  # the default depends on the backend (chosen once: it compiles the loads)
-        backend_used = _choose_backend(backend, scene, mdl)
-        method, reason = default_method(mdl, axial, scene, compiled=backend_used == "numba")
+        backend_used = _choose_backend(backend, scene, mdl, axial)
+        method, reason = default_method(mdl, axial, scene, compiled=backend_used in COMPILED)
     else:
         if method not in METHODS:
             raise OptionError(f"unknown method {method!r}: choose one of {', '.join(METHODS)}")
@@ -764,8 +765,16 @@ def simulate(
         if bad:
             run.status, run.message = "failed", bad
     if backend_used is None:
-        backend_used = _choose_backend(backend, run_scene, mdl)
+        backend_used = _choose_backend(backend, run_scene, mdl, axial)
     compile_time = 0.0
+    if backend_used == "c":  # build (or load from the cache) the model's library, outside the timing
+        from . import cbackend, fast
+
+        t_build = time.perf_counter()
+        cbackend.library(mdl.module.__name__, notice=compile_notice is not False)
+        compile_time = time.perf_counter() - t_build
+        if loop is not None:
+            loop.act.bind_compiled(fast.loads(run_scene, mdl))
     if backend_used == "numba":
         from . import fast
 
@@ -797,10 +806,12 @@ def simulate(
         run.first_samples(y0)
     elif backend_used == "numba" and method == "DOP853":
         run.integrate_numba(y0)
-    else:
+    elif backend_used == "c" and method == "DOP853":
+        run.integrate_c(y0)
+    else:  # SciPy's solvers: the numba right-hand side and Jacobian, or the NumPy ones (also for "c")
         run.integrate_scipy(y0, jacobian, compiled=backend_used == "numba")
     run.check_stiffness()
-    run.expand(compiled=backend_used == "numba")
+    run.expand(backend=backend_used)
     reason += run.method_note
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     if progress is not None:
@@ -925,14 +936,44 @@ def _foreshortened_points(mdl, nus, scene):
     return points
 
 
-def _choose_backend(backend, scene, mdl):
+#: the compiled backends: "c" (generated C kernels + csrc/dop853.c, flexbeam.cbackend) and "numba"
+COMPILED = ("c", "numba")
+BACKENDS = ("auto", "c", "numpy", "numba")
+_NOTED = set()  # one-line notices already printed in this process (no compiler)
+
+
+def _choose_backend(backend, scene, mdl, axial="dynamic"):
+    """The backend of a run: 'auto' ($FLEXBEAM_BACKEND, else 'c' where a C compiler exists and the
+    run has a C form, else NumPy), 'c', 'numpy' or 'numba' (optional: numba installed)."""
     from . import fast
 
     if backend == "auto":
-        backend = os.environ.get("FLEXBEAM_BACKEND", "auto")
-    if backend not in ("auto", "numpy", "numba"):
-        raise OptionError(f"backend = {backend!r}: choose 'auto', 'numpy' or 'numba'")
+        backend = os.environ.get("FLEXBEAM_BACKEND", "auto") or "auto"
+    if backend not in BACKENDS:
+        raise OptionError(f"backend = {backend!r}: choose 'auto', 'c', 'numpy' or 'numba'")
     if backend == "numpy":
+        return "numpy"
+    if backend in ("auto", "c"):
+        from . import cbackend
+
+        reason = None
+        if axial == "quasistatic":
+            reason = "axial='quasistatic' (static condensation) has no C form"
+        elif cbackend.find_compiler() is None:
+            reason = cbackend.NO_COMPILER
+            if backend == "auto" and reason not in _NOTED:
+                _NOTED.add(reason)
+                print(f"flexbeam: {reason}", file=sys.stderr, flush=True)
+        else:
+            try:
+                cbackend.kernel_source(mdl.module.__name__)
+                fast.loads(scene, mdl)
+            except fast.NotCompilable as exc:
+                reason = str(exc)
+        if reason is None:
+            return "c"
+        if backend == "c":
+            raise OptionError(f"backend 'c' is not available for this run: {reason}")
         return "numpy"
     reason = None
     if not fast.HAVE_NUMBA:
@@ -1072,13 +1113,19 @@ class _Run:
         keep = [i for i in range(n) if not 3 <= i < 3 + na]
         return np.concatenate([y0[:n][keep], y0[n:][keep]])
 
-    def expand(self, compiled=False):
+    def expand(self, backend="numpy"):
         """Full samples (ν, ν̇) with the quasi-static q reconstructed (q̇ reported as 0; reduced: q and q̇)."""
         if not self.qs:
             return
         mdl, n = self.mdl, self.mdl.n
         Y = np.full((len(self.ts), 2 * n), np.nan)
-        if compiled:
+        if backend == "c" and self.reduced:
+            from . import cbackend, fast
+
+            lib = cbackend.library(mdl.module.__name__)
+            LD = fast.loads(self.scene, mdl)
+            cond = lambda t, yr: lib.reduced_full(mdl, LD, t, yr)  # noqa: E731
+        elif backend == "numba":
             from . import fast
 
             drv = fast.driver(mdl.module.__name__)
@@ -1156,6 +1203,68 @@ class _Run:
         self.njev += rhs.njev
 
     # -- engine 2: compiled DOP853 (numba), same tableau and step control ------------------------------
+    def integrate_c(self, y0):
+        """The C backend's DOP853 (csrc/dop853.c, flexbeam.cbackend): one call per segment."""
+        import ctypes
+
+        from . import cbackend, fast
+
+        mdl, n = self.mdl, self.mdl.n
+        lib = cbackend.library(mdl.module.__name__)
+        LD = fast.loads(self.scene, mdl)
+        Mst, k1 = lib.model(mdl)
+        Lst, k2 = lib.loads(LD)
+        Tst, k3 = lib.tableau()
+        tipphi = np.ascontiguousarray(self.tip.phi, dtype=np.float64)
+        self.first_samples(y0)
+        ts = np.ascontiguousarray(self.ts, dtype=np.float64)
+        if not (self.Y.flags.c_contiguous and self.Y.dtype == np.float64):
+            self.Y = np.ascontiguousarray(self.Y, dtype=np.float64)
+        L = self.L
+        P = cbackend._P
+        a = cbackend.RunArgs(
+            rtol=self.rtol, atol=self.atol, max_step=self.max_step, defl_div=DIVERGED_DEFLECTION * L,
+            defl_valid=VALID_DEFLECTION * L, reduced=int(self.reduced), qs=self.qs, m=2 * self.nr, ie=self.ie,
+            ntip=tipphi.shape[0], nts=len(ts), stop_valid=int(bool(self.stop_on_invalid)), max_steps=10**9,
+            tipphi=tipphi.ctypes.data_as(P), ts=ts.ctypes.data_as(P), Ys=self.Y.ctypes.data_as(P), t=0.0, h_abs=0.0,
+            k=self.k)
+        y = np.array(y0, dtype=np.float64)
+        yp = y.ctypes.data_as(P)
+        t = 0.0
+        chunk = max(self.t_final / 20.0, 1e-9)  # return to Python for progress about 20 times
+        codes = {3: "step size too small", 5: "too many steps", 7: "out of memory"}
+        run = lib.lib.fb_run
+        for seg_a, b in zip(self.edges[:-1], self.edges[1:]):
+            if not self.sample(seg_a, y):
+                break
+            while t < b and self.status == "success":
+                te = min(b, t + chunk)
+                if b - te < 1e-9 * max(1.0, b):
+                    te = b
+                st = run(ctypes.byref(Mst), ctypes.byref(Lst), ctypes.byref(Tst), ctypes.byref(a), yp, ctypes.c_double(te))
+                t = a.t
+                self.k = a.k
+                self.nfev += a.nfev
+                self.nsteps += a.nsteps
+                self.t_reached = float(t)
+                if a.t_invalid >= 0:
+                    self.invalid_deflection(a.t_invalid)
+                if st == 1:
+                    defl = np.abs(tipphi @ y[self.ie:self.nr])
+                    self.diverged(t, float(defl.max()))
+                elif st == 2:
+                    self.diverged(t)
+                elif st == 4:
+                    self.invalid_deflection(t)
+                elif st == 6:
+                    self.status, self.message = "failed", ("singular mass matrix: at t = "
+                                                           f"{t:.6g} s (the model left its range of validity)")
+                elif st in codes:
+                    self.status, self.message = "failed", f"DOP853 (C) failed at t = {t:.6g} s: {codes[st]}"
+                self.tick(t)
+            if self.status != "success":
+                break
+
     def integrate_numba(self, y0):
         from . import fast
 

@@ -81,7 +81,7 @@ INSTALL_HINT = ("flexbeam sweep runs on Dask (dask.distributed), which is not in
                 "'dask[distributed]')")
 _MODEL_PRESETS = ("Un", "Z", "Sz", "F")
 _EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
-_BACKENDS = ("auto", "numpy", "numba")
+_BACKENDS = ("auto", "c", "numpy", "numba")
 _AXIAL = ("auto", "dynamic", "reduced", "quasistatic", "dynamic-equilibrium")
 _STATUS_FINAL_ERRORS = ("error", "worker-died")
 

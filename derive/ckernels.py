@@ -1,0 +1,39 @@
+"""C99 source of a generated model's kernels (the C backend, issue 23), beside its NumPy module.
+
+``generated/eom_<letters>.c`` holds the C twins of the module's loop kernels (derive/loops.py
+``c_kernel``: the same CSE'd coefficients, loop nests and term order as ``_rhs_into`` and friends):
+
+    fb_rhs_into                    M and f of M ν̈ = f (no external loads)
+    fb_load_projection_body_into   generalized forces of point forces with body components
+    fb_load_projection_moment_into generalized forces of point moments
+    fb_reduced_system_into,        the reduced axial system and stretch (axial models only,
+    fb_stretch_into                derive/axial.py; FB_AXIAL is 1)
+
+Only data arrays in and out (row-major, M is n x n with n = 3 + na + nb), no allocation and no
+integrator: the one integrator of the C backend is src/flexbeam/csrc/dop853.c, which the runtime
+(flexbeam.cbackend) compiles in one translation unit after this file.
+"""
+
+from __future__ import annotations
+
+
+def c_name(module: str) -> str:
+    """File name of the C kernels of generated module `module` (eom_<letters> -> eom_<letters>.c)."""
+    return module + ".c"
+
+
+def c_module(module: str, parts: list[str], axial: bool, header: str) -> str:
+    """Text of generated/<module>.c from the C kernels `parts` (in the order the module has them)."""
+    lines = [
+        f"// C99 kernels of flexbeam_generated.{module} (the C backend: flexbeam.cbackend).",
+        *("// " + ln if ln else "//" for ln in header.splitlines()),
+        "//",
+        "// Same expressions as the loop kernels of the NumPy module; the integrator is",
+        "// src/flexbeam/csrc/dop853.c (compiled after this file).",
+        "#include <math.h>",
+        "",
+        f'#define FB_MODULE "{module}"',
+        f"#define FB_AXIAL {1 if axial else 0}",
+        "",
+    ]
+    return "\n".join(lines) + "\n" + "\n".join(p.rstrip("\n") + "\n" for p in parts)
