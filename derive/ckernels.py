@@ -6,6 +6,8 @@
     fb_rhs_into                    M and f of M ν̈ = f (no external loads)
     fb_load_projection_body_into   generalized forces of point forces with body components
     fb_load_projection_moment_into generalized forces of point moments
+    fb_point_uv_into               body-frame coordinates (u, v) of points (output positions)
+    fb_energy_into                 kinetic and strain energy (outputs)
     fb_reduced_system_into,        the reduced axial system and stretch (axial models only,
     fb_stretch_into                derive/axial.py; FB_AXIAL is 1)
 

@@ -488,6 +488,13 @@ SYMPY_VERSION = "{sp.__version__}"
         "r", axial, "P", post=["r[:, 0] = nu[0] + c * u - s * v", "r[:, 1] = nu[1] + s * u + c * v"],
     )
     parts.append(src)
+    if c_parts is not None:  # the output kernels of the C backend (no Python twin: NumPy has its own)
+        c_parts.append(loops.c_only_kernel("point_uv", ["nu", *POINT_ARGS], "P",
+                                           "body-frame displacements-plus-positions (u, v) of the points of P.",
+                                           [("u", "p", None, bxe), ("v", "p", None, bye)], ["u", "v"]))
+        c_parts.append(loops.c_only_kernel("energy", ["nu", "nud", *INTEGRAL_ARGS], "I",
+                                           "kinetic energy T in E[0], strain energy U in E[1].",
+                                           [("E", "x", None, add(kin, None)), ("E", "y", None, add(pot, None))], ["E"]))
     if not hub:  # the free beam only: the hub runtime integrates its axial dofs
         parts += axred.parts(B, axial, ops, c_parts)  # issue 14: reduced axial dofs (derive/axial.py)
     parts.append(f"OPS = {dict(sorted(ops.items()))!r}\n")

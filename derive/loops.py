@@ -332,7 +332,8 @@ def _rename(code, old, new):
 
 
 #: row/column name of an equation block → (offset code, loop bound or None)
-POS = {"x": ("0", None), "y": ("1", None), "theta": ("2", None), "q": ("3", "na"), "eta": ("oe", "nb")}
+POS = {"x": ("0", None), "y": ("1", None), "theta": ("2", None), "q": ("3", "na"), "eta": ("oe", "nb"),
+       "p": ("0", "npt")}  # p: the points of a point set (the output kernels of the C backend)
 SCALAR_STATE = {
     "theta": "th = nu[2]", "theta_t": "thd = nud[2]", "theta_tt": "thdd = nudd[2]",
     "x_b": "xb = nu[0]", "x_b_t": "xbd = nud[0]", "x_b_tt": "xbdd = nudd[0]",
@@ -408,6 +409,18 @@ def c_signature(name, args, kind, arrays):
     return f"static inline void fb_{name}_into({', '.join(dims + ps)})"
 
 
+#: sizes of the C kernels' output arrays other than the n-vectors and n x n matrices
+C_SIZES = {"u": "npt", "v": "npt", "E": "2"}
+
+
+def c_only_kernel(name, args, kind, doc, blocks, arrays):
+    """The C kernel of blocks without a Python twin (the output kernels: positions and energies,
+    which the NumPy module evaluates with array kernels): the same IR as loop_kernel."""
+    out = []
+    loop_kernel(name, args, kind, doc, blocks, arrays, out)
+    return out[0]
+
+
 def c_kernel(name, args, kind, doc, arrays, outputs, terms, syms, ops, cse_pairs):
     """C99 twin of loop_kernel's kernel: the same CSE'd coefficients and loop nests, row-major flat
     arrays (M is n x n, n = 3 + na + nb), no allocation."""
@@ -418,8 +431,14 @@ def c_kernel(name, args, kind, doc, arrays, outputs, terms, syms, ops, cse_pairs
             v, rhs = ln.split(" = ")
             body.append(f"const double {v} = {rhs};")
     body += [f"const double {C.printer.doprint(s)} = {C.printer.doprint(e)};" for s, e in cse_pairs]
+    if any(hasattr(e, "atoms") and any(m.name == "etaCeta_P" for m in e.atoms(sp.MatrixSymbol)) for _, e in outputs):
+        body += ["double etaCeta_P[npt > 0 ? npt : 1];  /* eta.C(x_p).eta */",
+                 "for (int p = 0; p < npt; ++p) {", "    double acc = 0.0;",
+                 "    for (int a = 0; a < nb; ++a)",
+                 "        for (int b = 0; b < nb; ++b) acc += nu[oe + a]*C[(p*nb + a)*nb + b]*nu[oe + b];",
+                 "    etaCeta_P[p] = acc;", "}"]
     for a in arrays:
-        size = "n" if a in ("f", "F", "Q") else "n*n"
+        size = C_SIZES.get(a, "n" if a in ("f", "F", "Q") else "n*n")
         body.append(f"for (int z = 0; z < {size}; ++z) {a}[z] = 0.0;")
     blk, _ = _blocks(outputs, terms, C)
     body += blk

@@ -55,6 +55,9 @@ def _close(a, b, tol=1e-8, same_work=True):
     assert np.max(np.abs(a.nud - b.nud) / (1.0 + np.max(np.abs(a.nud), axis=0))) < 100 * tol
     for p in a.points:
         assert np.max(np.abs(a.points[p] - b.points[p])) < tol * 10  # metres
+    # the outputs of the samples (C: fb_samples and the generated output kernels; NumPy: its kernels)
+    for x, y in ((a.energy, b.energy), (a.angular_momentum, b.angular_momentum)):
+        assert np.max(np.abs(x - y)) <= tol * 10 * (1.0 + np.max(np.abs(x)))
     if same_work:  # the same method: about the same work (the C loop returns to Python ~20 times per
         # segment for progress: each return may cost one shortened step, 13 evaluations)
         assert abs(b.nfev - a.nfev) <= 0.1 * a.nfev + 13 * 21

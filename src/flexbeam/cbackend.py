@@ -180,7 +180,7 @@ class Library:
         lib = ctypes.CDLL(str(path))
         if lib.fb_abi() != ABI:
             raise CBuildError(f"stale C library {path} (ABI {lib.fb_abi()}, runtime {ABI}): delete it and run again")
-        for name in ("fb_run", "fb_deriv", "fb_reduced_full"):
+        for name in ("fb_run", "fb_deriv", "fb_reduced_full", "fb_samples"):
             getattr(lib, name).restype = ctypes.c_long
         self.lib = lib
         self._keep = []
@@ -221,17 +221,42 @@ class Library:
             raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
         return out
 
-    def reduced_full(self, mdl, LD, t, yr, t_hi=1e300):
-        """Full (ν, ν̇) of the reduced axial system at yr = (ν_r, ν̇_r)."""
+    def samples(self, mdl, Y, k, P):
+        """Outputs of the first k full samples Y[i] = (ν, ν̇): positions (k, n_points, 2) of the points
+        P (a flexbeam.modes point set), energy T + U (k,) and angular momentum about the centroid (k,)."""
+        M, keep = self.model(mdl)
+        Y = np.ascontiguousarray(Y[:k], dtype=np.float64)
+        npt = len(P.x)
+        pos, energy, H = np.empty((k, npt, 2)), np.empty(k), np.empty(k)
+        arrs = [np.ascontiguousarray(a, dtype=np.float64) for a in (P.x, P.psi, P.phi, P.C)]
+        st = self.lib.fb_samples(ctypes.byref(M), k, Y.ctypes.data_as(_P), npt, *[a.ctypes.data_as(_P) for a in arrs],
+                                 pos.ctypes.data_as(_P), energy.ctypes.data_as(_P), H.ctypes.data_as(_P))
+        if st:
+            raise MemoryError(STATUS.get(st, f"status {st}"))
+        return pos, energy, H
+
+    def reduced_full_fn(self, mdl, LD, t_hi=1e300):
+        """f(t, yr) -> full (ν, ν̇) of the reduced axial system at yr = (ν_r, ν̇_r); the structs are
+        made once (the load table by pointer: a rewritten held command is seen)."""
         M, k1 = self.model(mdl)
         L, k2 = self.loads(LD)
-        yr = np.ascontiguousarray(yr, dtype=np.float64)
-        nu, nud = np.empty(mdl.n), np.empty(mdl.n)
-        st = self.lib.fb_reduced_full(ctypes.byref(M), ctypes.byref(L), ctypes.c_double(t), yr.ctypes.data_as(_P),
-                                      nu.ctypes.data_as(_P), nud.ctypes.data_as(_P), ctypes.c_double(t_hi))
-        if st:
-            raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
-        return nu, nud
+        fn, n = self.lib.fb_reduced_full, mdl.n
+        pM, pL, th = ctypes.byref(M), ctypes.byref(L), ctypes.c_double(t_hi)
+
+        def full(t, yr):
+            _ = (k1, k2, M, L)  # keep the arrays and structs alive
+            yr = np.ascontiguousarray(yr, dtype=np.float64)
+            nu, nud = np.empty(n), np.empty(n)
+            st = fn(pM, pL, ctypes.c_double(t), yr.ctypes.data_as(_P), nu.ctypes.data_as(_P), nud.ctypes.data_as(_P), th)
+            if st:
+                raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
+            return nu, nud
+
+        return full
+
+    def reduced_full(self, mdl, LD, t, yr, t_hi=1e300):
+        """Full (ν, ν̇) of the reduced axial system at yr = (ν_r, ν̇_r)."""
+        return self.reduced_full_fn(mdl, LD, t_hi)(t, yr)
 
 
 _LIBS: dict = {}

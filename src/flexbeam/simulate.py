@@ -829,6 +829,11 @@ def simulate(
             np.ascontiguousarray(Y), len(tt), n, fast.integral_tuple(mdl.integrals), P_out.x,
             np.ascontiguousarray(P_out.psi), np.ascontiguousarray(P_out.phi), np.ascontiguousarray(P_out.C))
         points = {nm: np.ascontiguousarray(xy_all[:, j]) for j, nm in enumerate(names)}
+    elif backend_used == "c":  # the same in C (the generated output kernels, csrc/dop853.c fb_samples)
+        from . import cbackend
+
+        xy_all, energy, H = cbackend.library(mdl.module.__name__).samples(mdl, Y, len(tt), P_out)
+        points = {nm: np.ascontiguousarray(xy_all[:, j]) for j, nm in enumerate(names)}
     else:
         points = {nm: np.empty((len(tt), 2)) for nm in names}
         energy = np.empty(len(tt))
@@ -1122,9 +1127,7 @@ class _Run:
         if backend == "c" and self.reduced:
             from . import cbackend, fast
 
-            lib = cbackend.library(mdl.module.__name__)
-            LD = fast.loads(self.scene, mdl)
-            cond = lambda t, yr: lib.reduced_full(mdl, LD, t, yr)  # noqa: E731
+            cond = cbackend.library(mdl.module.__name__).reduced_full_fn(mdl, fast.loads(self.scene, mdl))
         elif backend == "numba":
             from . import fast
 

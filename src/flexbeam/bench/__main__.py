@@ -19,7 +19,7 @@ from .common import Log, config, machine_info, read_json, write_json
 from .context import Context
 from .report import FullReportProtected
 
-SECTIONS = ("wp", "percall", "derive", "baselines", "fixed", "axred")
+SECTIONS = ("wp", "percall", "derive", "baselines", "fixed", "axred", "cbackend")
 
 
 def _config_dict(cfg) -> dict:
@@ -51,6 +51,15 @@ def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrid
     ctx = Context(cfg, log)
     out = Path(out)
     results = {"config": _config_dict(cfg), "machine": machine_info()}
+    merged = False
+    previous = out / "data" / "results.json"
+    if set(sections) != set(SECTIONS) and previous.exists():
+        # a subset of the sections: update them in the report of the last run of this mode, keep the rest
+        old = read_json(previous)
+        if old.get("config", {}).get("mode") == mode:
+            old.setdefault("updated_sections", [])
+            old["updated_sections"] = sorted(set(old["updated_sections"]) | set(sections))
+            results, merged = old, True
     notes = results["config"].setdefault("notes", [])
     if cfg.backend == "numba":
         from flexbeam import fast
@@ -62,11 +71,12 @@ def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrid
     data = out / "data"
 
     def save():
-        results["elapsed_s"] = time.perf_counter() - t0
-        try:
-            results["loadavg_end"] = os.getloadavg()
-        except OSError:  # pragma: no cover
-            pass
+        if not merged:  # a merged subset keeps the totals of the run it updates
+            results["elapsed_s"] = time.perf_counter() - t0
+            try:
+                results["loadavg_end"] = os.getloadavg()
+            except OSError:  # pragma: no cover
+                pass
         report.write_all(out, results, allow_overwrite_full=allow_overwrite_full)
         write_json(data / "results.json", results)
 
@@ -91,6 +101,12 @@ def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrid
         from . import axialred
 
         results["axial_reduced"] = axialred.run(ctx)
+        save()
+    if "cbackend" in sections:  # issue 23: cold start, warm CLI and cost per evaluation of the C backend
+        from . import cstart
+
+        results["cbackend"] = cstart.run(ctx)
+        results["cbackend"]["measured"] = time.strftime("%Y-%m-%d", time.gmtime())
         save()
     save()
     log("bench", f"done in {time.perf_counter() - t0:.0f} s: {out / 'REPORT.md'}")

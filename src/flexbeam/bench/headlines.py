@@ -60,6 +60,19 @@ def render(results: dict) -> str:
                  f"≤ 0.15 s: {'met' if fx['pass_fixed'] else 'not met'} — numba's import and first cache load are "
                  f"most of it). In one process, a second run of a scene costs "
                  f"{fx['inproc_ratio']:.2f}× its integration (target ≤ 1.3×).")
+    cb = results.get("cbackend")
+    if cb:
+        pe, w = cb["per_eval"], cb["warm"]
+        s = (f"- The C backend (issue 23): a model never built before, on an empty cache, builds and runs "
+             f"`{cb['cold_cli']}` in {fmt_s(cb['cold_s'])} wall (target ≤ 5 s: {'met' if cb['pass_cold'] else 'not met'}); "
+             "warm, the CLI costs " + ", ".join(f"{fmt_s(v['beyond_s'])} ({k})" for k, v in w.items())
+             + " of CPU beyond `import numpy, scipy.integrate` (target ≤ 0.15 s: "
+             + ("met" if all(v["pass_fixed"] for v in w.values()) else "not met") + ")")
+        if "ratio_c_over_numba" in pe:
+            s += (f"; one right-hand-side evaluation in the step loop (transport, Sz, n_b = 4) costs "
+                  f"{pe['us']['c']:.2f} µs in C against {pe['us']['numba']:.2f} µs with numba in the same run "
+                  f"(**{1 / pe['ratio_c_over_numba']:.1f}×** faster)")
+        L.append(s + ".")
     if t2:
         same = t2.get("pass_accuracy")
         if "c_rtol" in t2:

@@ -745,6 +745,16 @@ def render(results: dict) -> str:
           "docs/axial.md) against F with the same axial dofs integrated, and F without axial dofs; interleaved runs "
           "of `flexbeam.bench.axialred`.\n")
         a("\n".join(_axred_section(ar)) + "\n")
+    cb = results.get("cbackend")
+    if cb:
+        from .cstart import section as _c_section
+
+        a("## The C backend (issue 23)\n")
+        a("Generated C kernels and the one C integrator (`src/flexbeam/csrc/dop853.c`), built by the system "
+          "compiler on first use and cached by content hash (`flexbeam.bench.cstart`; "
+          + (f"measured {cb['measured']}" if cb.get("measured") else "measured in this run")
+          + "; same-run medians).\n")
+        a("\n".join(_c_section(cb)) + "\n")
     a("\n## Sweeps (Dask)\n")
     a("Throughput of `flexbeam sweep` (runs/s) for 1 and 2 workers, one process reusing a model, and the CLI once per "
       "point: [SWEEP.md](SWEEP.md), written by `python -m flexbeam.bench.sweep_throughput`.\n")

@@ -1,7 +1,8 @@
 /* The one integrator of flexbeam's C backend (issue 23): written once, not generated.
  *
  * flexbeam.cbackend compiles it in one translation unit AFTER the generated kernels of a model
- * (generated/eom_<letters>.c, which define fb_rhs_into, fb_load_projection_body_into and, with
+ * (generated/eom_<letters>.c, which define fb_rhs_into, fb_load_projection_body_into, fb_point_uv_into,
+ * fb_energy_into and, with
  * FB_AXIAL, fb_reduced_system_into and fb_stretch_into). It is a transliteration of the numba
  * driver's step loop (derive/drivers.py `run`, derive/axial.py `run_reduced`): SciPy's DOP853
  * tableau (passed in from scipy.integrate._ivp.dop853_coefficients), error norm, initial step
@@ -14,7 +15,8 @@
  *
  * Entry points (ctypes, flexbeam.cbackend): fb_run (one integration from t to t_end), fb_deriv
  * (the right-hand side, for tests and SciPy's solvers), fb_reduced_full (ν, ν̇ of the reduced
- * axial system), fb_abi (the layout version of the structs below).
+ * axial system), fb_samples (positions, energy and angular momentum of the output samples, from the
+ * generated fb_point_uv_into and fb_energy_into), fb_abi (the layout version of the structs below).
  */
 #include <math.h>
 #include <stdlib.h>
@@ -291,6 +293,40 @@ long fb_reduced_full(const fb_model *P, const fb_loads *L, double t, const doubl
     (void)P; (void)L; (void)t; (void)yr; (void)nu; (void)nud; (void)t_hi;
     return 1;
 #endif
+}
+
+/* Outputs of the first k full samples Y[i] = (ν, ν̇) (k x 2n): positions pos (k x npt x 2) of the
+ * points (xP, psiP, phiP, CP; npt of them), energy T + U (k) and angular momentum about the centroid
+ * (row θ of M times ν̇) into H (k). Returns 0 or 7 (memory). */
+long fb_samples(const fb_model *P, long k, const double *Y, long npt, const double *xP, const double *psiP,
+                const double *phiP, const double *CP, double *pos, double *energy, double *H) {
+    long n = P->n, np1 = npt > 1 ? npt : 1;
+    double *M = calloc((size_t)(n * n), sizeof(double)), *f = calloc((size_t)n, sizeof(double));
+    double *u = calloc((size_t)np1, sizeof(double)), *v = calloc((size_t)np1, sizeof(double));
+    long st = 0;
+    if (!(M && f && u && v)) {
+        st = 7;
+        goto out;
+    }
+    for (long i = 0; i < k; ++i) {
+        const double *nu = Y + i * 2 * n, *nud = nu + n;
+        double E[2];
+        fb_rhs_into((int)P->na, (int)P->nb, nu, nud, FB_I(P), M, f);
+        double h = 0.0;
+        for (long j = 0; j < n; ++j) h += M[2 * n + j] * nud[j];
+        H[i] = h;
+        fb_energy_into((int)P->na, (int)P->nb, nu, nud, FB_I(P), E);
+        energy[i] = E[0] + E[1];
+        fb_point_uv_into((int)P->na, (int)P->nb, (int)npt, nu, xP, psiP, phiP, CP, u, v);
+        double c = cos(nu[2]), s = sin(nu[2]);
+        for (long j = 0; j < npt; ++j) {
+            pos[(i * npt + j) * 2] = nu[0] + c * u[j] - s * v[j];
+            pos[(i * npt + j) * 2 + 1] = nu[1] + s * u[j] + c * v[j];
+        }
+    }
+out:
+    free(M); free(f); free(u); free(v);
+    return st;
 }
 
 static double dmin(double a, double b) { return a < b ? a : b; }
