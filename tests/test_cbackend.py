@@ -211,3 +211,21 @@ def test_generated_c_kernels_exist_and_are_stamped():
         assert "DO NOT EDIT" in text and "content hash" in text and "SymPy" in text
         assert "fb_rhs_into" in text and "fb_load_projection_body_into" in text
         assert ("fb_reduced_system_into" in text) == ("FB_AXIAL 1" in text)
+
+
+def test_stale_library_is_refused_with_a_clear_error(tmp_path, monkeypatch):
+    """A library whose struct layout (fb_abi) is not the runtime's is refused, not called."""
+    monkeypatch.setenv("FLEXBEAM_CACHE", str(tmp_path))
+    monkeypatch.setattr(cbackend, "_LIBS", {})
+    monkeypatch.setattr(cbackend, "ABI", cbackend.ABI + 1)
+    with pytest.raises(cbackend.CBuildError, match="stale C library"):
+        cbackend.library(MODULE, notice=False)
+
+
+def test_cli_failed_build_is_one_message_without_traceback(tmp_path):
+    env = dict(os.environ, FLEXBEAM_CACHE=str(tmp_path), CC="false")  # a "compiler" that always fails
+    p = subprocess.run([sys.executable, "-m", "flexbeam.cli", "simulate", "endpulse", "--model", "Sz", "--n-bending", "2",
+                        "--set", "t_end=0.5", "--backend", "c", "--out", str(tmp_path / "r.csv"), "--no-progress"],
+                       capture_output=True, text=True, env=env)
+    assert p.returncode != 0
+    assert "the C compiler failed on eom_ickr" in p.stderr and "Traceback" not in p.stderr

@@ -46,7 +46,7 @@ def _residual(r, t0):
     return np.abs(r.nud[late, 3 + m.n_axial:]).max(axis=0) / w * np.abs(phi)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy", "numba", "c"])
 def test_un_rigid_response_matches_the_discrete_rigid_ode(backend):
     # a tight actuator limit so that the saturation is active during the slew
     u_max = 4000.0
@@ -162,11 +162,12 @@ def test_slew_spillover_with_a_tangent_sensor_away_from_the_actuator_and_the_not
     assert np.abs(z).max() > 1.01
 
 
-def test_numpy_and_numba_closed_loop_agree():
+@pytest.mark.parametrize("backend", ["numba", "c"])
+def test_numpy_and_compiled_closed_loop_agree(backend):
     sc = builtin_scene("slew", bandwidth=0.5, tangent_sensor=1, sensor_x=50.0, t_end=30.0)
-    a = flexbeam.simulate(sc, "Sz", n_bending=4, backend="numba")
+    a = flexbeam.simulate(sc, "Sz", n_bending=4, backend=backend)
     b = flexbeam.simulate(sc, "Sz", n_bending=4, backend="numpy")
-    assert a.backend == "numba" and b.backend == "numpy"
+    assert a.backend == backend and b.backend == "numpy"
     # (the quarter-span tracker destabilises mode 4: the states grow, so compare relative to them)
     assert np.abs(a.nu - b.nu).max() < 1e-5 * np.abs(a.nu).max()
 

@@ -148,7 +148,7 @@ def _slew_with(actuator, x=None, **kw):
     return dataclasses.replace(sc, controllers=(ct,))
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy", "numba", "c"])
 def test_point_moment_actuator_rigid_part_is_the_torque_actuator(backend):
     """On Un (rigid attitude decoupled from the bending) a wheel at x = 50 m moves θ exactly like
     the generalized torque: the moment's virtual work u·δ(θ + φ'(x)η) has the torque's θ part."""
@@ -164,12 +164,13 @@ def test_point_moment_actuator_rigid_part_is_the_torque_actuator(backend):
     assert "point_moment actuator at x = 50 m" in a.meta()["controllers"][0]
 
 
-def test_point_moment_actuator_backends_agree_with_the_load_adapted_basis():
+@pytest.mark.parametrize("backend", ["numba", "c"])
+def test_point_moment_actuator_backends_agree_with_the_load_adapted_basis(backend):
     sc = _slew_with("point_moment", 0.0, bandwidth=0.5, t_end=20.0)
     assert scene_basis(sc, "load-adapted") == Basis.load_adapted([0.0])
-    a = simulate(sc, "F", n_axial=2, n_bending=4, basis="load-adapted", backend="numba")
+    a = simulate(sc, "F", n_axial=2, n_bending=4, basis="load-adapted", backend=backend)
     b = simulate(sc, "F", n_axial=2, n_bending=4, basis="load-adapted", backend="numpy")
-    assert a.ok and b.ok and a.backend == "numba" and b.backend == "numpy"
+    assert a.ok and b.ok and a.backend == backend and b.backend == "numpy"
     assert np.abs(a.nu - b.nu).max() < 1e-6 * np.abs(a.nu).max()
     # the same wheel as an open-loop point moment with the recorded command gives the same run
     from flexbeam.profiles import Pulse, Sum
