@@ -86,9 +86,9 @@ def _generate(task):
     for eff in chunk:
         base = codegen.module_name(eff)
         name = base if d is FLOATING else d.prefix + base.split("_", 1)[1]
-        c_parts = [] if d is FLOATING else None
+        c_parts = []
         text, ops = codegen.generate_module(deriv, eff, CONTENT, module_header(), description=d, c_parts=c_parts)
-        ctext = stamp(ckernels.c_module(name, c_parts, "axial" in eff, module_header())) if c_parts else None
+        ctext = stamp(ckernels.c_module(name, c_parts, "axial" in eff, module_header(), hub=d is not FLOATING))
         out.append((eff, name, stamp(text), ops, ctext))
     return out
 
@@ -147,6 +147,7 @@ def render(progress=True) -> dict[str, str]:
                 continue
             hname = d.prefix + name.split("_", 1)[1]
             files[f"{hname}.py"] = texts[hname][1]
+            files[ckernels.c_name(hname)] = texts[hname][3]
             configs.setdefault(d.name, []).append((eff, hname))
     deriv = derivs[FLOATING.name]
     files["__init__.py"] = init_module(registry, h, hdr, configs)

@@ -1,6 +1,7 @@
 """C99 source of a generated model's kernels (the C backend, issue 23), beside its NumPy module.
 
-``generated/eom_<letters>.c`` holds the C twins of the module's loop kernels (derive/loops.py
+``generated/eom_<letters>.c`` (and ``eom_hub_<letters>.c``: the hub description's fb_rhs_into only)
+holds the C twins of the module's loop kernels (derive/loops.py
 ``c_kernel``: the same CSE'd coefficients, loop nests and term order as ``_rhs_into`` and friends):
 
     fb_rhs_into                    M and f of M ν̈ = f (no external loads)
@@ -24,18 +25,24 @@ def c_name(module: str) -> str:
     return module + ".c"
 
 
-def c_module(module: str, parts: list[str], axial: bool, header: str) -> str:
-    """Text of generated/<module>.c from the C kernels `parts` (in the order the module has them)."""
+def c_module(module: str, parts: list[str], axial: bool, header: str, hub: bool = False) -> str:
+    """Text of generated/<module>.c from the C kernels `parts` (in the order the module has them).
+
+    A hub description's file (hub) has only fb_rhs_into with the hub integrals; its entry point is
+    src/flexbeam/csrc/hub.c (flexbeam.hub assembles the appendages)."""
     lines = [
         f"// C99 kernels of flexbeam_generated.{module} (the C backend: flexbeam.cbackend).",
         *("// " + ln if ln else "//" for ln in header.splitlines()),
         "//",
-        "// Same expressions as the loop kernels of the NumPy module; the integrator is",
-        "// src/flexbeam/csrc/dop853.c (compiled after this file).",
+        *(("// Same expressions as the loop kernels of the NumPy module; the integrator is",
+           "// src/flexbeam/csrc/dop853.c (compiled after this file).") if not hub else
+          ("// The appendage kernel of the hub description (the expressions of its NumPy rhs); the entry",
+           "// point is src/flexbeam/csrc/hub.c (compiled after this file).")),
         "#include <math.h>",
         "",
         f'#define FB_MODULE "{module}"',
         f"#define FB_AXIAL {1 if axial else 0}",
+        f"#define FB_HUB {1 if hub else 0}",
         "",
     ]
     return "\n".join(lines) + "\n" + "\n".join(p.rstrip("\n") + "\n" for p in parts)

@@ -368,6 +368,9 @@ SYMPY_VERSION = "{sp.__version__}"
     blocks += [("f", r, None, e) for r, e in f_rows.items() if not _is_zero(e)]
     if not hub:
         parts.append(loops.loop_kernel("rhs", ["nu", "nud", *INTEGRAL_ARGS], "I", "M and f of M nu'' = f.", blocks, ["M", "f"], c_parts))
+    elif c_parts is not None:  # the hub's appendage kernel in C (flexbeam.hub, backend "c"): no Python twin
+        c_parts.append(loops.c_only_kernel("rhs", ["nu", "nud", *HUB_ARGS], "I", "M and f of M nu'' = f (one appendage).",
+                                           blocks, ["M", "f"]))
 
     # -- residual Jacobians --------------------------------------------------------------------------
     pos = {"x": sp.Symbol("x_b", real=True), "y": sp.Symbol("y_b", real=True), "theta": sp.Symbol("theta", real=True), "q": modal.q, "eta": modal.eta}
@@ -488,7 +491,7 @@ SYMPY_VERSION = "{sp.__version__}"
         "r", axial, "P", post=["r[:, 0] = nu[0] + c * u - s * v", "r[:, 1] = nu[1] + s * u + c * v"],
     )
     parts.append(src)
-    if c_parts is not None:  # the output kernels of the C backend (no Python twin: NumPy has its own)
+    if c_parts is not None and not hub:  # the output kernels of the C backend (no Python twin: NumPy has its own)
         c_parts.append(loops.c_only_kernel("point_uv", ["nu", *POINT_ARGS], "P",
                                            "body-frame displacements-plus-positions (u, v) of the points of P.",
                                            [("u", "p", None, bxe), ("v", "p", None, bye)], ["u", "v"]))

@@ -342,7 +342,7 @@ SCALAR_STATE = {
 
 
 #: scalar arguments of the kernels (everything else is an array)
-SCALARS = ("Mb", "J0")
+SCALARS = ("Mb", "J0", "S0", "Mh", "Jh")
 
 
 def loop_kernel(name, args, kind, doc, blocks, arrays, c_out=None):

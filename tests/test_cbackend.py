@@ -205,12 +205,30 @@ def test_default_backend_is_c_where_a_compiler_exists(monkeypatch):
 def test_generated_c_kernels_exist_and_are_stamped():
     gen = ROOT / "generated"
     cs = sorted(gen.glob("eom_*.c"))
-    assert len(cs) == 64 and not any(p.name.startswith("eom_hub_") for p in cs)
+    hub = [p for p in cs if p.name.startswith("eom_hub_")]
+    assert len(cs) == 128 and len(hub) == 64
     for p in cs[::7]:
         text = p.read_text()
         assert "DO NOT EDIT" in text and "content hash" in text and "SymPy" in text
-        assert "fb_rhs_into" in text and "fb_load_projection_body_into" in text
-        assert ("fb_reduced_system_into" in text) == ("FB_AXIAL 1" in text)
+        assert "fb_rhs_into" in text and ("FB_HUB 1" in text) == (p in hub)
+        if p not in hub:
+            assert "fb_load_projection_body_into" in text and "fb_point_uv_into" in text
+            assert ("fb_reduced_system_into" in text) == ("FB_AXIAL 1" in text)
+
+
+@pytest.mark.parametrize("model,kw", [("F", {"n_axial": 2}), ("Sz", {})], ids=["F", "Sz"])
+def test_hub_run_on_c_kernels_equals_numpy(model, kw):
+    """A hub scene (Kane's spin-up) with the appendage kernel in C (generated eom_hub_*.c, csrc/hub.c)
+    and SciPy's solver equals the NumPy kernels' run: same solver, same steps, kernels equal to round-off."""
+    from flexbeam.hub import kane_scene, simulate_hub
+
+    sc = kane_scene(t_end=4.0)
+    a = simulate_hub(sc, model, n_bending=3, rtol=1e-10, atol=1e-10, backend="numpy", **kw)
+    b = simulate_hub(sc, model, n_bending=3, rtol=1e-10, atol=1e-10, backend="c", **kw)
+    assert a.backend == "numpy" and b.backend == "c" and a.status == b.status == "success"
+    assert np.array_equal(a.t, b.t)
+    assert np.max(np.abs(a.nu - b.nu)) <= 1e-8 * (1.0 + np.max(np.abs(a.nu)))
+    assert np.max(np.abs(a.nu[:, 3:])) > 1e-4  # the appendage did bend
 
 
 def test_stale_library_is_refused_with_a_clear_error(tmp_path, monkeypatch):

@@ -36,6 +36,8 @@ from .errors import FlexbeamError
 
 HERE = Path(__file__).resolve().parent
 INTEGRATOR = HERE / "csrc" / "dop853.c"
+#: the entry point of the hub description's kernels (flexbeam.hub assembles the appendages)
+HUB_ENTRY = HERE / "csrc" / "hub.c"
 #: compiler flags of every build (part of the content hash)
 FLAGS = ("-std=c99", "-O2", "-shared", "-fPIC")
 LIBS = ("-lm",)
@@ -74,17 +76,16 @@ def kernel_source(module_name: str) -> Path:
 
     path = Path(flexbeam_generated.__file__).resolve().parent / f"{short}.c"
     if not path.exists():
-        raise fast.NotCompilable(f"no C kernels for flexbeam_generated.{short} ({path.name}): run `make derive`"
-                                 if short.startswith("eom_") and not short.startswith("eom_hub_")
-                                 else f"the C backend has no kernels for {short} (free-beam models only)")
+        raise fast.NotCompilable(f"no C kernels for flexbeam_generated.{short} ({path.name}): run `make derive`")
     return path
 
 
 def source_text(module_name: str) -> str:
     """The translation unit of a model's library: its generated kernels, then the integrator."""
     kp = kernel_source(module_name)
-    return (f"/* flexbeam C backend: {kp.name} + csrc/dop853.c */\n" + kp.read_text()
-            + f'\n#line 1 "dop853.c"\n' + INTEGRATOR.read_text())
+    entry = HUB_ENTRY if kp.name.startswith("eom_hub_") else INTEGRATOR
+    return (f"/* flexbeam C backend: {kp.name} + csrc/{entry.name} */\n" + kp.read_text()
+            + f'\n#line 1 "{entry.name}"\n' + entry.read_text())
 
 
 def library_path(module_name: str, compiler: str) -> tuple[Path, str]:
@@ -180,8 +181,9 @@ class Library:
         lib = ctypes.CDLL(str(path))
         if lib.fb_abi() != ABI:
             raise CBuildError(f"stale C library {path} (ABI {lib.fb_abi()}, runtime {ABI}): delete it and run again")
-        for name in ("fb_run", "fb_deriv", "fb_reduced_full", "fb_samples"):
-            getattr(lib, name).restype = ctypes.c_long
+        for name in ("fb_run", "fb_deriv", "fb_reduced_full", "fb_samples", "fb_hub_rhs"):
+            if hasattr(lib, name):
+                getattr(lib, name).restype = ctypes.c_long
         self.lib = lib
         self._keep = []
 
@@ -257,6 +259,36 @@ class Library:
     def reduced_full(self, mdl, LD, t, yr, t_hi=1e300):
         """Full (ν, ν̇) of the reduced axial system at yr = (ν_r, ν̇_r)."""
         return self.reduced_full_fn(mdl, LD, t_hi)(t, yr)
+
+
+class HubModel(ctypes.Structure):
+    _fields_ = (Model._fields_ + [("S0", ctypes.c_double), ("Spsi", _P), ("Sphi", _P), ("Cmean", _P),
+                                  ("Mh", ctypes.c_double), ("Jh", ctypes.c_double)])
+
+
+def hub_rhs(lib: Library, integrals, n_axial: int, n_bending: int):
+    """rhs(k, nu_k, nud_k) -> (M_k, f_k) of appendage k from the C kernel of a hub model's library
+    (integrals: the appendages' flexbeam.hub._Integrals); the structs are made once."""
+    structs = []
+    n = 3 + n_axial + n_bending
+    for I in integrals:
+        keep = []
+        arr = [_d(getattr(I, k), keep) for k in ("Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G",
+                                                 "Kpsi", "Kphi")]
+        s = HubModel(n_axial, n_bending, n, float(I.Mb), float(I.J0), *arr, float(I.S0), _d(I.Spsi, keep),
+                     _d(I.Sphi, keep), _d(I.Cmean, keep), float(I.Mh), float(I.Jh))
+        structs.append((s, keep))
+    fn = lib.lib.fb_hub_rhs
+
+    def rhs(k, nu, nud):
+        nu = np.ascontiguousarray(nu, dtype=np.float64)
+        nud = np.ascontiguousarray(nud, dtype=np.float64)
+        M, f = np.empty((n, n)), np.empty(n)
+        fn(ctypes.byref(structs[k][0]), nu.ctypes.data_as(_P), nud.ctypes.data_as(_P), M.ctypes.data_as(_P),
+           f.ctypes.data_as(_P))
+        return M, f
+
+    return rhs
 
 
 _LIBS: dict = {}

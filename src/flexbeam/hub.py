@@ -290,12 +290,16 @@ class HubModel:
             vk[2] += self.appendages[k].angle
         return vk
 
-    def rhs(self, nu, nud):
-        """(M, f) of M ν̈ = f (no external loads), assembled over the appendages."""
+    def rhs(self, nu, nud, kernel=None):
+        """(M, f) of M ν̈ = f (no external loads), assembled over the appendages; kernel(k, nu_k, nud_k):
+        the appendage kernel (default: the generated NumPy one; flexbeam.cbackend.hub_rhs: the C one)."""
         M = np.zeros((self.n, self.n))
         f = np.zeros(self.n)
         for k, I in enumerate(self.integrals):
-            Mk, fk = self.module.rhs(self._local(k, nu, True), self._local(k, nud, False), I)
+            if kernel is None:
+                Mk, fk = self.module.rhs(self._local(k, nu, True), self._local(k, nud, False), I)
+            else:
+                Mk, fk = kernel(k, self._local(k, nu, True), self._local(k, nud, False))
             ix = self.index[k]
             M[np.ix_(ix, ix)] += Mk
             f[ix] += fk
@@ -446,6 +450,10 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
     beyond which the small-deformation models mean nothing)."""
     from scipy.integrate import solve_ivp
 
+    backend = ignored.pop("backend", None) or "numpy"
+    if backend not in ("auto", "numpy", "c"):
+        raise OptionError(f"backend {backend!r} is not available for hub scenes: choose 'numpy' or 'c' (the C "
+                          "kernels of the appendages with SciPy's solvers)")
     unsupported = {k: v for k, v in ignored.items() if v not in (None, False, "auto", "dynamic", "numpy", True)}
     if unsupported:
         raise OptionError(f"option(s) {', '.join(sorted(unsupported))} are not available for hub scenes yet "
@@ -468,6 +476,15 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
     limit = max_deflection if max_deflection is not None else max(a.beam.length for a in m.appendages)
     n, d = m.n, slice(3, m.n)
     nd = n - 3
+    kernel = None
+    if backend == "c":  # asked for explicitly ('auto' stays on NumPy for hub scenes)
+        from . import cbackend
+
+        try:
+            lib = cbackend.library(m.module.__name__)
+        except cbackend.fast.NotCompilable as exc:
+            raise OptionError(f"backend 'c' is not available for this hub run: {exc}") from None
+        kernel = cbackend.hub_rhs(lib, m.integrals, m.n_axial, m.n_bending)
     counters = {"nfev": 0}
     prescribed = scene.prescribed
 
@@ -489,7 +506,7 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
         if progress is not None and counters["nfev"] % 500 == 0:
             progress(t, scene.t_end)
         nu, nud, thdd = full_state(t, y)
-        M, f = m.rhs(nu, nud)
+        M, f = m.rhs(nu, nud, kernel)
         if prescribed:
             acc = np.linalg.solve(M[d, d], f[d] - M[d, 2] * thdd)
             return np.concatenate([y[nd:], acc])
@@ -560,4 +577,4 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
             TQ[i] = applied_torque(t)
         EN[i] = m.energy(nu, nud)
     return HubResult(scene, m, method, rtol, atol, T, NU, NUD, TIPS, TQ, EN, status, message,
-                     counters["nfev"], njev, nlu, nsteps, cpu, wall, [], "numpy", reason)
+                     counters["nfev"], njev, nlu, nsteps, cpu, wall, [], "c" if kernel is not None else "numpy", reason)
