@@ -100,7 +100,7 @@ def jobs() -> int:
 def render(progress=True) -> dict[str, str]:
     """All generated files as {relative path: text}.
 
-    The two derivations and the 128 model texts are independent, so they run on jobs() processes;
+    The two derivations and the 96 + 64 model texts are independent, so they run on jobs() processes;
     the output does not depend on the split (tests/test_derivation.py regenerates and compares).
     """
     t0 = time.perf_counter()
@@ -115,7 +115,8 @@ def render(progress=True) -> dict[str, str]:
         run = pool.map if pool is not None else map
         derivs = dict(run(_derive, [d.name for d in DESCRIPTIONS]))
         t_derive = time.perf_counter() - t0
-        tasks = [(d.name, derivs[d.name], sets[k::n]) for d in DESCRIPTIONS for k in range(n)]
+        tasks = [(d.name, derivs[d.name], [e for e in sets if d is FLOATING or "relief" not in e][k::n])
+                 for d in DESCRIPTIONS for k in range(n)]
         if progress:
             print(f"[derive] derivations {t_derive:.1f} s; generating {len(sets)} models x {len(DESCRIPTIONS)} "
                   f"descriptions on {n} process(es)", file=sys.stderr, flush=True)
@@ -135,12 +136,15 @@ def render(progress=True) -> dict[str, str]:
         name = codegen.module_name(eff)
         _, text, _ = texts[name]
         files[f"{name}.py"] = text
-        files[f"{drivers.driver_name(name)}.py"] = stamp(drivers.driver_module(name, text, module_header()))
+        if codegen.loop_kernels(eff):  # the numba drivers: not for relief (NumPy backend only)
+            files[f"{drivers.driver_name(name)}.py"] = stamp(drivers.driver_module(name, text, module_header()))
         registry.append((eff, name))
         for d in DESCRIPTIONS:
             if d is FLOATING:
                 continue
-            hname = d.prefix + name.split("_", 1)[1]
+            # relief is the free beam's mean of w_c; a clamped description keeps ∫γ w_c dV as Cmean
+            # already, so its relief sets are the same equations: they share the module without relief
+            hname = d.prefix + codegen.module_name(eff - {"relief"}).split("_", 1)[1]
             files[f"{hname}.py"] = texts[hname][1]
             configs.setdefault(d.name, []).append((eff, hname))
     deriv = derivs[FLOATING.name]

@@ -22,10 +22,12 @@ x, y = sp.symbols("x y", real=True)
 
 #: Rigid-body coordinates of the floating frame (instantaneous centroid r0 and angle θ).
 RIGID = ("x_b", "y_b", "theta")
-#: Deformation fields at the material point. w_c = -1/2 ∫_0^x (∂w2/∂ξ)² dξ (foreshortening).
-FIELDS = ("w1", "w2", "w2p", "wc")
+#: Deformation fields at the material point. w_c = -1/2 ∫_0^x (∂w2/∂ξ)² dξ (foreshortening);
+#: wm = (1/M_b) ∫γ w_c dV, the mean of the foreshortening over the beam (a function of time only,
+#: the same at every material point; effect `relief`, issue 22).
+FIELDS = ("w1", "w2", "w2p", "wc", "wm")
 #: Bookkeeping order of each field in the deformation amplitude ε (w_c is quadratic in w2').
-FIELD_ORDER = {"w1": 1, "w2": 1, "w2p": 1, "wc": 2}
+FIELD_ORDER = {"w1": 1, "w2": 1, "w2p": 1, "wc": 2, "wm": 2}
 
 
 def _name(base: str, k: int) -> str:
@@ -51,12 +53,18 @@ class FloatingBeam:
     """Kinematics of the beam (SPEC §1).
 
     r = r0 + A(θ) (ρ0 + u),  ρ0 = (x, 0),
-    u1 = w1 − y ∂w2/∂x + w_c,  u2 = w2     (first-order deformation field, paper eq. 8)
+    u1 = w1 − y ∂w2/∂x + w_c − w̄_c,  u2 = w2     (first-order deformation field, paper eq. 8)
 
     The term −½ y (∂w2/∂x)² of u2 in eq. (8) is dropped, as in the paper (slender beam).
+
+    mean_free: the free beam (frame at the deformed centroid, issue 22) carries the mean-free
+    foreshortening w_c − w̄_c, w̄_c = (1/M_b)∫γ w_c dV (field 'wm'), so that the centroid constraint
+    ∫γ u1 dV = 0 holds for the whole u1, not for w1 alone. A beam clamped to a hub has its frame
+    at the hub (mean_free=False): u1 = w1 − y ∂w2/∂x + w_c.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, mean_free: bool = True) -> None:
+        self.mean_free = mean_free
         self.functions = {n: sp.Function(n, real=True)(t) for n in RIGID + FIELDS}
         self.jets = {n: Jet.of(n) for n in RIGID + FIELDS}
         #: virtual displacements δs of every coordinate and field
@@ -70,7 +78,8 @@ class FloatingBeam:
     def displacement(self) -> sp.Matrix:
         """u in the floating frame, as functions of time (eq. 8, first-order approximation)."""
         f = self.functions
-        return sp.Matrix([f["w1"] - y * f["w2p"] + f["wc"], f["w2"]])
+        wc = f["wc"] - f["wm"] if self.mean_free else f["wc"]
+        return sp.Matrix([f["w1"] - y * f["w2p"] + wc, f["w2"]])
 
     def position(self) -> sp.Matrix:
         """Inertial position of the material point (eq. 1)."""
@@ -126,8 +135,9 @@ class Description:
                 derivation only through the moments of the mass (∫γ x^k dV) and through the
                 lower limit of the foreshortening integral w_c(x) = −½ ∫_root^x w2'² dξ.
     attachment: 'free' — a free-free beam whose frame floats at its instantaneous centroid
-                (SPEC §1): the centroid constraint makes ∫γ x dV = ∫γ ψ dV = ∫γ φ dV = 0, and the
-                mean of w_c is neglected (the paper's model, equations (25)-(26));
+                (SPEC §1): the centroid constraint makes ∫γ x dV = ∫γ ψ dV = ∫γ φ dV = 0; the
+                foreshortening is kept mean-free, w_c − w̄_c (effect `relief`, issue 22), and
+                without `relief` the mean w̄_c is neglected (the paper's model, equations (25)-(26));
                 'clamped' — a beam whose root is clamped to a rigid hub; the frame is the hub's
                 (r0 the hub centre, θ its angle): those moments are real terms (S0, Spsi, Sphi,
                 Cmean) and the hub's own mass Mh and inertia Jh about its centre enter the rigid rows.

@@ -23,12 +23,16 @@ from .beam import FLOATING, RIGID
 from .printer import ONE, ModalPrinter, ops_count
 from .virtual_work import EFFECTS, Derivation
 
-LETTERS = {"axial": "a", "inertial": "i", "centrifugal": "c", "coriolis": "k", "foreshortening": "f", "rotary": "r"}
+LETTERS = {"axial": "a", "inertial": "i", "centrifugal": "c", "coriolis": "k", "foreshortening": "f", "rotary": "r",
+           "relief": "m"}
+#: the paper's four models (Un, Z, Sz, F: exactly its equations, the mean of w_c neglected) and FR,
+#: the first-order model with the mean of the foreshortening kept (effect `relief`, issue 22)
 PRESETS = {
     "Un": frozenset({"axial", "rotary"}),
     "Z": frozenset({"axial", "inertial", "centrifugal", "coriolis", "rotary"}),
     "Sz": frozenset({"inertial", "centrifugal", "coriolis", "rotary"}),
-    "F": frozenset(EFFECTS),
+    "F": frozenset(EFFECTS) - {"relief"},
+    "FR": frozenset(EFFECTS),
 }
 ROWS = ("x", "y", "theta", "q", "eta")
 SLICE = {"x": "0", "y": "1", "theta": "2", "q": "iq", "eta": "ie"}
@@ -40,10 +44,22 @@ def module_name(effects) -> str:
 
 
 def all_effect_sets():
+    """Every effect set with a model: `relief` only with `foreshortening` (it is the mean of w_c;
+    without w_c it has no term, and a second copy of the module would be a duplicate)."""
     sets = []
     for mask in range(2 ** len(EFFECTS)):
-        sets.append(frozenset(e for i, e in enumerate(EFFECTS) if mask >> i & 1))
+        s = frozenset(e for i, e in enumerate(EFFECTS) if mask >> i & 1)
+        if "relief" in s and "foreshortening" not in s:
+            continue
+        sets.append(s)
     return sorted(sets, key=lambda s: (len(s), module_name(s)))
+
+
+def loop_kernels(effects) -> bool:
+    """Whether a free-beam module carries the numba loop kernels of the compiled drivers: not with
+    `relief` (its point kernels take C̄ too; the numba backend is being replaced, issue 22 keeps
+    relief on the NumPy backend)."""
+    return "relief" not in effects
 
 
 # -- helpers on modal expressions ------------------------------------------------------------------
@@ -195,7 +211,9 @@ INTEGRAL_ARGS = ("Mb", "J0", "Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", 
 #: a clamped description's kernels take the hub's integrals too (derive.modal.HUB_INTEGRALS)
 HUB_ARGS = INTEGRAL_ARGS + ("S0", "Spsi", "Sphi", "Cmean", "Mh", "Jh")
 POINT_ARGS = ("xP", "psiP", "phiP", "C")
-POINT_FROM = {"xP": "P.x", "psiP": "P.psi", "phiP": "P.phi", "C": "P.C", "dphiP": "P.dphi"}
+POINT_FROM = {"xP": "P.x", "psiP": "P.psi", "phiP": "P.phi", "C": "P.C", "dphiP": "P.dphi", "Cbar": "P.Cbar"}
+#: the point-set arrays of the load and position kernels of a model with `relief`: C̄ too
+RELIEF_POINT_ARGS = POINT_ARGS + ("Cbar",)
 #: the point-set arrays of the point-moment kernels (the slopes φ'(x_j) instead of C(x_j))
 MOMENT_ARGS = ("xP", "psiP", "phiP", "dphiP")
 MOMENT_CHECK = [
@@ -283,6 +301,10 @@ def generate_module(deriv: Derivation, effects, source_hash: str, header: str, d
     effects = frozenset(effects)
     hub = description.clamped
     iargs = HUB_ARGS if hub else INTEGRAL_ARGS
+    if hub and "relief" in effects:
+        raise ValueError("relief is a term of the free beam only (the hub frame keeps ∫γ w_c dV as Cmean)")
+    pargs = RELIEF_POINT_ARGS if "relief" in effects else POINT_ARGS
+    loops_on = not hub and loop_kernels(effects)
     function = functools.partial(_function, idata=iargs)
     axial = "axial" in effects
     B = equation_blocks(deriv, effects)
@@ -364,7 +386,7 @@ SYMPY_VERSION = "{sp.__version__}"
     parts.append(src)
     blocks = [("M", r, c, e) for (r, c), e in sorted(B.M.items(), key=lambda kv: (ROWS.index(kv[0][0]), ROWS.index(kv[0][1])))]
     blocks += [("f", r, None, e) for r, e in f_rows.items() if not _is_zero(e)]
-    if not hub:
+    if loops_on:
         parts.append(loops.loop_kernel("rhs", ["nu", "nud", *INTEGRAL_ARGS], "I", "M and f of M nu'' = f.", blocks, ["M", "f"]))
 
     # -- residual Jacobians --------------------------------------------------------------------------
@@ -419,6 +441,10 @@ SYMPY_VERSION = "{sp.__version__}"
             lines.append("Cbx = (bx @ C.reshape(C.shape[0], nb * nb)).reshape(nb, nb)  # sum_j bx_j C(x_j)")
         if "Cby" in names:
             lines.append("Cby = (by @ C.reshape(C.shape[0], nb * nb)).reshape(nb, nb)  # sum_j by_j C(x_j)")
+        syms = {a.name for e in ex if hasattr(e, "free_symbols") for a in e.free_symbols}
+        for tot, b in (("sum_bx", "bx"), ("sum_by", "by")):
+            if tot in syms:
+                lines.append(f"{tot} = np.sum({b})  # sum_j {b}_j (relief: C̄ multiplies the total load)")
         return lines
 
     outs = [(f"F[{SLICE[r]}]", Lrows[r]) for r in rows if r in Lrows]
@@ -426,10 +452,11 @@ SYMPY_VERSION = "{sp.__version__}"
         "load_projection_body", ["nu"],
         "Generalized forces of point forces with BODY components b (n_points, 2) at the points of P, shape (n,).",
         lambda ex: load_pre(ex) + ["F = np.zeros(n)"], outs, lambda t, c: f"{t} = {c}", "F", axial, "P", load_extra,
+        data=pargs,
     )
     parts.append(src)
     blocks = [("F", r, None, Lrows[r]) for r in rows if r in Lrows]
-    if not hub:
+    if loops_on:
         parts.append(loops.loop_kernel("load_projection_body", ["nu", *POINT_ARGS, "bx", "by"], "P",
                                    "generalized forces of point forces with body components (bx, by).", blocks, ["F"]))
     outs = []
@@ -444,6 +471,7 @@ SYMPY_VERSION = "{sp.__version__}"
         "load_jacobian_body", ["nu"],
         "d(load_projection_body)/dnu at fixed body components b, shape (n, n).",
         lambda ex: load_pre(ex) + ["J = np.zeros((n, n))"], outs, lambda t, c: f"{t} = {c}", "J", axial, "P", load_extra,
+        data=pargs,
     )
     parts.append(src)
     parts.append(LOAD_WRAPPERS)
@@ -462,7 +490,7 @@ SYMPY_VERSION = "{sp.__version__}"
     )
     parts.append(src)
     blocks = [("F", r, None, Mrows[r]) for r in rows if r in Mrows]
-    if not hub:
+    if loops_on:
         parts.append(loops.loop_kernel("load_projection_moment", ["nu", *MOMENT_ARGS, "m"], "P",
                                    "generalized forces of point moments m.", blocks, ["F"]))
 
@@ -477,13 +505,18 @@ SYMPY_VERSION = "{sp.__version__}"
         names = {a.name for e in ex if hasattr(e, "atoms") for a in e.atoms(sp.MatrixSymbol)}
         if "etaCeta_P" in names:
             lines.append("etaCeta_P = (C.reshape(C.shape[0] * nb, nb) @ eta).reshape(C.shape[0], nb) @ eta  # eta.C(x_j).eta")
+        if "onesP" in names:
+            lines.append("onesP = np.ones(xP.shape[0])")
+        syms = {a.name for e in ex if hasattr(e, "free_symbols") for a in e.free_symbols}
+        if "etaCbar_eta" in syms:
+            lines.append("etaCbar_eta = eta @ Cbar @ eta  # relief: eta.Cbar.eta = -2 w̄_c (the same at every point)")
         return lines + ["c, s = np.cos(nu[2]), np.sin(nu[2])", "r = np.empty((xP.shape[0], 2))"]
 
     src, ops["point_positions"] = function(
         "point_positions", ["nu"],
         "Inertial positions r_j = r0 + A(theta) (x_j + u1_j, u2_j) of the points of P, shape (n_points, 2).",
         lambda ex: pos_pre(ex), [("u", bxe), ("v", bye)], lambda t, c: f"{t} = {c}",
-        "r", axial, "P", post=["r[:, 0] = nu[0] + c * u - s * v", "r[:, 1] = nu[1] + s * u + c * v"],
+        "r", axial, "P", post=["r[:, 0] = nu[0] + c * u - s * v", "r[:, 1] = nu[1] + s * u + c * v"], data=pargs,
     )
     parts.append(src)
     if not hub:  # the free beam only: the hub runtime integrates its axial dofs

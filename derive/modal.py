@@ -14,8 +14,11 @@ Rules (each one is a fact about the centroidal floating frame or the section):
 - ∫ y dA = 0 (centroidal axis): odd powers of y vanish.
 - ∫γ dV = M_b, ∫γ x dV = 0 (origin at the centroid), ∫γ x² dV = J0.
 - ∫γ ψ dV = ∫γ φ dV = 0: the centroid constraint (6)-(7), exact for the free-free modes.
-- ∫γ C dV (the mean of w_c, second order) is neglected, as in the paper; it is recorded in
-  `NEGLECTED` and its size is reported at run time as a diagnostic (`ModalIntegrals.Cmean`).
+- ∫γ w_c dV = M_b w̄_c: the mean of w_c, written with C̄ = (1/M_b)∫γ C dV (`Cbar`). The free beam's
+  kinematics carry w_c − w̄_c (derive.beam.FloatingBeam, effect `relief`), so these terms come in
+  pairs that cancel exactly in the body integrals (the frame stays at the deformed centroid) and
+  leave C̄ only where w_c is evaluated at a point (loads, positions). Without `relief` both are
+  dropped: the paper's model, recorded in `NEGLECTED`.
 - Any other monomial has no modal integral here and raises `IntegrationError`: the derivation
   fails loudly instead of silently dropping a term.
 """
@@ -64,6 +67,9 @@ S0 = sp.Symbol("S0", real=True)  # ∫γ x dV
 Spsi = sp.MatrixSymbol("Spsi", 1, n_a)  # ∫γ ψ dV
 Sphi = sp.MatrixSymbol("Sphi", 1, n_b)  # ∫γ φ dV
 Cmean = sp.MatrixSymbol("Cmean", n_b, n_b)  # ∫γ C dV
+#: free beam: C̄ = (1/M_b)∫γ C dV, the mass-weighted mean of C(x) (w̄_c = −½ ηᵀ C̄ η); a point-set
+#: quantity of the generated point kernels (flexbeam.modes.PointEval.Cbar)
+Cbar = sp.MatrixSymbol("Cbar", n_b, n_b)
 Mh, Jh = sp.symbols("Mh Jh", nonnegative=True)  # hub mass [kg], hub inertia about its centre [kg m²]
 HUB_INTEGRALS = (S0, Spsi, Sphi, Cmean, Mh, Jh)
 #: basis → zeroth moment ∫γ b dV (a row), clamped attachment only
@@ -84,9 +90,9 @@ FIRST_MOMENT = {"psi": Sxpsi, "phi": Sxphi}
 
 #: human-readable list of what the catalogue sets to zero and why (goes into the docs)
 NEGLECTED = {
-    "mean_wc": "∫γ w_c dV = −½ ηᵀ(∫γ C dV)η: mean of the foreshortening, second order, neglected "
-    "as in the paper (the centroid constraint (6) is imposed on w1, w2 only); size reported as "
-    "ModalIntegrals.Cmean",
+    "mean_wc": "∫γ w_c dV = −½ ηᵀ(∫γ C dV)η: mean of the foreshortening, second order; without the "
+    "effect `relief` neglected as in the paper (the centroid constraint (6) is imposed on w1, w2 "
+    "only); with `relief` the frame keeps the deformed centroid (u1 carries w_c − w̄_c)",
 }
 
 
@@ -121,6 +127,16 @@ def wc_mean(order: int):
     return -(etad.T * Cmean * etad) - eta.T * Cmean * etadd
 
 
+def wc_mass_mean(order: int):
+    """Free beam: ∫γ d^k w_c/dt^k dV = M_b d^k w̄_c/dt^k with w̄_c = −½ ηᵀ C̄ η (also the integral
+    of the uniform field wm = w̄_c itself); summands kept apart, each carrying M_b."""
+    if order == 0:
+        return sp.Rational(-1, 2) * Mb * (eta.T * Cbar * eta)
+    if order == 1:
+        return -Mb * (eta.T * Cbar * etad)
+    return sp.MatAdd(-Mb * (etad.T * Cbar * etad), -Mb * (eta.T * Cbar * etadd))
+
+
 def integrate(k: int, m: int, factors: tuple[Factor, ...], weight: str | None, clamped: bool = False):
     """∫γ x^k y^m (weightᵀ) Π factors dV.
 
@@ -135,16 +151,29 @@ def integrate(k: int, m: int, factors: tuple[Factor, ...], weight: str | None, c
     """
     if m % 2:
         return 0  # ∫ y dA = 0
+    key = (k, m, tuple((f.field, f.order) for f in factors), weight)
+    # -- the mean of the foreshortening wm = w̄_c (free beam): uniform along the beam -------------
+    wm = [f for f in factors if f.field == "wm"]
+    if weight == "Cbar" or wm:
+        if clamped or m or len(factors) > (0 if weight else 1) or (weight and weight != "Cbar"):
+            raise IntegrationError(f"no modal integral for {key}: w̄_c beyond first order")
+        if k == 1:
+            return 0  # ∫γ x dV = 0 (centroid)
+        if k:
+            raise IntegrationError(f"no modal integral for {key}")
+        if weight:  # ∫γ (−ηᵀ C̄ δη) dV → row η: −M_b C̄ η
+            return -Mb * (Cbar * eta)
+        return wc_mass_mean(wm[0].order)
     wc = [f for f in factors if f.field == "wc"]
     modal = [f for f in factors if f.field != "wc"]
-    key = (k, m, tuple((f.field, f.order) for f in factors), weight)
 
     # -- foreshortening: w_c and δw_c carry their own integral G = ∫γ x C dV -----------------
     if weight == "C" or wc:
         if (weight == "C" and (wc or modal)) or (wc and (modal or len(wc) > 1 or weight)) or m:
             raise IntegrationError(f"no modal integral for {key}: w_c beyond first order")
         if k == 0 and not clamped:
-            return 0  # mean of w_c: neglected (NEGLECTED['mean_wc'])
+            # mean of w_c, M_b w̄_c by definition of C̄ (kept with `relief`, else NEGLECTED['mean_wc'])
+            return -Mb * (Cbar * eta) if weight == "C" else wc_mass_mean(wc[0].order)
         if k > 1:
             raise IntegrationError(f"no modal integral for {key}")
         if weight == "C":  # ∫γ x^k (−ηᵀ C δη) dV → row η: −G η (k = 1), −Cmean η (k = 0)
@@ -198,6 +227,10 @@ by = sp.MatrixSymbol("by", n_p, 1)
 Cbx = sp.MatrixSymbol("Cbx", n_b, n_b)
 Cby = sp.MatrixSymbol("Cby", n_b, n_b)
 ones = sp.MatrixSymbol("onesP", n_p, 1)
+#: relief (free beam): the totals Σ_j b_x,j, Σ_j b_y,j of a point set and the scalar ηᵀ C̄ η, computed
+#: by the generated point kernels (C̄ multiplies the total load: w̄_c is the same at every point)
+sum_bx, sum_by = sp.symbols("sum_bx sum_by", real=True)
+etaCbar_eta = sp.Symbol("etaCbar_eta", real=True)
 #: point moments: φ'(x_j) (np×nb) and the moments m_j (np×1) [N m], positive counter-clockwise
 dphiP = sp.MatrixSymbol("dphiP", n_p, n_b)
 mP = sp.MatrixSymbol("m", n_p, 1)

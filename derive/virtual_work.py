@@ -17,6 +17,11 @@ kept to O(ε²) (the paper keeps w_c to first order and drops w1 w_c, w2 w_c, w_
 is exactly the variation of the kinetic energy truncated at O(ε²), so the equations are
 Lagrange's equations of that energy: energy and angular momentum are conserved (tested).
 
+Effect `relief` (issue 22): the free beam's u1 carries the mean-free foreshortening w_c − w̄_c,
+w̄_c = (1/M_b)∫γ w_c dV, so that the frame stays at the deformed centroid. Its terms cancel in every
+body integral (VirtualWork.cancel_relief) and remain where w_c is evaluated at a point: the
+loads' generalized forces (Σ b_j (C(x_j) − C̄)) and the point positions (an along-axis shift).
+
 Every resulting term is a :class:`Term` carrying the set of physical effects it belongs to
 (SPEC §4), decided from its structure, not typed in: a model is a selection of terms.
 """
@@ -30,11 +35,12 @@ import sympy as sp
 from . import modal
 from .beam import FIELD_ORDER, FIELDS, FLOATING, RIGID, Description, FloatingBeam, x, y
 
-EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
+EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary", "relief")
 ORDER = 2  # truncation order in ε
 
-ROW_OF_VARIATION = {"x_b": "x", "y_b": "y", "theta": "theta", "w1": "q", "w2": "eta", "w2p": "eta", "wc": "eta"}
-WEIGHT_OF_VARIATION = {"w1": "psi", "w2": "phi", "w2p": "dphi", "wc": "C"}
+ROW_OF_VARIATION = {"x_b": "x", "y_b": "y", "theta": "theta", "w1": "q", "w2": "eta", "w2p": "eta", "wc": "eta",
+                    "wm": "eta"}
+WEIGHT_OF_VARIATION = {"w1": "psi", "w2": "phi", "w2p": "dphi", "wc": "C", "wm": "Cbar"}
 
 
 @dataclass(frozen=True)
@@ -79,7 +85,7 @@ class VirtualWork:
     :class:`derive.beam.Description` (default: the free beam at its centroid, the paper's model)."""
 
     def __init__(self, beam: FloatingBeam | None = None, description: Description = FLOATING):
-        self.beam = beam or FloatingBeam()
+        self.beam = beam or FloatingBeam(mean_free=not description.clamped)
         self.description = description
         self.clamped = description.clamped
         self.eps = sp.Symbol("epsilon", positive=True)
@@ -186,14 +192,22 @@ class VirtualWork:
         factors.sort(key=lambda fc: (fc.order, FIELDS.index(fc.field)))
         return coeff, k, m, tuple(factors), var
 
-    def effects_of(self, row, coeff, m, factors, var, source):
+    def relief_of(self, k, factors, var):
+        """The mean of the foreshortening (effect `relief`, issue 22): the uniform field w̄_c
+        anywhere, and the zeroth moment ∫γ w_c dV of the free beam (neglected in the paper)."""
+        fields = {f.field for f in factors} | {var}
+        return "wm" in fields or (not self.clamped and k == 0 and "wc" in fields)
+
+    def effects_of(self, row, coeff, m, factors, var, source, k=None):
         th = self.rigid["theta"]
         tags = set()
         fields = {f.field for f in factors}
         if row == "q" or "w1" in fields:
             tags.add("axial")
-        if "wc" in fields or var == "wc":
+        if fields & {"wc", "wm"} or var in ("wc", "wm"):
             tags.add("foreshortening")
+        if k is not None and self.relief_of(k, factors, var):
+            tags.add("relief")
         if m == 2:
             tags.add("rotary")
         if source == "inertia":
@@ -228,12 +242,33 @@ class VirtualWork:
             form = modal.integrate(k, m, factors, weight, self.clamped)
             if form == 0:
                 continue
-            tags = self.effects_of(row, coeff, m, factors, var, "inertia")
+            tags = self.effects_of(row, coeff, m, factors, var, "inertia", k)
             # one Term per summand: d²w_c/dt² gives −η̇ᵀCη̇ − ηᵀCη̈, and the equation blocks file a
             # term by whether it holds an acceleration (M) or not (Q)
             for part in (form.args if isinstance(form, sp.MatAdd) else (form,)):
                 terms.append(Term(row, coeff, part, tags, "inertia", str(tm)))
-        return terms + self.hub_inertia()
+        return self.cancel_relief(terms) + self.hub_inertia()
+
+    @staticmethod
+    def cancel_relief(terms):
+        """Sum the `relief` terms of equal row and form (the rest is left as it is).
+
+        With u1 ∋ w_c − w̄_c every body integral of the mean pairs ∫γ w_c dV = M_b w̄_c with
+        −∫γ w̄_c dV = −M_b w̄_c: the sums vanish, which is the centroid constraint (6) holding for
+        the whole u1 (translation decoupled, G unchanged since ∫γ x dV = 0). A relief term left
+        over would mean the frame is not at the deformed centroid: the derivation refuses it.
+        """
+        kept, groups = [], {}
+        for t in terms:
+            if "relief" in t.effects:
+                groups.setdefault((t.row, t.source, t.effects, t.form), []).append(t)
+            else:
+                kept.append(t)
+        for (row, source, effects, form), ts in groups.items():
+            c = sp.expand(sum(t.coeff for t in ts))
+            if c != 0:
+                raise modal.IntegrationError(f"relief term of row {row!r} does not cancel: ({c}) {form}")
+        return kept
 
     def hub_inertia(self):
         """The rigid hub of a clamped description: its d'Alembert forces Mh r̈0 and moment Jh θ̈
@@ -262,8 +297,10 @@ class VirtualWork:
             if form == 0:
                 continue
             tags = self.kinetic_effects(coeff, m, factors)
+            if self.relief_of(k, factors, None):
+                tags = tags | {"relief"}
             terms.append(Term("", coeff, form, tags, "kinetic", str(tm)))
-        return terms + self.hub_kinetic()
+        return self.cancel_relief(terms) + self.hub_kinetic()
 
     def kinetic_effects(self, coeff, m, factors):
         """Effects of a kinetic-energy term: the term whose variation produces them."""
@@ -272,7 +309,7 @@ class VirtualWork:
         tags = set()
         if "w1" in fields:
             tags.add("axial")
-        if "wc" in fields:
+        if fields & {"wc", "wm"}:
             tags.add("foreshortening")
         if m == 2:
             tags.add("rotary")
@@ -339,7 +376,9 @@ class VirtualWork:
             form = sum_points(k, factors, weight, bvec, Cb)
             if form == 0:
                 continue
-            tags = self.effects_of(row, coeff, m, factors, var, "load")
+            tags = self.effects_of(row, coeff, m, factors, var, "load", None)
+            if any(f.field == "wm" for f in factors) or var == "wm":
+                tags = tags | {"relief"}
             terms.append(Term(row, coeff, form, tags, "load", str(tm)))
         return terms
 
@@ -374,8 +413,10 @@ class VirtualWork:
                 tags = set()
                 if any(f.field == "w1" for f in factors):
                     tags.add("axial")
-                if any(f.field == "wc" for f in factors):
+                if any(f.field in ("wc", "wm") for f in factors):
                     tags.add("foreshortening")
+                if any(f.field == "wm" for f in factors):
+                    tags.add("relief")
                 terms.append(Term(row, coeff, form, frozenset(tags), "position", str(tm)))
         return terms
 
@@ -388,6 +429,14 @@ class VirtualWork:
 
 def sum_points(k, factors, weight, bvec, Cb):
     """Σ_j b_j x_j^k (weight_j)ᵀ Π fields_j over a point set, as a matrix expression."""
+    wm = [f for f in factors if f.field == "wm"]
+    if weight == "Cbar" or wm:  # the uniform w̄_c = −½ ηᵀ C̄ η at every point: Σ_j b_j = onesᵀ b
+        if k or (weight and factors) or len(factors) > (0 if weight else 1) or (wm and wm[0].order):
+            raise modal.IntegrationError("w̄_c load term beyond first order")
+        total = modal.sum_bx if bvec == modal.bx else modal.sum_by
+        if weight:
+            return -total * (modal.Cbar * modal.eta)  # Σ_j b_j (−C̄ η)
+        return sp.Rational(-1, 2) * total * (modal.eta.T * modal.Cbar * modal.eta)
     modal_f = [f for f in factors if f.field != "wc"]
     wc = [f for f in factors if f.field == "wc"]
     if weight == "C":
@@ -423,6 +472,8 @@ def point_field(k, factors):
     f = factors[0]
     if f.field == "wc":
         return sp.Rational(-1, 2) * WC_POINTS
+    if f.field == "wm":  # the same w̄_c = −½ ηᵀ C̄ η at every point
+        return sp.Rational(-1, 2) * modal.etaCbar_eta * modal.ones
     basis, vec = modal.FIELD_BASIS[f.field]
     P = {"psi": modal.psiP, "phi": modal.phiP}
     return P[basis] * modal.VECTORS[vec][0]

@@ -23,13 +23,14 @@ Only NumPy is imported.
 
 import numpy as np
 
-EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
+EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary", "relief")
 
 PRESETS = {
     "Un": {"axial", "rotary"},
     "Z": {"axial", "inertial", "centrifugal", "coriolis", "rotary"},
     "Sz": {"inertial", "centrifugal", "coriolis", "rotary"},
-    "F": set(EFFECTS),
+    "F": set(EFFECTS) - {"relief"},
+    "FR": set(EFFECTS),
 }
 
 
@@ -47,7 +48,18 @@ def _effect_set(effects):
     unknown = eff - set(EFFECTS)
     if unknown:
         raise ValueError(f"unknown effects {sorted(unknown)}; known: {EFFECTS}")
+    if "relief" in eff and "foreshortening" not in eff:
+        raise ValueError("'relief' (the mean of w_c) needs 'foreshortening'")
     return eff
+
+
+def _cbar(Cbar, eff, nb):
+    """C̄ = (1/M_b) ∫γ C dV (nb, nb), needed with 'relief' only (issue 22)."""
+    if "relief" not in eff:
+        return None
+    if Cbar is None:
+        raise ValueError("effect 'relief' needs Cbar = (1/M_b) int(gamma C dV), shape (nb, nb)")
+    return np.asarray(Cbar, dtype=float).reshape(nb, nb)
 
 
 def _check_axial(eff, na):
@@ -271,32 +283,39 @@ def _point_data(nu, x_j, psi_j, phi_j, C_j, eff):
     return x_j, psi_j, phi_j, C_j, na, nb, xb, yb, theta, q, eta
 
 
-def _deflections(x_j, psi_j, phi_j, C_j, q, eta, eff):
-    """The model's own u1_j, u2_j at the material points (SPEC §1, §5)."""
+def _deflections(x_j, psi_j, phi_j, C_j, q, eta, eff, Cbar=None):
+    """The model's own u1_j, u2_j at the material points (SPEC §1, §5).
+
+    With 'relief' the frame sits at the deformed centroid: u1 carries w_c - mean(w_c), the mean
+    over the beam's mass w̄_c = -1/2 eta^T Cbar eta, the same number at every point (issue 22).
+    """
     u1 = np.zeros(x_j.shape[0])
     if {"axial"} <= eff:
         u1 = u1 + psi_j @ q                               # axial: w1 = psi q
     if {"foreshortening"} <= eff:
         u1 = u1 - 0.5 * np.einsum("i,jik,k->j", eta, C_j, eta)   # foreshortening: w_c = -1/2 eta^T C eta
+    if {"foreshortening", "relief"} <= eff:
+        u1 = u1 + 0.5 * (eta @ Cbar @ eta)                # foreshortening, relief: - w̄_c
     u2 = phi_j @ eta                                      # bending: w2 = phi eta
     return u1, u2
 
 
-def load_projection(nu, x_j, psi_j, phi_j, C_j, b, effects):
+def load_projection(nu, x_j, psi_j, phi_j, C_j, b, effects, Cbar=None):
     """Generalized forces of point forces with BODY components b (np, 2), shape (n,).
 
-    x_j (np,), psi_j (np, na), phi_j (np, nb), C_j (np, nb, nb).
+    x_j (np,), psi_j (np, na), phi_j (np, nb), C_j (np, nb, nb); Cbar (nb, nb) with 'relief'.
     """
     eff = _effect_set(effects)
     x_j, psi_j, phi_j, C_j, na, nb, _, _, theta, q, eta = _point_data(
         nu, x_j, psi_j, phi_j, C_j, eff)
+    Cbar = _cbar(Cbar, eff, nb)
     b = np.asarray(b, dtype=float).reshape(x_j.shape[0], 2)
     bx, by = b[:, 0], b[:, 1]
     n = 3 + na + nb
 
     # moment arm: deformed in models with inertial coupling, undeformed otherwise
     if {"inertial"} <= eff:
-        u1, u2 = _deflections(x_j, psi_j, phi_j, C_j, q, eta, eff)
+        u1, u2 = _deflections(x_j, psi_j, phi_j, C_j, q, eta, eff, Cbar)
     else:
         u1, u2 = np.zeros_like(x_j), np.zeros_like(x_j)
 
@@ -316,6 +335,9 @@ def load_projection(nu, x_j, psi_j, phi_j, C_j, b, effects):
     F_eta = phi_j.T @ by                                  # bending (every model)
     if {"foreshortening"} <= eff:
         F_eta = F_eta - np.einsum("jik,k,j->i", C_j, eta, bx)    # foreshortening
+    if {"foreshortening", "relief"} <= eff:
+        # d(-w̄_c)/d eta = +Cbar eta at every point, times the total axial load (virtual work b_x delta u1)
+        F_eta = F_eta + (Cbar @ eta) * bx.sum()           # foreshortening, relief
     Fv[3 + na:n] = F_eta
 
     return Fv
@@ -340,12 +362,12 @@ def load_projection_moment(nu, dphi_j, m, effects):
     return Fv
 
 
-def point_positions(nu, x_j, psi_j, phi_j, C_j, effects):
+def point_positions(nu, x_j, psi_j, phi_j, C_j, effects, Cbar=None):
     """Inertial positions r_j = r0 + A (x_j + u1_j, u2_j), shape (np, 2)."""
     eff = _effect_set(effects)
-    x_j, psi_j, phi_j, C_j, _, _, xb, yb, theta, q, eta = _point_data(
+    x_j, psi_j, phi_j, C_j, _, nb, xb, yb, theta, q, eta = _point_data(
         nu, x_j, psi_j, phi_j, C_j, eff)
-    u1, u2 = _deflections(x_j, psi_j, phi_j, C_j, q, eta, eff)
+    u1, u2 = _deflections(x_j, psi_j, phi_j, C_j, q, eta, eff, _cbar(Cbar, eff, nb))
     rho = np.stack([x_j + u1, u2], axis=1)                # body-frame position rho0 + u
     return np.array([xb, yb]) + rho @ _rotation(theta).T
 

@@ -116,7 +116,7 @@ def test_scenes_describe_and_toml(capsys, tmp_path):
     (["simulate", "spinup", "--effects", "axial,centrifgal", "--out", "{out}"],
      ["unknown effect 'centrifgal'", ", ".join(EFFECTS), "did you mean 'centrifugal'"]),
     (["simulate", "spinup", "--model", "G", "--out", "{out}"],
-     ["'G' is not allowed", "Un, Z, Sz, F, auto"]),
+     ["'G' is not allowed", "Un, Z, Sz, F, FR, auto"]),
     (["simulate", "spinup", "--out", "{out}"], ["give --model"]),
     (["simulate", "spinup", "--model", "F", "--rtol", "-1", "--out", "{out}"],
      ["--rtol", "'-1'", "> 0"]),

@@ -24,7 +24,10 @@ from flexbeam.modes import Beam, first_bending_frequency, modal_integrals, point
 import handwritten as hw
 
 EFFECTS = hw.EFFECTS
-ALL_SETS = [frozenset(c) for r in range(7) for c in itertools.combinations(EFFECTS, r)]
+ALL_SETS = [frozenset(c) for r in range(8) for c in itertools.combinations(EFFECTS, r)
+            if "relief" not in c or "foreshortening" in c]  # relief is the mean of w_c: 64 + 32 sets
+#: the sets whose modules carry the numba loop kernels (not relief: NumPy backend only)
+LOOP_SETS = [s for s in ALL_SETS if "relief" not in s]
 
 
 def module(effects):
@@ -62,6 +65,7 @@ def random_points(rng, na, nb, npts=4):
         phi=rng.standard_normal((npts, nb)),
         dphi=rng.standard_normal((npts, nb)),
         C=C,
+        Cbar=sym(rng, nb),
     )
 
 
@@ -74,7 +78,7 @@ def sizes(effects, n):
     return (n if "axial" in effects else 0), n
 
 
-@pytest.mark.parametrize("preset", ["Un", "Z", "Sz", "F"])
+@pytest.mark.parametrize("preset", ["Un", "Z", "Sz", "F", "FR"])
 @pytest.mark.parametrize("n", [1, 3, 6])
 def test_presets_equal_handwritten(preset, n):
     rng = np.random.default_rng(1000 + 10 * n + len(preset))
@@ -92,14 +96,14 @@ def test_presets_equal_handwritten(preset, n):
         assert rel(M @ nudd - f, hw.residual(nu, nud, nudd, I, eff)) < 1e-12
         P = random_points(rng, na, nb)
         b = rng.standard_normal((4, 2))
-        ref = hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, eff)
+        ref = hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, eff, Cbar=P.Cbar)
         assert rel(mod.load_projection_body(nu, P, b), ref) < 1e-12
-        assert rel(mod.point_positions(nu, P), hw.point_positions(nu, P.x, P.psi, P.phi, P.C, eff)) < 1e-12
+        assert rel(mod.point_positions(nu, P), hw.point_positions(nu, P.x, P.psi, P.phi, P.C, eff, Cbar=P.Cbar)) < 1e-12
 
 
 @pytest.mark.parametrize("effects", ALL_SETS, ids=lambda s: gen.MODULES[s])
 def test_every_effect_set_equals_handwritten(effects):
-    """All 64 combinations are selections of the same derived terms, as the hand-written rule says."""
+    """All 96 combinations are selections of the same derived terms, as the hand-written rule says."""
     rng = np.random.default_rng(7)
     mod = module(effects)
     assert mod.EFFECTS == effects
@@ -112,7 +116,8 @@ def test_every_effect_set_equals_handwritten(effects):
     assert np.max(np.abs(mod.forces(nu, nud, I) - Q)) <= 1e-12 * max(1.0, np.max(np.abs(Q)))
     P = random_points(rng, na, nb)
     b = rng.standard_normal((4, 2))
-    assert rel(mod.load_projection_body(nu, P, b), hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, effects)) < 1e-12
+    assert rel(mod.load_projection_body(nu, P, b), hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, effects, Cbar=P.Cbar)) < 1e-12
+    assert rel(mod.point_positions(nu, P), hw.point_positions(nu, P.x, P.psi, P.phi, P.C, effects, Cbar=P.Cbar)) < 1e-12
 
 
 def nonsymmetric_integrals(rng, na, nb):
@@ -133,8 +138,8 @@ def _all_terms(mod, eff, I, P, nu, nud, b):
         "K": (mod.stiffness(nud, I), hw.stiffness(nud, I, eff)),
         "Q": (mod.forces(nu, nud, I), Qh),
         "loads": (mod.load_projection_body(nu, P, b),
-                  hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, eff)),
-        "points": (mod.point_positions(nu, P), hw.point_positions(nu, P.x, P.psi, P.phi, P.C, eff)),
+                  hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, eff, Cbar=P.Cbar)),
+        "points": (mod.point_positions(nu, P), hw.point_positions(nu, P.x, P.psi, P.phi, P.C, eff, Cbar=P.Cbar)),
     }
 
 
@@ -145,7 +150,7 @@ def _mismatch(a, b):
 
 @pytest.mark.parametrize("effects", ALL_SETS, ids=lambda s: gen.MODULES[s])
 def test_every_effect_set_equals_handwritten_nonsymmetric(effects):
-    """All 64 sets, three states each, with non-symmetric modal matrices and C(x)."""
+    """All 96 sets, three states each, with non-symmetric modal matrices, C(x) and C̄."""
     rng = np.random.default_rng(11)
     mod = module(effects)
     na, nb = sizes(effects, 3)
@@ -153,17 +158,18 @@ def test_every_effect_set_equals_handwritten_nonsymmetric(effects):
         I = nonsymmetric_integrals(rng, na, nb)
         P = random_points(rng, na, nb)
         P.C = P.C + rng.standard_normal(P.C.shape)
+        P.Cbar = P.Cbar + rng.standard_normal(P.Cbar.shape)
         nu, nud = rng.standard_normal(3 + na + nb), rng.standard_normal(3 + na + nb)
         b = rng.standard_normal((4, 2))
         for term, (g, h) in _all_terms(mod, effects, I, P, nu, nud, b).items():
             assert _mismatch(g, h) < 1e-12, term
 
 
-@pytest.mark.parametrize("name", ["G", "Kphi", "Mphiphi", "Rphiphi", "Mpsipsi", "Kpsi", "C"])
+@pytest.mark.parametrize("name", ["G", "Kphi", "Mphiphi", "Rphiphi", "Mpsipsi", "Kpsi", "C", "Cbar"])
 def test_nonsymmetric_pass_catches_a_transpose(name):
     """The mutation the symmetric-only comparison could not see: a transposed matrix agrees with
     the hand-written terms when the matrices are symmetric and disagrees when they are not."""
-    eff = frozenset(gen.PRESETS["F"])
+    eff = frozenset(gen.PRESETS["FR"])
     mod = module(eff)
     na, nb = 3, 3
 
@@ -173,11 +179,14 @@ def test_nonsymmetric_pass_catches_a_transpose(name):
         P = random_points(rng, na, nb)
         if make is nonsymmetric_integrals:
             P.C = P.C + rng.standard_normal(P.C.shape)
+            P.Cbar = P.Cbar + rng.standard_normal(P.Cbar.shape)
         nu, nud = rng.standard_normal(3 + na + nb), rng.standard_normal(3 + na + nb)
         b = rng.standard_normal((4, 2))
         It, Pt = SimpleNamespace(**vars(I)), SimpleNamespace(**vars(P))
         if name == "C":
             Pt.C = np.ascontiguousarray(np.transpose(P.C, (0, 2, 1)))
+        elif name == "Cbar":
+            Pt.Cbar = np.ascontiguousarray(P.Cbar.T)
         else:
             setattr(It, name, np.ascontiguousarray(getattr(I, name).T))
         gen_t = {k: g for k, (g, _) in _all_terms(mod, eff, It, Pt, nu, nud, b).items()}
@@ -192,7 +201,7 @@ def _integral_args(I):
     return (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi)
 
 
-@pytest.mark.parametrize("effects", ALL_SETS, ids=lambda s: gen.MODULES[s])
+@pytest.mark.parametrize("effects", LOOP_SETS, ids=lambda s: gen.MODULES[s])
 def test_loop_kernels_equal_handwritten(effects):
     """The allocation-free loop kernels of the compiled backend (_rhs_into,
     _load_projection_body_into), run as plain Python, equal the hand-written terms; the output
@@ -400,6 +409,9 @@ def test_point_moment_equals_handwritten(effects):
         m = rng.standard_normal(npts)
         ref = hw.load_projection_moment(nu, P.dphi, m, effects)
         assert rel(mod.load_projection_moment(nu, P, m), ref) < 1e-12
+        if "relief" in effects:
+            assert not hasattr(mod, "_load_projection_moment_into")  # no loop kernels (NumPy backend only)
+            continue
         F = np.full(n, np.nan)
         assert mod._load_projection_moment_into(nu, P.x, P.psi, P.phi, P.dphi, m, F) is None
         assert rel(F, ref) < 1e-12

@@ -141,7 +141,7 @@ class TestProfiles:
 # ============================================================================================
 class TestBuiltins:
     def test_registry(self):
-        assert set(BUILTINS) == {"transport", "spinup", "freespin", "endpulse", "slew", "kane"}
+        assert set(BUILTINS) == {"transport", "spinup", "freespin", "endpulse", "slew", "kane", "towed"}
         for name, (description, defaults, builder) in BUILTINS.items():
             assert description and callable(builder)
             scene = builtin_scene(name)

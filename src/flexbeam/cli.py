@@ -36,9 +36,9 @@ from flexbeam.errors import FlexbeamError, OptionError, SolverError
 __all__ = ["main", "EFFECTS", "MODELS", "parse_effects", "build_parser"]
 
 #: The six physical effects (SPEC §4) accepted by --effects.
-EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
+EFFECTS = ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary", "relief")
 #: Model presets accepted by --model ("auto": let flexbeam.advise pick the effects).
-MODELS = ("Un", "Z", "Sz", "F", "auto")
+MODELS = ("Un", "Z", "Sz", "F", "FR", "auto")
 #: Integrators accepted by --method (flexbeam.METHODS; a test checks that they agree).
 METHODS = ("DOP853", "RK45", "RK23", "Radau", "BDF", "LSODA")
 

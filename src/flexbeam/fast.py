@@ -153,6 +153,8 @@ def driver(module_name: str):
     short = module_name.rsplit(".", 1)[-1]
     if short in _DRIVERS:
         return _DRIVERS[short]
+    if "m" in short.split("_", 1)[-1]:  # codegen.LETTERS['relief']
+        raise NotCompilable(f"{short} has the effect 'relief', which has no compiled driver (NumPy backend only)")
     name = driver_module_name(module_name)
     spec = importlib.util.find_spec(f"flexbeam_generated.{short}")
     if spec is None or spec.origin is None:

@@ -39,6 +39,8 @@ EFFECT_HELP = {
     "coriolis": "2 theta_dot terms in Q_theta, Qq, Q_eta",
     "foreshortening": "w_c: the G and C terms (dynamic stiffening)",
     "rotary": "rotary inertia of the section, R_phiphi",
+    "relief": "the mean of w_c (inertial relief): frame at the deformed centroid, loads see C(x_j) - Cbar "
+              "(needs foreshortening)",
 }
 
 
@@ -57,6 +59,8 @@ def resolve_effects(model=None, effects=None) -> tuple[frozenset, str]:
             raise OptionError(
                 f"unknown effect(s) {', '.join(map(repr, unknown))}: the effects are {', '.join(EFFECTS)}"
             )
+        if "relief" in eff and "foreshortening" not in eff:
+            raise OptionError("effect 'relief' is the mean of the foreshortening w_c: it needs 'foreshortening' too")
         names = [k for k, v in PRESETS.items() if v == eff]
         return eff, names[0] if names else "{" + ",".join(e for e in EFFECTS if e in eff) + "}"
     if model is None:

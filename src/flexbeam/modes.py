@@ -985,6 +985,9 @@ class PointEval:
     dphi: np.ndarray  #: (np, nb) φ'(x_j)
     C: np.ndarray  #: (np, nb, nb) C(x_j) = ∫_{lo}^{x_j} φ'ᵀφ' dξ (lo: left end or root)
     basis: Basis = _DEFAULT_BASIS  #: the basis the values were made with
+    #: (nb, nb) C̄ = (1/M_b)∫γ C dV = ModalIntegrals.Cmean / M_b, the mass-weighted mean of C: the
+    #: mean of the foreshortening w̄_c = −½ ηᵀ C̄ η of the free beam's effect `relief` (issue 22)
+    Cbar: np.ndarray | None = None
 
 
 def _C_at(beam: Beam, nb: int, xs: np.ndarray, basis: Basis = _DEFAULT_BASIS) -> np.ndarray:
@@ -1023,4 +1026,5 @@ def point_eval(beam: Beam, xs, n_axial: int, n_bending: int, basis: Basis | None
         dphi=_readonly(basis_bending_modes(beam, nb, x, deriv=1, basis=basis)),
         C=_readonly(_C_at(beam, nb, x, basis)),
         basis=basis,
+        Cbar=_readonly(np.asarray(_modal_integrals(beam, 0, nb, None, basis).Cmean) / beam.mass),
     )

@@ -949,6 +949,25 @@ def _build_endpulse(p: Mapping[str, float], beam: Beam) -> Scene:
         beam=beam, t_end=p["t_end"], dt_out=p["dt_out"], point_forces=(force,))
 
 
+def _build_towed(p: Mapping[str, float], beam: Beam) -> Scene:
+    """A constant force along the beam's axis at one end (issue 22: inertial relief)."""
+    for flag in ("body", "push"):
+        _require("towed", p, flag, p[flag] in (0.0, 1.0), "it must be 0 or 1")
+    _require("towed", p, "t_end", p["t_end"] > 0.0, "the end time must be > 0 s")
+    push = p["push"] == 1.0
+    x = -0.5 * beam.length if push else 0.5 * beam.length
+    frame = "body" if p["body"] == 1.0 else "inertial"
+    how = "pushed from behind (left end)" if push else "towed by the right end"
+    kind = "body-frame (follower) force along the axis" if frame == "body" else "dead force along X (the initial axis)"
+    force = PointForce(x, frame, Constant(p["force"]), ZERO, f"{'push' if push else 'tow'} force")
+    return Scene(
+        name="towed",
+        description=(f"{how}: {kind}, F = {p['force']:g} N from t = 0, mode-1 end deflection "
+                     f"{p['perturbation']:g} m"),
+        beam=beam, t_end=p["t_end"], dt_out=p["dt_out"],
+        initial=Initial(bending=_perturbation(p, "towed", beam)), point_forces=(force,))
+
+
 def _build_slew(p: Mapping[str, float], beam: Beam) -> Scene:
     t_slew, wc, zeta, rate = p["t_slew"], p["bandwidth"], p["damping"], p["sample_rate"]
     _require("slew", p, "t_slew", t_slew > 0.0, "the slew time must be > 0 s")
@@ -1021,6 +1040,10 @@ BUILTINS: Mapping[str, Builtin] = types.MappingProxyType({
         "at rest; dead force F_Y on the right end for 0 <= t < duration",
         _ro({"force": 50.0, "duration": 4.0, "t_end": 20.0, "dt_out": 0.1}),
         _build_endpulse),
+    "towed": Builtin(
+        "a constant force along the axis at one end (towed or pushed), from a mode-1 perturbation",
+        _ro({"force": 2000.0, "perturbation": 0.5, "body": 0.0, "push": 0.0, "t_end": 40.0, "dt_out": 0.1}),
+        _build_towed),
     "slew": Builtin(
         "closed loop: rest-to-rest 90 deg slew in 60 s by a PD tuned on the rigid body (end couple)",
         _ro({"angle": math.pi / 2, "t_slew": 60.0, "bandwidth": 0.1, "damping": 0.7,
@@ -1048,7 +1071,9 @@ PARAMETER_HELP: Mapping[str, str] = types.MappingProxyType({
     "dt_out": "output sampling step [s]",
     "fac": "final spin rate / critical rate omega_c (first bending frequency, computed)",
     "perturbation": "initial mode-1 end deflection at x = +L/2 [m]",
-    "force": "F_Y on the right end [N]",
+    "force": "end force [N]: F_Y on the right end (endpulse); along the axis (towed)",
+    "body": "towed: 0 a dead force along X (the initial axis), 1 a body-frame force along the beam's axis",
+    "push": "towed: 0 pull at the right end (towed), 1 push at the left end (pushed from behind)",
     "duration": "pulse duration [s]",
     "angle": "slew angle [rad]",
     "t_slew": "slew duration [s] (cycloidal rest-to-rest reference)",

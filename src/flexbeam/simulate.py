@@ -937,6 +937,8 @@ def _choose_backend(backend, scene, mdl):
     reason = None
     if not fast.HAVE_NUMBA:
         reason = "numba is not installed (pip install 'flexbeam[fast]')"
+    elif "relief" in mdl.effects:
+        reason = "the effect 'relief' has no compiled driver (NumPy backend only)"
     else:
         try:
             fast.loads(scene, mdl)
