@@ -220,6 +220,10 @@ class _Along:
         # geometric stiffness of the loads' axial components through the foreshortening (the C-term
         # of F_η = φᵀb_y − C(x)η b_x): K_g(t) = Σ_j b_x,j C(x_j), nb_ref x nb_ref
         self.Kg = np.einsum("tj,jik->tik", bx, np.asarray(self.Pl.C)) if pf else np.zeros((n, nb_ref, nb_ref))
+        # relief (issue 22): the mean of w_c takes −(Σ_j b_x,j) C̄ off that stiffness (the tension of a
+        # free beam falls to 0 at the free end); K_g + Kg_relief is the geometric stiffness of FR
+        self.Cbar = np.asarray(self.Pt.Cbar)
+        self.Kg_relief = -bx.sum(axis=1)[:, None, None] * self.Cbar[None] if pf else np.zeros((n, nb_ref, nb_ref))
         self.Qp = Qp
         self._Kd = Kd + np.einsum("tii->ti", self.Kg[:, :npil, :npil])
         # generalized loads
@@ -242,6 +246,12 @@ class _Along:
         self.eta_qs = np.where(self._Kd > 0, Qp / np.where(self._Kd > 0, self._Kd, 1.0), 0.0)
 
 
+def worst_of(group) -> float:
+    """Largest predicted error of a channel (err, diverges): inf when it diverges."""
+    e, d = group
+    return math.inf if d else (float(np.max(e)) if np.size(e) else 0.0)
+
+
 def _cumtrapz(y, t):
     out = np.zeros_like(y)
     if len(t) > 1:
@@ -262,15 +272,17 @@ def _rotation_error(al, I, dm33, dFth):
     return dth[:, None] * np.abs(al.xs)[None, :] + dr0[:, None]
 
 
-def _eigs(al, M, K0, K2, geometric=False):
+def _eigs(al, M, K0, K2, geometric=False, Kg=None):
     """(n, m): the squared bending frequencies of (M, K0 + θ̇² K2 [+ K_g(t)]) along the pilot, sorted.
     Without the loads' geometric stiffness K_g, K is affine in θ̇²: evaluated on a grid of θ̇² and
-    interpolated; with it, at up to 240 times of the run and interpolated in time."""
+    interpolated; with it, at up to 240 times of the run and interpolated in time. ``Kg``: another
+    geometric stiffness (n, nb_ref, nb_ref) than the pilot's ``al.Kg`` (relief)."""
     w2 = al.thd**2
     m = M.shape[0]
-    if geometric and np.any(al.Kg[:, :m, :m]):
+    Kg = al.Kg if Kg is None else Kg
+    if geometric and np.any(Kg[:, :m, :m]):
         idx = np.unique(np.linspace(0, len(al.t) - 1, min(len(al.t), 240)).astype(int))
-        Ks = K0[None] + w2[idx, None, None] * K2[None] + al.Kg[idx, :m, :m]
+        Ks = K0[None] + w2[idx, None, None] * K2[None] + Kg[idx, :m, :m]
         lam = np.sort(np.linalg.eigvals(np.linalg.solve(M[None], Ks)).real, axis=1)
         return np.stack([np.interp(al.t, al.t[idx], lam[:, k]) for k in range(m)], axis=1)
     grid = np.linspace(0.0, float(w2.max()), 33) if w2.max() > 0 else np.zeros(1)
@@ -445,11 +457,15 @@ def _name(effects):
 
 
 def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=None, backend="auto",
-           pilot_bending=None, basis=None) -> Advice:
+           pilot_bending=None, basis=None, reference="F") -> Advice:
     """The cheapest configuration (effects, mode counts, method) that keeps the scene's tracked points
     within ``max(tol_rel × peak deflection, tol_abs)`` of the reference (F, converged modes).
 
     ``n_axial``/``n_bending`` fix a mode count instead of choosing it. Returns an :class:`Advice`.
+    ``reference``: the model whose converged answer the tolerance is measured against — 'F' (the
+    paper's first-order model, default, as validated in docs/advisor.md) or 'FR' (F + `relief`, the
+    mean of w_c: issue 22). The relief channel (the error of leaving `relief` out) is computed and
+    reported in both cases; with 'FR' it takes part in the choice (a towed or pushed beam keeps it).
     The advisor's error estimates (mode truncation, pilot, quasi-static stiffness) assume the plain
     free-free modes: ``basis`` must be None, 'free-free' or ``Basis()``; any other basis (e.g. the
     load-adapted one) is refused with an OptionError rather than advised on wrongly.
@@ -467,6 +483,9 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         from .scenes import load_scene
 
         scene = load_scene(scene)
+    if reference not in ("F", "FR"):
+        raise OptionError(f"reference = {reference!r}: choose 'F' (the paper's first-order model) or 'FR' (F + relief)")
+    ref_effects = PRESETS[reference]
     tol_rel = _check_tol("tol_rel", tol_rel)
     tol_abs = _check_tol("tol_abs", tol_abs)
     if getattr(scene, "hub", None) is not None:
@@ -503,9 +522,9 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                           f"least {na_min} axial modes")
     nb_ref, na_ref = REFERENCE_BENDING, REFERENCE_AXIAL
     npil = max(pilot_bending or PILOT_BENDING, nb_min)
-    pilot_eff = frozenset(EFFECTS) - {"axial"}
+    pilot_eff = frozenset(EFFECTS) - {"axial", "relief"}
     if scene.initial.axial:
-        pilot_eff = frozenset(EFFECTS)
+        pilot_eff = frozenset(EFFECTS) - {"relief"}
     res = simulate(scene, effects=pilot_eff, n_axial=na_min if "axial" in pilot_eff else None, n_bending=npil,
                    rtol=PILOT_RTOL, atol=PILOT_RTOL, backend=backend, axial="dynamic")
     compiled = res.backend == "numba"
@@ -513,14 +532,14 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     reasons = []
     if res.status != "success" or len(res.t) < 2:
         # the pilot left its validity range: only the reference can be trusted
-        eff = frozenset(EFFECTS)
+        eff = ref_effects
         from .model import load_model
 
         mdl = load_model(effects=eff, n_axial=n_axial if n_axial is not None else na_ref,
                          n_bending=n_bending if n_bending is not None else nb_ref, beam=beam)
         method, _ = default_method(mdl, "dynamic", scene, compiled=compiled)
         return Advice(
-            scene=scene.name, effects=eff, model_name="F", n_axial=mdl.n_axial, n_bending=mdl.n_bending,
+            scene=scene.name, effects=eff, model_name=reference, n_axial=mdl.n_axial, n_bending=mdl.n_bending,
             output_foreshortening=False, method=method, tol_rel=tol_rel, tol_abs=tol_abs, tolerance=math.nan,
             peak_deflection=math.nan, predicted_error=math.nan,
             predicted_cpu=predicted_cpu(scene, mdl.n_axial, mdl.n_bending, compiled), omitted={}, kept={},
@@ -591,6 +610,22 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     stat_f = 2.0 * np.abs(((Qc / np.diag(K)[None, :]) @ phi_p.T))
     groups["foreshortening"] = (rot_f + fr_f + stat_f, div_f)
     groups["foreshortening-kinematics"] = (np.abs(wc), False)
+    # relief (the mean of w_c, issue 22) left out with foreshortening kept: (dynamics) the loads' geometric
+    # stiffness of the whole beam carrying Σb_x instead of the linearly falling tension, as a phase error
+    # and a static response 2|(Σb_x)C̄η / K|, and the θ row's arm ½ηᵀC̄η Σb_y; (kinematics) every point
+    # shifted along the axis by the mean of w_c, ½ηᵀC̄η
+    Cbar = al.Cbar[:npil, :npil]
+    if Pl is not None:
+        LEr = _eigs(al, Mfull + R, K, G - Mfull - R, True)
+        LRr = _eigs(al, Mfull + R, K, G - Mfull - R, True, al.Kg + al.Kg_relief)
+        fr_m, div_m = _phase_error(al, LEr, LRr, phi_p)
+        Qm = al.bx.sum(axis=1)[:, None] * (eta @ Cbar.T)
+        stat_m = 2.0 * np.abs((Qm / np.diag(K)[None, :]) @ phi_p.T)
+        rot_m = _rotation_error(al, I, np.zeros(n), 0.5 * q_form(Cbar) * al.by.sum(axis=1))
+    else:
+        fr_m, div_m, stat_m, rot_m = np.zeros((n, nP)), False, np.zeros((n, nP)), np.zeros((n, nP))
+    groups["relief"] = (fr_m + stat_m + rot_m, div_m)
+    groups["relief-kinematics"] = (np.repeat(0.5 * np.abs(q_form(Cbar))[:, None], nP, axis=1), False)
     # rotary inertia left out
     rot_r = _rotation_error(al, I, -q_form(R), np.zeros(n))
     fr_r, div_r = freq(Mfull, G - Mfull)
@@ -633,8 +668,19 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         na_all = [k for k in na_all if k >= na_min]
     thd_max = float(np.max(np.abs(al.thd)))
     cands = []
+    # relief (issue 22) is a candidate when its dynamics matter (loads along the beam); its output
+    # kinematics alone (the along-axis shift) is reported but, as the validation reference of the scenes
+    # without such loads is the paper's F, not counted
+    relief_matters = reference == "FR" and SAFETY * worst_of(groups["relief"]) > tol
+    if reference == "F" and SAFETY * worst_of(groups["relief"]) > tol:
+        reasons.append(f"relief (the mean of w_c, issue 22) is predicted to move the tracked points by "
+                       f"{_fmt_err(worst_of(groups['relief']))} (tolerance {tol:.3g} m) against FR: this scene loads the "
+                       "beam along its axis, and the paper's F, the reference here, stiffens it as if the whole beam "
+                       "carried the load; advise(..., reference='FR') measures against F + relief")
     for coupled in (True, False):
-        for fore in ((True, False) if coupled else (False,)):
+        for fore, rel_on in ([(True, True), (True, False), (False, False)] if coupled else [(False, False)]):
+            if rel_on and not relief_matters:
+                continue
             for rot in (True, False):
                 for na, red in [(k, r) for k in na_all for r in ((False, True) if (k and coupled and red_ok) else (False,))]:
                     for okin in ((False, True) if not fore else (False,)):
@@ -643,6 +689,8 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                             eff |= set(COUPLING)
                         if fore:
                             eff.add("foreshortening")
+                        if rel_on:
+                            eff.add("relief")
                         if rot:
                             eff.add("rotary")
                         if na:
@@ -660,6 +708,9 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                             diverges |= d
                             if not okin:
                                 parts["foreshortening (output kinematics)"] = groups["foreshortening-kinematics"][0]
+                        if not rel_on and relief_matters:  # without w_c the mean of w_c is missing too
+                            parts["relief (dynamics)"] = groups["relief"][0]
+                            diverges |= groups["relief"][1]
                         if not rot:
                             parts["rotary"] = groups["rotary"][0]
                             diverges |= groups["rotary"][1]
@@ -676,21 +727,25 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                             pred = math.inf if diverges else float(np.max(tot))
                             if red and not red_nb.get(nb, False):
                                 continue
+                            on_numba = compiled and not rel_on  # relief: NumPy backend only
                             if red:
-                                cost = REDUCED_EVAL_FACTOR * predicted_cpu(scene, 0, nb, compiled, thd_max)
+                                cost = REDUCED_EVAL_FACTOR * predicted_cpu(scene, 0, nb, on_numba, thd_max)
                             else:
-                                cost = predicted_cpu(scene, na, nb, compiled, thd_max)
+                                cost = predicted_cpu(scene, na, nb, on_numba, thd_max)
                             cands.append((pred, cost, frozenset(eff), na, nb, okin, parts, diverges, red))
     global LAST_CHANNELS
     LAST_CHANNELS = {"rotation (coupling)": float(rot_c.max()), "frequency (coupling)": float(fr_c.max()),
                      "rotation (foreshortening)": float(rot_f.max()), "frequency (foreshortening)": float(fr_f.max()),
                      "load C-term (foreshortening)": float(stat_f.max()), "kinematics (foreshortening)": float(np.abs(wc).max()),
                      "rotation (rotary)": float(rot_r.max()), "frequency (rotary)": float(fr_r.max()),
+                     "frequency (relief)": float(fr_m.max()), "load C̄-term (relief)": float(stat_m.max()),
+                     "kinematics (relief)": float(groups["relief-kinematics"][0].max()),
                      **{f"truncation n_b={k}": float(trunc[:, :, k].max()) for k in range(nb_ref + 1)},
                      **{f"axial n_a={k}": float(ax_err[k].max()) for k in range(na_ref + 1)}}
     ok = [c for c in cands if SAFETY * c[0] <= tol]
     if ref_unstable:
-        ok = [c for c in cands if c[2] == frozenset(EFFECTS) and c[3] == na_all[-1] and c[4] == nb_choices[-1]]
+        full = ref_effects if relief_matters or reference == "F" else ref_effects - {"relief"}
+        ok = [c for c in cands if c[2] == full and c[3] == na_all[-1] and c[4] == nb_choices[-1]]
         reasons.append("the reference model's own bending stiffness becomes indefinite along the pilot run (a "
                        "compressive load above the buckling load or a spin beyond F's critical rate): the motion "
                        "grows exponentially and depends on every term, so the reference configuration is advised")
@@ -714,6 +769,8 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         "foreshortening (output kinematics)": worst(groups["foreshortening-kinematics"][0]),
         "rotary": worst(groups["rotary"][0]),
         "axial": worst(ax_err[0]),
+        "relief (dynamics)": math.inf if groups["relief"][1] else worst(groups["relief"][0]),
+        "relief (output kinematics)": worst(groups["relief-kinematics"][0]),
     }
     omitted, kept = {}, {}
     for k, v in group_err.items():
@@ -723,6 +780,8 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
             left = "foreshortening" not in eff
         elif k == "foreshortening (output kinematics)":
             left = "foreshortening" not in eff and not okin
+        elif k.startswith("relief"):
+            left = "relief" not in eff
         else:
             left = k not in eff
         (omitted if left else kept)[k] = v

@@ -50,6 +50,12 @@ CASES = [
     ("endpulse, L=100 m", lambda: builtin_scene("endpulse", **{"beam.length": 100.0, "beam.mass": 300.0})),
     ("freespin fac=0.8, L=400 m", lambda: builtin_scene("freespin", fac=0.8, **{"beam.length": 400.0, "beam.mass": 1200.0})),
 ]
+#: cases of the inertial relief (issue 22), validated against the new reference FR (F + relief): a
+#: towed and a pushed beam (constant end force along the axis); not in the committed table yet
+RELIEF_CASES = [
+    ("towed 2 kN, 10 s", lambda: builtin_scene("towed", force=2000.0, t_end=10.0)),
+    ("pushed 2 kN from behind, 10 s", lambda: builtin_scene("towed", force=2000.0, push=1.0, t_end=10.0)),
+]
 #: a quick subset (the default test run): cheap cases that still exercise different choices
 QUICK = ("endpulse", "freespin fac=0.3", "axial pull 5 kN, 0.5 s")
 
@@ -60,12 +66,14 @@ def tracked_error(a, b) -> float:
     return float(max(np.max(np.hypot(*(a.points[nm][:k] - b.points[nm][:k]).T)) for nm in a.points))
 
 
-def run_case(label, scene, tol_rel=TOL_REL, tol_abs=TOL_ABS) -> dict:
+def run_case(label, scene, tol_rel=TOL_REL, tol_abs=TOL_ABS, reference="F") -> dict:
+    """The advice for ``scene`` run and compared with the reference (``reference``: the preset of the
+    reference, F; FR for the relief cases), both at REFERENCE_AXIAL / REFERENCE_BENDING modes."""
     from .simulate import simulate
 
-    adv = advise(scene, tol_rel=tol_rel, tol_abs=tol_abs)
+    adv = advise(scene, tol_rel=tol_rel, tol_abs=tol_abs, reference=reference)
     run = simulate(scene, **adv.simulate_kwargs())
-    ref = simulate(scene, "F", n_axial=REFERENCE_AXIAL, n_bending=REFERENCE_BENDING, axial="dynamic")
+    ref = simulate(scene, reference, n_axial=REFERENCE_AXIAL, n_bending=REFERENCE_BENDING, axial="dynamic")
     err = tracked_error(run, ref) if run.ok and ref.ok else math.inf
     return {
         "case": label, "scene": scene.name, "advice": adv.model_name, "effects": sorted(adv.effects),
@@ -80,8 +88,9 @@ def run_case(label, scene, tol_rel=TOL_REL, tol_abs=TOL_ABS) -> dict:
 
 
 def _short(row) -> str:
-    letters = {"axial": "a", "inertial": "i", "centrifugal": "c", "coriolis": "k", "foreshortening": "f", "rotary": "r"}
-    eff = "".join(letters[e] for e in ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
+    letters = {"axial": "a", "inertial": "i", "centrifugal": "c", "coriolis": "k", "foreshortening": "f", "rotary": "r",
+               "relief": "m"}
+    eff = "".join(letters[e] for e in ("axial", "inertial", "centrifugal", "coriolis", "foreshortening", "rotary", "relief")
                   if e in row["effects"])
     s = f"{row['advice']} ({eff or '-'}) n_a={row['n_axial']} n_b={row['n_bending']}"
     return s + (" +w_c out" if row["output_foreshortening"] else "")

@@ -24,7 +24,7 @@ def _model_desc(run: _ModelRun) -> tuple[str, str]:
     r = run.result
     m = r.model
     eff = ", ".join(e for e in ("axial", "inertial", "centrifugal", "coriolis",
-                                "foreshortening", "rotary") if e in m.effects) or "none"
+                                "foreshortening", "rotary", "relief") if e in m.effects) or "none"
     return (f"model {m.name} (effects {eff}; n_axial = {m.n_axial}, n_bending = {m.n_bending})",
             f"{r.method}, rtol = {r.rtol:g}, atol = {r.atol:g}")
 
@@ -45,8 +45,8 @@ def _mean_wc(run: _ModelRun) -> float | None:
     """max |∫γ w_c dV| / M_b = max |½ ηᵀ Cmean η| / M_b along a run with foreshortening."""
     r = run.result
     m = r.model
-    if "foreshortening" not in m.effects or m.n_bending == 0 or len(r.t) == 0:
-        return None
+    if "foreshortening" not in m.effects or "relief" in m.effects or m.n_bending == 0 or len(r.t) == 0:
+        return None  # with `relief` the mean of w_c is kept: the frame is at the deformed centroid
     eta = r.nu[:, 3 + m.n_axial:]
     C = np.asarray(m.integrals.Cmean, float)
     vals = 0.5 * np.einsum("ti,ij,tj->t", eta, C, eta) / float(m.integrals.Mb)
@@ -158,7 +158,7 @@ def report(cc) -> str:
     if wc is not None:
         add(f"Diagnostic: model {mname} leaves the mean of the foreshortening w_c uncompensated "
             f"(SPEC §1); it shifts all the model's points along its axis with respect to the "
-            f"true centroid by up to {wc:.3g} m.")
+            f"true centroid by up to {wc:.3g} m (the preset FR keeps it: effect 'relief').")
         add("")
     add("## Convergence of the ANCF reference")
     add("")
