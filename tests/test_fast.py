@@ -94,6 +94,11 @@ def test_drivers_are_generated_and_checked_against_their_module(monkeypatch):
     folder = Path(gen.__file__).parent
     for eff, name in gen.MODULES.items():
         drv_file = folder / ("fast_" + name[4:] + ".py")
+        if "relief" in eff:  # NumPy backend only (issue 22): no driver, and a clear refusal
+            assert not drv_file.exists()
+            with pytest.raises(fast.NotCompilable, match="relief"):
+                fast.driver("flexbeam_generated." + name)
+            continue
         text = drv_file.read_text()
         assert f'MODULE_HASH = "{fast.module_hash((folder / (name + ".py")).read_bytes())}"' in text
         assert text.count("\ndef run(") == 1 and "def run_qs" not in text  # one step loop
