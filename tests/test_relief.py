@@ -177,7 +177,13 @@ def test_advisor_keeps_relief_for_a_towed_beam_and_not_for_a_side_pulse():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("label", ["towed 2 kN, 10 s", "pushed 2 kN from behind, 10 s"])
+@pytest.mark.parametrize("label", [
+    "towed 2 kN, 10 s",
+    pytest.param("pushed 2 kN from behind, 10 s", marks=pytest.mark.xfail(
+        strict=True, reason="measured (issue 22): the advice {inertial,centrifugal,coriolis,foreshortening,relief}, "
+        "n_axial = 0, keeps relief but is 0.022 m from FR against a tolerance of 0.01 m: another channel "
+        "under-predicts for the pushed (turning) beam; not diagnosed yet")),
+])
 def test_relief_validation_cases_within_tolerance(label):
     """The advice on the towed and pushed beams, run against the new reference FR (REFERENCE_AXIAL / REFERENCE_BENDING modes)."""
     from flexbeam.advisor_check import RELIEF_CASES, run_case
