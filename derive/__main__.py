@@ -86,9 +86,12 @@ def _generate(task):
     for eff in chunk:
         base = codegen.module_name(eff)
         name = base if d is FLOATING else d.prefix + base.split("_", 1)[1]
-        c_parts = []
+        # C kernels where the loop kernels exist (not relief: its point kernels take C̄, NumPy backend only)
+        has_c = d is not FLOATING or codegen.loop_kernels(eff)
+        c_parts = [] if has_c else None
         text, ops = codegen.generate_module(deriv, eff, CONTENT, module_header(), description=d, c_parts=c_parts)
-        ctext = stamp(ckernels.c_module(name, c_parts, "axial" in eff, module_header(), hub=d is not FLOATING))
+        ctext = (stamp(ckernels.c_module(name, c_parts, "axial" in eff, module_header(), hub=d is not FLOATING))
+                 if has_c else None)
         out.append((eff, name, stamp(text), ops, ctext))
     return out
 
@@ -104,7 +107,7 @@ def jobs() -> int:
 def render(progress=True) -> dict[str, str]:
     """All generated files as {relative path: text}.
 
-    The two derivations and the 128 model texts are independent, so they run on jobs() processes;
+    The two derivations and the 96 + 64 model texts are independent, so they run on jobs() processes;
     the output does not depend on the split (tests/test_derivation.py regenerates and compares).
     """
     t0 = time.perf_counter()
@@ -119,7 +122,8 @@ def render(progress=True) -> dict[str, str]:
         run = pool.map if pool is not None else map
         derivs = dict(run(_derive, [d.name for d in DESCRIPTIONS]))
         t_derive = time.perf_counter() - t0
-        tasks = [(d.name, derivs[d.name], sets[k::n]) for d in DESCRIPTIONS for k in range(n)]
+        tasks = [(d.name, derivs[d.name], [e for e in sets if d is FLOATING or "relief" not in e][k::n])
+                 for d in DESCRIPTIONS for k in range(n)]
         if progress:
             print(f"[derive] derivations {t_derive:.1f} s; generating {len(sets)} models x {len(DESCRIPTIONS)} "
                   f"descriptions on {n} process(es)", file=sys.stderr, flush=True)
@@ -139,13 +143,17 @@ def render(progress=True) -> dict[str, str]:
         name = codegen.module_name(eff)
         _, text, _, ctext = texts[name]
         files[f"{name}.py"] = text
-        files[ckernels.c_name(name)] = ctext
-        files[f"{drivers.driver_name(name)}.py"] = stamp(drivers.driver_module(name, text, module_header()))
+        if ctext is not None:
+            files[ckernels.c_name(name)] = ctext
+        if codegen.loop_kernels(eff):  # the numba drivers: not for relief (NumPy backend only)
+            files[f"{drivers.driver_name(name)}.py"] = stamp(drivers.driver_module(name, text, module_header()))
         registry.append((eff, name))
         for d in DESCRIPTIONS:
             if d is FLOATING:
                 continue
-            hname = d.prefix + name.split("_", 1)[1]
+            # relief is the free beam's mean of w_c; a clamped description keeps ∫γ w_c dV as Cmean
+            # already, so its relief sets are the same equations: they share the module without relief
+            hname = d.prefix + codegen.module_name(eff - {"relief"}).split("_", 1)[1]
             files[f"{hname}.py"] = texts[hname][1]
             files[ckernels.c_name(hname)] = texts[hname][3]
             configs.setdefault(d.name, []).append((eff, hname))
