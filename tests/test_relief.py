@@ -126,6 +126,20 @@ def test_doc_matches_data():
     assert relief.doc_section((ROOT / relief.DOC).read_text()) == relief.render_markdown(data)
 
 
+def test_figure_is_drawn_from_the_committed_data(tmp_path):
+    """The relief figure renders from docs/data/relief.json without error, and the doc references the
+    committed figure file (docs/figures/relief_errors.png)."""
+    pytest.importorskip("matplotlib")
+    from flexbeam import relief
+
+    data = json.loads((ROOT / relief.DATA).read_text())
+    out = relief.render_figure(data, tmp_path / "relief.png")
+    assert out.stat().st_size > 10_000
+    assert (ROOT / relief.FIGURE).is_file()
+    rel = relief.FIGURE.relative_to(relief.DOC.parent).as_posix()
+    assert f"]({rel})" in (ROOT / relief.DOC).read_text()
+
+
 def test_chord_offset_and_frequency_helpers():
     from flexbeam.relief import chord_offset, frequency
 
@@ -179,10 +193,9 @@ def test_advisor_keeps_relief_for_a_towed_beam_and_not_for_a_side_pulse():
 @pytest.mark.slow
 @pytest.mark.parametrize("label", [
     "towed 2 kN, 10 s",
-    pytest.param("pushed 2 kN from behind, 10 s", marks=pytest.mark.xfail(
-        strict=True, reason="measured (issue 22): the advice {inertial,centrifugal,coriolis,foreshortening,relief}, "
-        "n_axial = 0, keeps relief but is 0.022 m from FR against a tolerance of 0.01 m: another channel "
-        "under-predicts for the pushed (turning) beam; not diagnosed yet")),
+    # was a strict xfail (0.022 m at n_b = 2 against 0.01 m): the truncation channel used F's geometric
+    # stiffness, which vanishes for a push at x = -L/2; against FR it now uses K_g + K_g(relief) -> n_b = 4
+    "pushed 2 kN from behind, 10 s",
 ])
 def test_relief_validation_cases_within_tolerance(label):
     """The advice on the towed and pushed beams, run against the new reference FR (REFERENCE_AXIAL / REFERENCE_BENDING modes)."""

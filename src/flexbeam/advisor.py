@@ -339,22 +339,26 @@ def _axial_quasistatic(al, I, Pl):
     return Fq / K44, spin / K44
 
 
-def _static_truncation(al, I, Pl, Pt, nb_ref):
+def _static_truncation(al, I, Pl, Pt, nb_ref, Kg=None):
     """(n, np, nb_ref + 1) array: for every n_b = 0..nb_ref, the predicted point error of leaving out
     the bending modes n_b < k <= nb_ref: their displacement φ_k η_k and their share of the
     foreshortening w_c = −½ηᵀC(x)η (the cross term with the kept modes: the slope converges more
     slowly than the displacement). η_k is the pilot's own for its modes and, beyond them, the static
     response to the loads and to the stiffening coupling θ̇²G with the pilot's modes, doubled for the
-    dynamic amplification of a suddenly applied load."""
+    dynamic amplification of a suddenly applied load. ``Kg``: the loads' geometric stiffness of the
+    reference (n, nb_ref, nb_ref); default the pilot's (F's) ``al.Kg``; against FR, ``al.Kg + al.Kg_relief``
+    (issue 22: its −P C̄ is dense, so it couples the kept modes to those left out, and under compression
+    it softens them — the pushed beam, where F's own K_g vanishes)."""
     n = len(al.t)
     npil = al.np_
+    Kg = al.Kg if Kg is None else Kg
     Q = al.gen_eta.copy()
     if Pl is not None:
         Q += al.by @ Pl.phi
     Q -= (al.thd**2)[:, None] * (al.eta @ I.G[:, :npil].T)
-    Q -= np.einsum("tki,ti->tk", al.Kg[:, :, :npil], al.eta)  # the loads' C-term coupling
+    Q -= np.einsum("tki,ti->tk", Kg[:, :, :npil], al.eta)  # the loads' C-term coupling
     Kd = np.diag(I.Kphi)[None, :] + (al.thd**2)[:, None] * (np.diag(I.G) - np.diag(I.Mphiphi) - np.diag(I.Rphiphi))[None, :]
-    Kd = Kd + np.einsum("tii->ti", al.Kg)
+    Kd = Kd + np.einsum("tii->ti", Kg)
     Kd = np.where(Kd > 0, Kd, np.inf)
     eta_s = 2.0 * Q / Kd  # (n, nb_ref), static response with the dynamic amplification
     eta_s[:, :npil] = al.eta  # the pilot's own modes: their actual motion
@@ -383,10 +387,10 @@ def _static_truncation(al, I, Pl, Pt, nb_ref):
     # ... and shift the frequencies of the kept modes (the stiffening θ̇²G couples them to the others)
     MR = np.asarray(I.Mphiphi) + np.asarray(I.Rphiphi)
     K0, K2 = np.asarray(I.Kphi), np.asarray(I.G) - MR
-    LR = _eigs(al, MR, K0, K2, True)
+    LR = _eigs(al, MR, K0, K2, True, Kg)
     for k in range(1, nb_ref):
         m = min(k, npil)
-        LE = _eigs(al, MR[:k, :k], K0[:k, :k], K2[:k, :k], True)[:, :m]
+        LE = _eigs(al, MR[:k, :k], K0[:k, :k], K2[:k, :k], True, Kg)[:, :m]
         out[:, :, k] += _phase_error(al, LE, LR[:, :m], phi_t)[0]
     return out
 
@@ -659,7 +663,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     red_nb = {k: _reduction_check(scene, beam, na_ref, k)[0] for k in range(nb_min, MAX_BENDING + 1)}
     # Un-like candidates with axial dofs: their q has no spin part
     ax_err_uncoupled = [axial_error(q_spin, slice(0, None)) + ax_err[k] for k in range(na_ref + 1)]
-    trunc = _static_truncation(al, I, Pl, Pt, nb_ref)  # (n, np, nb_ref+1)
+    trunc = _static_truncation(al, I, Pl, Pt, nb_ref, al.Kg + al.Kg_relief if reference == "FR" else None)  # (n, np, nb_ref+1)
 
     # ---- candidates -------------------------------------------------------------------------------
     nb_choices = [n_bending] if n_bending is not None else list(range(nb_min, MAX_BENDING + 1))

@@ -31,6 +31,8 @@ import numpy as np
 
 DATA = Path("docs/data/relief.json")
 DOC = Path("docs/crosscheck.md")
+#: the figure of the relief section, drawn from DATA by ``--figure``
+FIGURE = Path("docs/figures/relief_errors.png")
 BEGIN, END = "<!-- relief:begin (python -m flexbeam.relief --update-doc) -->", "<!-- relief:end -->"
 ELEMENTS = 32
 MODELS = ("F", "FR")
@@ -180,6 +182,40 @@ def render_markdown(data: dict) -> str:
     return "\n".join(lines)
 
 
+def render_figure(data: dict, path: Path = FIGURE) -> Path:
+    """Bar chart of the towed/pushed cases of ``data`` (docs/data/relief.json): each model's midpoint
+    chord-offset error and frequency error against ANCF (log scale). The data holds no time series
+    (only the errors over the run), so this is what the figure shows."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    cases = data["towed"]
+    labels = list(next(iter(cases.values()))["models"])
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    width = 0.8 / len(labels)
+    x = np.arange(len(cases))
+    for ax, key, title in ((axes[0], "offset_error", "midpoint chord-offset error / ANCF peak"),
+                           (axes[1], "omega_error", "frequency error vs ANCF")):
+        for j, lab in enumerate(labels):
+            vals = [max(c["models"][lab][key], 1e-7) if lab in c["models"] else np.nan for c in cases.values()]
+            ax.bar(x + (j - (len(labels) - 1) / 2) * width, vals, width, label=lab,
+                   color=("C0" if lab.startswith("F,") else "C1"), alpha=0.5 + 0.5 * (j % 2))
+        ax.axhline(0.02 if key == "offset_error" else 0.005, color="k", ls="--", lw=0.8)
+        ax.set_yscale("log")
+        ax.set_xticks(x, list(cases), rotation=15, fontsize=8)
+        ax.set_title(title, fontsize=10)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"F vs FR (F + relief) against ANCF ({data['elements']} elements), {DATA}", fontsize=10)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def doc_section(text: str) -> str:
     i, j = text.index(BEGIN), text.index(END)
     return text[i:j + len(END)]
@@ -195,6 +231,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=DATA)
     ap.add_argument("--update-doc", action="store_true", help=f"rewrite the section of {DOC} from the data")
     ap.add_argument("--from-data", action="store_true", help="do not measure: render the existing --out file")
+    ap.add_argument("--figure", type=Path, nargs="?", const=FIGURE, default=None,
+                    help=f"draw the bar chart of the errors from the data (default {FIGURE})")
     args = ap.parse_args(argv)
     if args.from_data:
         data = json.loads(args.out.read_text())
@@ -204,6 +242,8 @@ def main(argv=None) -> int:
         args.out.write_text(json.dumps(data, indent=1) + "\n")
     if args.update_doc:
         update_doc(data)
+    if args.figure is not None:
+        render_figure(data, args.figure)
     return 0
 
 
