@@ -192,7 +192,7 @@ def render_figure(data: dict, path: Path = FIGURE) -> Path:
     import matplotlib.pyplot as plt
 
     cases = data["towed"]
-    labels = list(next(iter(cases.values()))["models"])
+    labels = list(dict.fromkeys(k for c in cases.values() for k in c["models"]))  # every model of any case
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     width = 0.8 / len(labels)
     x = np.arange(len(cases))
@@ -200,15 +200,15 @@ def render_figure(data: dict, path: Path = FIGURE) -> Path:
                            (axes[1], "omega_error", "frequency error vs ANCF")):
         for j, lab in enumerate(labels):
             vals = [max(c["models"][lab][key], 1e-7) if lab in c["models"] else np.nan for c in cases.values()]
-            ax.bar(x + (j - (len(labels) - 1) / 2) * width, vals, width, label=lab,
-                   color=("C0" if lab.startswith("F,") else "C1"), alpha=0.5 + 0.5 * (j % 2))
+            ax.bar(x + (j - (len(labels) - 1) / 2) * width, vals, width, label=lab, color=f"C{j}")
         ax.axhline(0.02 if key == "offset_error" else 0.005, color="k", ls="--", lw=0.8)
         ax.set_yscale("log")
         ax.set_xticks(x, list(cases), rotation=15, fontsize=8)
         ax.set_title(title, fontsize=10)
-    axes[0].legend(fontsize=8)
     fig.suptitle(f"F vs FR (F + relief) against ANCF ({data['elements']} elements), {DATA}", fontsize=10)
-    fig.tight_layout()
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="upper center", ncol=len(labels), fontsize=8,
+               bbox_to_anchor=(0.5, 0.94))
+    fig.tight_layout(rect=(0, 0, 1, 0.88))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
