@@ -1,7 +1,11 @@
 """Test configuration.
 
-The default test run uses the NumPy backend (FLEXBEAM_BACKEND=numpy) so that it does not pay
-numba's compile time for every model; the tests of the compiled backend ask for it explicitly.
+Tests that name no backend run on the NumPy backend (FLEXBEAM_BACKEND=numpy: backend 'auto'
+resolves to it). The tests of the compiled backend ask for the C backend explicitly (backend="c",
+`COMPILED`), skipped with `requires_cc` where no C compiler is found; a C library builds in about a
+second per model, where numba compiled a model for 40-80 s on a cold cache. numba is an optional
+backend: its own tests (tests/test_fast.py, the numba parameters of the compiled-backend tests)
+are marked `slow`.
 """
 
 import os
@@ -15,3 +19,32 @@ os.environ.setdefault("FLEXBEAM_BACKEND", "numpy")
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import pytest  # noqa: E402
+
+from flexbeam import cbackend  # noqa: E402
+
+#: the compiled backend of the tests (tests import it: ``from conftest import COMPILED, requires_cc``)
+COMPILED = "c"
+HAVE_CC = cbackend.find_compiler() is not None
+#: skip a test of the compiled backend where no C compiler is found ($CC, cc, gcc or clang)
+requires_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler found ($CC, cc, gcc or clang): "
+                                                     "the C backend is off")
+
+
+def numba_param(*values):
+    """A parametrize entry of the (optional) numba backend: marked slow (numba compiles each model
+    for 40-80 s on a cold cache) and skipped without numba."""
+    return pytest.param(*values, marks=[pytest.mark.slow, pytest.mark.skipif(
+        not _have_numba(), reason="numba is not installed (optional backend)")])
+
+
+def c_param(*values):
+    """A parametrize entry of the C backend (skipped without a C compiler)."""
+    return pytest.param(*values, marks=requires_cc)
+
+
+def _have_numba() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("numba") is not None

@@ -15,10 +15,11 @@ import pytest
 
 import flexbeam
 import flexbeam_generated as gen
-from flexbeam import fast
 from flexbeam.errors import OptionError
 from flexbeam.model import load_model
 from flexbeam.scenes import builtin_defaults, builtin_scene
+
+from conftest import COMPILED, requires_cc
 
 NOAX = frozenset({"inertial", "centrifugal", "coriolis", "foreshortening", "rotary"})
 
@@ -127,14 +128,13 @@ def test_reduced_refuses_what_it_cannot_carry():
         flexbeam.simulate(sc, "F", axial="reduce", t_end=0.1)
 
 
-def test_reduced_numpy_and_numba_agree():
-    if not fast.HAVE_NUMBA:
-        pytest.skip("numba not installed")
+@requires_cc
+def test_reduced_numpy_and_compiled_agree():
     sc = builtin_scene("spinup", fac=0.8, t_end=5.0)
     kw = dict(n_axial=2, n_bending=3, axial="reduced", rtol=1e-9)
     a = flexbeam.simulate(sc, "F", backend="numpy", **kw)
-    b = flexbeam.simulate(sc, "F", backend="numba", **kw)
-    assert a.ok and b.ok and "reduced" in b.method_reason
+    b = flexbeam.simulate(sc, "F", backend=COMPILED, **kw)
+    assert a.ok and b.ok and b.backend == COMPILED and "reduced" in b.method_reason
     np.testing.assert_allclose(a.nu, b.nu, rtol=1e-6, atol=1e-8)
     np.testing.assert_allclose(a.nud[:, 3:5], b.nud[:, 3:5], rtol=1e-5, atol=1e-9)
     assert np.abs(b.nud[:, 3:5]).max() > 0  # the rate is kept (the static condensation reports 0)
@@ -149,16 +149,15 @@ CASES = [("freespin", 0.8, 1), ("freespin", 1.2, 1), ("spinup", 0.8, 1),
 
 
 @pytest.mark.slow
+@requires_cc
 @pytest.mark.parametrize("scene,fac,e_scale", CASES)
 def test_reduced_within_1cm_of_integrated_axial_dofs(scene, fac, e_scale):
     """Issue 14 target: 60 s, n_b = 6, rtol 1e-9, tracked points within 1 cm of F with 3 integrated
     axial dofs, for the paper's beam and a 10x stiffer one; the model without axial dofs (and the
     static condensation) are far off on the same runs, so the check can fail."""
-    if not fast.HAVE_NUMBA:
-        pytest.skip("numba not installed")
     E = builtin_defaults(scene)["beam.youngs_modulus"] * e_scale
     sc = builtin_scene(scene, fac=fac, **{"beam.youngs_modulus": E})
-    kw = dict(n_bending=6, rtol=1e-9, backend="numba")
+    kw = dict(n_bending=6, rtol=1e-9, backend=COMPILED)
     ref = flexbeam.simulate(sc, "F", n_axial=3, **kw)
     red = flexbeam.simulate(sc, "F", n_axial=3, axial="reduced", **kw)
     noax = flexbeam.simulate(sc, NOAX, **kw)
@@ -330,8 +329,6 @@ def test_docs_ancf_table_matches_data():
 @pytest.mark.slow
 def test_reduced_against_ancf_live():
     pytest.importorskip("exudyn")
-    if not fast.HAVE_NUMBA:
-        pytest.skip("numba not installed")
     from flexbeam.bench.axialred import measure_ancf
 
     r = measure_ancf((("freespin", 1.2, 20.0),))["rows"][0]
@@ -360,17 +357,16 @@ def test_cli_model_auto_runs_the_reduced_axial_dofs(tmp_path, capsys):
 
 
 @pytest.mark.slow
+@requires_cc
 def test_error_scales_as_eps_squared():
     """The reduction is a singular perturbation in ε = ω/ω_a1: on the spin-up (θ̇ varies, so q̈_s ≠ 0),
     an axially softer beam (area / 4 and / 16: ω_a1 / 2 and / 4, bending and mass unchanged) moves
     the tracked points from the integrated run by ≈ 4x and 16x (measured 4.1x, 18x)."""
-    if not fast.HAVE_NUMBA:
-        pytest.skip("numba not installed")
     A = builtin_defaults("spinup")["beam.area"]
     errs = []
     for f in (1.0, 0.25, 0.0625):
         sc = builtin_scene("spinup", fac=0.8, **{"beam.area": A * f})
-        kw = dict(n_axial=2, n_bending=4, rtol=1e-11, atol=1e-11, backend="numba")
+        kw = dict(n_axial=2, n_bending=4, rtol=1e-11, atol=1e-11, backend=COMPILED)
         ref = flexbeam.simulate(sc, "F", method="DOP853", axial="dynamic", **kw)
         red = flexbeam.simulate(sc, "F", axial="reduced", **kw)
         errs.append(_point_error(red, ref))

@@ -17,6 +17,8 @@ from flexbeam.errors import OptionError, SceneError
 from flexbeam.scenes import AttitudeController, builtin_scene, load_scene
 from flexbeam.profiles import Slew
 
+from conftest import COMPILED, c_param, numba_param, requires_cc
+
 
 def _rigid_zoh(J, kp, kd, rate, angle, t_slew, t_end, u_max):
     """The closed-loop rigid body J θ̈ = u with the discrete PD and a zero-order hold, solved exactly
@@ -46,7 +48,7 @@ def _residual(r, t0):
     return np.abs(r.nud[late, 3 + m.n_axial:]).max(axis=0) / w * np.abs(phi)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba", "c"])
+@pytest.mark.parametrize("backend", ["numpy", numba_param("numba"), c_param("c")])
 def test_un_rigid_response_matches_the_discrete_rigid_ode(backend):
     # a tight actuator limit so that the saturation is active during the slew
     u_max = 4000.0
@@ -66,11 +68,12 @@ def test_un_rigid_response_matches_the_discrete_rigid_ode(backend):
     assert "closed loop" in r.method_reason and r.meta()["control_samples"] == 800
 
 
+@requires_cc
 def test_zoh_command_is_constant_between_samples_on_the_output():
     # 2 Hz control, 0.05 s output: Un's θ̈ = u/J is constant on each sample period, so θ̇ is
     # piecewise linear: its second differences vanish inside a period and not across instants
     sc = builtin_scene("slew", bandwidth=0.5, sample_rate=2.0, t_end=20.0, dt_out=0.05)
-    r = flexbeam.simulate(sc, "Un", n_bending=4, backend="numba", method="DOP853")
+    r = flexbeam.simulate(sc, "Un", n_bending=4, backend=COMPILED, method="DOP853")
     assert r.ok
     om = r.nud[:, 2]
     d2 = om[2:] - 2 * om[1:-1] + om[:-2]
@@ -85,6 +88,7 @@ def test_zoh_command_is_constant_between_samples_on_the_output():
     assert np.allclose(r.control.t, np.arange(40) / 2.0)
 
 
+@requires_cc
 def test_api_controller_callable_and_measurement():
     J = flexbeam.Beam.paper().J_s
     seen = []
@@ -94,7 +98,7 @@ def test_api_controller_callable_and_measurement():
         return {"torque": -J * 0.04 * m.theta - J * 0.4 * m.theta_dot + (J * 1e-3 if t < 5 else 0.0)}
 
     sc = builtin_scene("freespin", fac=0.0, perturbation=0.1, t_end=20.0)
-    r = flexbeam.simulate(sc, "Sz", n_bending=4, controller=f, sample_rate=4.0, backend="numba")
+    r = flexbeam.simulate(sc, "Sz", n_bending=4, controller=f, sample_rate=4.0, backend=COMPILED)
     assert r.ok and len(seen) == 80
     # the measurement is the state at the sample instant: tangent = θ + φ'(x)·η
     m = seen[10]
@@ -109,12 +113,13 @@ def test_api_controller_callable_and_measurement():
     assert np.abs(r2.nu - r.nu).max() < 1e-6
 
 
+@requires_cc
 def test_slew_flexible_models_expose_what_the_rigid_tuning_misses():
     # frame sensor: the couple excites the antisymmetric mode 2 (3.46 rad/s); the symmetric modes 1, 3
     # stay at rest by symmetry. A higher bandwidth leaves more residual vibration on F.
     res = {}
     for wc in (0.1, 1.5):
-        r = flexbeam.simulate(builtin_scene("slew", bandwidth=wc), "F", n_axial=2, n_bending=4, backend="numba")
+        r = flexbeam.simulate(builtin_scene("slew", bandwidth=wc), "F", n_axial=2, n_bending=4, backend=COMPILED)
         assert r.ok
         res[wc] = _residual(r, 80.0)
     assert res[1.5][0] < 1e-9 and res[1.5][2] < 1e-9          # symmetric modes not excited
@@ -122,21 +127,22 @@ def test_slew_flexible_models_expose_what_the_rigid_tuning_misses():
     # Un and Sz show the same mode-2 vibration (the slew is slow: the coupling effects are small); F's
     # axial dofs and stiffening change it by about 10 % (measured: 0.300 vs 0.330 mm)
     other = {model: _residual(flexbeam.simulate(builtin_scene("slew", bandwidth=1.5), model, n_bending=4,
-                                                 backend="numba", method="DOP853"), 80.0)[1]
+                                                 backend=COMPILED, method="DOP853"), 80.0)[1]
              for model in ("Un", "Sz")}
     assert other["Un"] == pytest.approx(other["Sz"], rel=0.02)
     assert 0.8 < res[1.5][1] / other["Sz"] < 1.25
 
 
+@requires_cc
 @pytest.mark.parametrize("model", ["Sz", "F"])
 def test_slew_spillover_with_a_tangent_sensor_away_from_the_actuator_and_the_notch(model):
     kw = dict(n_axial=2) if model == "F" else {}
-    base = flexbeam.simulate(builtin_scene("slew", bandwidth=0.5), model, n_bending=4, backend="numba", **kw)
+    base = flexbeam.simulate(builtin_scene("slew", bandwidth=0.5), model, n_bending=4, backend=COMPILED, **kw)
     spill = flexbeam.simulate(builtin_scene("slew", bandwidth=0.5, tangent_sensor=1, sensor_x=0.0), model,
-                              n_bending=4, backend="numba", **kw)
+                              n_bending=4, backend=COMPILED, **kw)
     w2 = base.model.frequencies["bending"][1]
     notch = flexbeam.simulate(builtin_scene("slew", bandwidth=0.5, tangent_sensor=1, sensor_x=0.0, notch=w2),
-                              model, n_bending=4, backend="numba", **kw)
+                              model, n_bending=4, backend=COMPILED, **kw)
     a0, a1, a2 = (_residual(r, 80.0)[1] for r in (base, spill, notch))
     assert a1 > 1e3 * a0        # the middle star tracker feeds mode 2 back with the wrong sign: unstable
     assert a2 < 5.0 * a0        # the notch at omega_2 removes it from the loop
@@ -162,7 +168,7 @@ def test_slew_spillover_with_a_tangent_sensor_away_from_the_actuator_and_the_not
     assert np.abs(z).max() > 1.01
 
 
-@pytest.mark.parametrize("backend", ["numba", "c"])
+@pytest.mark.parametrize("backend", [numba_param("numba"), c_param("c")])
 def test_numpy_and_compiled_closed_loop_agree(backend):
     sc = builtin_scene("slew", bandwidth=0.5, tangent_sensor=1, sensor_x=50.0, t_end=30.0)
     a = flexbeam.simulate(sc, "Sz", n_bending=4, backend=backend)

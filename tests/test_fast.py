@@ -24,7 +24,9 @@ from flexbeam import fast
 from flexbeam.profiles import CosineTorque, Pulse, Table
 from flexbeam.scenes import GeneralizedLoad, PointForce, builtin_scene
 
-pytestmark = pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")
+# numba is an optional backend (the compiled backend of the default test run is C, tests/test_cbackend.py):
+# its tests compile each model for 40-80 s on a cold cache, so they run in the slow pass (make test-all)
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not fast.HAVE_NUMBA, reason="numba not installed")]
 
 
 def _both(scene, model, **kw):

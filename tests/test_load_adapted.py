@@ -25,6 +25,8 @@ from flexbeam.modes import Basis
 from flexbeam.scenes import AttitudeController, PointMoment, builtin_scene
 from flexbeam.simulate import scene_basis, simulate
 
+from conftest import c_param, numba_param
+
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "docs" / "data" / "load_adapted.json"
 
@@ -149,7 +151,7 @@ def _slew_with(actuator, x=None, **kw):
     return dataclasses.replace(sc, controllers=(ct,))
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba", "c"])
+@pytest.mark.parametrize("backend", ["numpy", numba_param("numba"), c_param("c")])
 def test_point_moment_actuator_rigid_part_is_the_torque_actuator(backend):
     """On Un (rigid attitude decoupled from the bending) a wheel at x = 50 m moves θ exactly like
     the generalized torque: the moment's virtual work u·δ(θ + φ'(x)η) has the torque's θ part."""
@@ -165,7 +167,7 @@ def test_point_moment_actuator_rigid_part_is_the_torque_actuator(backend):
     assert "point_moment actuator at x = 50 m" in a.meta()["controllers"][0]
 
 
-@pytest.mark.parametrize("backend", ["numba", "c"])
+@pytest.mark.parametrize("backend", [numba_param("numba"), c_param("c")])
 def test_point_moment_actuator_backends_agree_with_the_load_adapted_basis(backend):
     sc = _slew_with("point_moment", 0.0, bandwidth=0.5, t_end=20.0)
     assert scene_basis(sc, "load-adapted") == Basis.load_adapted([0.0])

@@ -17,6 +17,8 @@ from flexbeam.profiles import CosineTorque
 from flexbeam.scenes import PointForce, PointMoment, Scene, load_scene
 from flexbeam.simulate import simulate
 
+from conftest import COMPILED, HAVE_CC
+
 # the scene: free-free beam, M(t) = 100 (6/15)(1 - cos 2 pi t/15) N m at the midpoint
 BEAM = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
 M = CosineTorque(100 * 6 / 15, 15.0)
@@ -102,8 +104,11 @@ def test_rigid_body_balance_and_backends_agree():
     assert c["angmom"][-1] == pytest.approx(600.0, rel=1e-6)
     assert c["omega"][-1] == pytest.approx(6.0, rel=2e-3)
     assert c["theta"][-1] == pytest.approx(45.0, rel=2e-3)
-    r_nb = simulate(moment_scene(), "F", n_axial=2, n_bending=4, backend="numba")
-    assert np.max(np.abs(r_nb.columns()["yr"] - c["yr"])) < 1e-6 * np.max(np.abs(c["yr"]))
+    if not HAVE_CC:
+        pytest.skip("no C compiler found ($CC, cc, gcc or clang): the compiled backend (C) is off")
+    r_c = simulate(moment_scene(), "F", n_axial=2, n_bending=4, backend=COMPILED)
+    assert r_c.backend == COMPILED
+    assert np.max(np.abs(r_c.columns()["yr"] - c["yr"])) < 1e-6 * np.max(np.abs(c["yr"]))
 
 
 def test_moment_equals_a_close_force_couple_in_a_run():

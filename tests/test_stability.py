@@ -1,7 +1,8 @@
 """Hard cases stay numerically stable (issue 4): the failures are the models' physics, never the numerics.
 
 The long cases are marked `slow` (make test-all); each also has a short twin in the default run.
-They use the compiled backend (numba) where they integrate long horizons.
+They use the compiled backend (C, `COMPILED`; skipped without a C compiler) where they integrate
+long horizons; the static condensation (axial='quasistatic') has no C form and runs on NumPy.
 """
 
 from __future__ import annotations
@@ -14,7 +15,10 @@ from flexbeam.modes import first_bending_frequency
 from flexbeam.scenes import builtin_scene
 from flexbeam.simulate import default_method
 
-FAST = "numba"
+from conftest import COMPILED, requires_cc
+
+FAST = COMPILED
+pytestmark = requires_cc
 
 
 def rel_drift(x, start=0):
@@ -223,12 +227,14 @@ def test_stiff_axial_implicit_long(scene, t_end, rtol):
         assert ref.ok and _point_distance(res, ref) < LONG_TRANSPORT_TOL
 
 
-@pytest.mark.parametrize("scene, kw, tol", [("freespin", {"t_end": 60.0}, 2e-3), ("transport", {}, 1e-3)])
+# the static condensation runs on NumPy (no C form): the 230 s transport takes ~30 s there, so slow
+@pytest.mark.parametrize("scene, kw, tol", [("freespin", {"t_end": 60.0}, 2e-3),
+                                            pytest.param("transport", {}, 1e-3, marks=pytest.mark.slow)])
 def test_quasistatic_axial_error_against_dynamic(scene, kw, tol):
     """Static condensation of q against the dynamic F started at the same (equilibrium) axial state."""
     sc = builtin_scene(scene, **kw)
     dyn = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, method="DOP853", axial="dynamic-equilibrium", backend=FAST)
-    qs = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, axial="quasistatic", backend=FAST)
+    qs = flexbeam.simulate(sc, "F", n_axial=2, n_bending=4, axial="quasistatic", backend="numpy")  # no C form
     assert qs.ok and qs.method.startswith("DOP853")
     assert _end_error(qs, dyn) < tol
     assert np.max(np.abs(qs.columns()["q1"] - dyn.columns()["q1"])) < 0.05 * np.max(np.abs(dyn.columns()["q1"])) + 1e-12

@@ -190,6 +190,7 @@ def test_compile_notice_silent_when_quick_and_explains_when_slow():
     assert off.getvalue() == ""
 
 
+@pytest.mark.slow  # numba (optional backend) compiles the model
 def test_compile_notice_is_shown_by_a_cold_numba_run(tmp_path, monkeypatch):
     pytest.importorskip("numba")
     from flexbeam import fast
