@@ -2,9 +2,8 @@
 
 Tests that name no backend run on the NumPy backend (FLEXBEAM_BACKEND=numpy: backend 'auto'
 resolves to it). The tests of the compiled backend ask for the C backend explicitly (backend="c",
-`COMPILED`), skipped with `requires_cc` where no C compiler is found; a C library builds in about a
-second per model, where numba compiled a model for 40-80 s on a cold cache. numba is an optional
-backend: its own tests (tests/test_fast.py, the numba parameters of the compiled-backend tests)
+`COMPILED`), skipped with `requires_cc` where no C compiler is found: a model's C library builds
+far faster than numba compiles it on a cold cache. numba is an optional backend: its own tests (tests/test_fast.py, the numba parameters of the compiled-backend tests)
 are marked `slow`.
 """
 
@@ -33,8 +32,8 @@ requires_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler found ($CC, 
 
 
 def numba_param(*values):
-    """A parametrize entry of the (optional) numba backend: marked slow (numba compiles each model
-    for 40-80 s on a cold cache) and skipped without numba."""
+    """A parametrize entry of the (optional) numba backend: marked slow (numba's compile of a model on a
+    cold cache) and skipped without numba."""
     return pytest.param(*values, marks=[pytest.mark.slow, pytest.mark.skipif(
         not _have_numba(), reason="numba is not installed (optional backend)")])
 

@@ -9,9 +9,9 @@ settings used, and renders the doc's numbered tables and paragraphs between
 tests/test_stability_report.py checks doc == render(data), the data against the doc's claims, and
 recomputes the linearised growth rates from the generated M and K.
 
-Backends: F runs on the compiled backend (numba: one compile per model size and integrator kind,
-cached); the short zero-order runs and the stiff Radau run on NumPy (their run time is small next to
-a compile).  Every CPU time in the data and the doc carries the backend that measured it.
+Backends: F runs on the compiled backend (backend 'auto': C where a C compiler exists, built once per
+model and cached; NumPy otherwise, and for the static condensation, which has no C form; the data
+measured before the C backend named numba); the short zero-order runs and the stiff Radau run on NumPy.  Every CPU time in the data and the doc carries the backend that measured it.
 
 The long Radau run of ``freespin`` (600 s, rtol 1e-6, minutes of CPU) is not measured here: the doc quotes
 only the bound its slow test asserts (tests/test_stability.py::test_stiff_axial_implicit_long).
@@ -33,7 +33,9 @@ import numpy as np
 DATA = Path("docs/data/stability.json")
 DOC = Path("docs/stability.md")
 N_BENDING, N_AXIAL = 4, 2
-COMPILED, PLAIN = "numba", "numpy"
+#: 'auto': the C backend where a C compiler exists and the run has a C form, else NumPy
+#: ($FLEXBEAM_BACKEND overrides it); numba is an optional backend (backend='numba')
+COMPILED, PLAIN = "auto", "numpy"
 FIT_WINDOW = (0.3, 3.0)  #: mode-1 deflection [m] between which the exponential rate is fitted
 SPINUP_PERTURBATION = 1e-4  #: [m]: the growth is measured at steady spin (see the doc)
 SPINUP_FIT = (0.05, 3.0)
@@ -235,7 +237,8 @@ def measure(log=print) -> dict:
         dyn = _ok(sim(sc, "F", method="DOP853", axial="dynamic", backend=COMPILED, compile_notice=False, **F),
                   f"{scene} dyn")
         qs = _ok(sim(sc, "F", axial="quasistatic", backend=COMPILED, compile_notice=False, **F), f"{scene} qs")
-        row = {"scene": scene, **kw, "t_end": sc.t_end, "backend": qs.backend,
+        be = qs.backend if qs.backend == dyn.backend else f"{qs.backend} / {dyn.backend}"
+        row = {"scene": scene, **kw, "t_end": sc.t_end, "backend": be,
                "error_vs_equilibrium_start": _end_error(qs, eq), "error_vs_unstretched_start": _end_error(qs, dyn),
                "cpu_quasistatic": qs.cpu_time, "cpu_dynamic": dyn.cpu_time,
                "angular_momentum_mismatch": _mismatch(qs.angular_momentum, dyn.angular_momentum)}

@@ -47,7 +47,7 @@ def _err(a, b):
     return max(float(np.max(np.hypot(*(a.points[p] - b.points[p]).T))) for p in b.points)
 
 
-def measure(cases=CASES, repeats=3, t_end=None, n_axial=3, n_bending=6, rtol=1e-9, backend="numba", log=None):
+def measure(cases=CASES, repeats=3, t_end=None, n_axial=3, n_bending=6, rtol=1e-9, backend="auto", log=None):
     """Rows of the comparison (see the module docstring)."""
     import flexbeam
     from flexbeam.modes import axial_frequencies
