@@ -61,7 +61,9 @@ def test_results_consistent(bench_out):
     assert t2["ours_integration_error_m"] < 1e-5 and t2["c_integration_error_m"] < 1e-5
     assert set(results["percall"]["rows"][0]) >= {"numpy_rhs_us", "numpy_ode_rhs_us", "numpy_load_projection_us"}
     ops = results["derivation"]["ops"]
-    assert len(ops) == 64 and all(r["ops_rhs"] is not None for r in ops)
+    import flexbeam_generated
+
+    assert len(ops) == len(flexbeam_generated.MODULES) and all(r["ops_rhs"] is not None for r in ops)
 
 
 def test_report_only(bench_out, tmp_path):
