@@ -115,7 +115,7 @@ def test_truncation_prediction_is_conservative_and_tight():
     advise(scene)
     ch = dict(advisor.LAST_CHANNELS)
     ref = _ref(scene)
-    eff = frozenset(flexbeam.EFFECTS) - {"axial"}
+    eff = flexbeam.PRESETS["F"] - {"axial"}  # the reference's effects (F: no relief) less the axial dofs
     for nb in (2, 4, 6):
         run = flexbeam.simulate(scene, effects=eff, n_bending=nb)
         actual = tracked_error(run, ref)
