@@ -20,6 +20,8 @@ import json
 import sys
 from pathlib import Path
 
+from . import docsections
+
 import numpy as np
 
 from .stability_report import _e, write_atomic
@@ -144,23 +146,12 @@ def render_sections(data: dict, load_adapted: dict) -> dict[str, str]:
 
 
 def doc_sections(text: str) -> dict[str, str]:
-    out = {}
-    for name in SECTIONS:
-        b, e = _begin(name), _end(name)
-        if b not in text or e not in text:
-            raise ValueError(f"docs/control.md lacks the markers {b!r} … {e!r}")
-        i, j = text.index(b) + len(b), text.index(e)
-        out[name] = text[i:j].strip("\n") + "\n"
-    return out
+    """name → text between the markers (ValueError naming the first missing marker)."""
+    return docsections.read(text, SECTIONS, _begin, _end, "docs/control.md")
 
 
-def render_doc(text: str, data: dict, load_adapted: dict) -> str:
-    sec = render_sections(data, load_adapted)
-    for name in SECTIONS:
-        b, e = _begin(name), _end(name)
-        i, j = text.index(b) + len(b), text.index(e)
-        text = text[:i] + "\n" + sec[name] + text[j:]
-    return text
+def render_doc(text: str, data, load_adapted) -> str:
+    return docsections.replace(text, render_sections(data, load_adapted), _begin, _end)
 
 
 def main(argv=None) -> int:

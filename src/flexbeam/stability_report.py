@@ -24,9 +24,11 @@ import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from pathlib import Path
+
+from . import docsections
+from .io import atomic_write_text as write_atomic
 
 import numpy as np
 
@@ -408,36 +410,12 @@ def render_sections(data: dict) -> dict[str, str]:
 
 def doc_sections(text: str) -> dict[str, str]:
     """name → text between the markers (ValueError naming the first missing marker)."""
-    out = {}
-    for name in SECTIONS:
-        b, e = _begin(name), _end(name)
-        if b not in text or e not in text:
-            raise ValueError(f"docs/stability.md lacks the markers {b!r} … {e!r}")
-        i, j = text.index(b) + len(b), text.index(e)
-        out[name] = text[i:j].strip("\n") + "\n"
-    return out
+    return docsections.read(text, SECTIONS, _begin, _end, "docs/stability.md")
 
 
-def render_doc(text: str, data: dict) -> str:
-    sec = render_sections(data)
-    for name in SECTIONS:
-        b, e = _begin(name), _end(name)
-        i, j = text.index(b) + len(b), text.index(e)
-        text = text[:i] + "\n" + sec[name] + text[j:]
-    return text
+def render_doc(text: str, data) -> str:
+    return docsections.replace(text, render_sections(data), _begin, _end)
 
-
-def write_atomic(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def main(argv=None) -> int:

@@ -17,6 +17,8 @@ import json
 import sys
 from pathlib import Path
 
+from . import docsections
+
 from .stability_report import write_atomic
 
 DATA = Path("docs/data/fidelity_map_sweep.json")
@@ -48,23 +50,12 @@ def render_sections(record: dict) -> dict[str, str]:
 
 
 def doc_sections(text: str) -> dict[str, str]:
-    out = {}
-    for name in SECTIONS:
-        b, e = _begin(name), _end(name)
-        if b not in text or e not in text:
-            raise ValueError(f"docs/sweeps.md lacks the markers {b!r} … {e!r}")
-        i, j = text.index(b) + len(b), text.index(e)
-        out[name] = text[i:j].strip("\n") + "\n"
-    return out
+    """name → text between the markers (ValueError naming the first missing marker)."""
+    return docsections.read(text, SECTIONS, _begin, _end, "docs/sweeps.md")
 
 
-def render_doc(text: str, record: dict) -> str:
-    sec = render_sections(record)
-    for name in SECTIONS:
-        b, e = _begin(name), _end(name)
-        i, j = text.index(b) + len(b), text.index(e)
-        text = text[:i] + "\n" + sec[name] + text[j:]
-    return text
+def render_doc(text: str, record) -> str:
+    return docsections.replace(text, render_sections(record), _begin, _end)
 
 
 def main(argv=None) -> int:
