@@ -8,6 +8,7 @@ quadrature of the interpolated modes.
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -74,6 +75,29 @@ def test_uniform_member_matches_analytic_modes(family, root):
         a, b = getattr(P, f), getattr(Q, f)
         assert a.shape == b.shape, f
         np.testing.assert_allclose(a, b, rtol=0, atol=3e-6 * np.abs(b).max(), err_msg=f)
+
+
+def test_doc_accuracy_table_is_what_the_code_gives():
+    """docs/structure.md's accuracy table, recomputed: each row's element count exactly, and its
+    frequency and worst-integral errors to the two digits shown (10 %), with the field named."""
+    from pathlib import Path
+
+    from flexbeam.modes import axial_frequencies, bending_frequencies
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "structure.md").read_text()
+    rows = re.findall(r"^\| (1e-\d+) \| (\d+) \| ([0-9.e-]+) \| ([0-9.e-]+) \((\w+)\) \|$", doc, re.M)
+    assert len(rows) >= 3, "the accuracy table of docs/structure.md was not found"
+    member = Member.uniform(BEAM)
+    ref = modal_integrals(BEAM, NA, NB)
+    w = np.concatenate([bending_frequencies(BEAM, NB), axial_frequencies(BEAM, NA)])
+    for rtol, n_el, f_err, i_err, field in rows:
+        mm = member_modes(member, NA, NB, rtol=float(rtol))
+        assert mm.mesh.n_elements == int(n_el), (rtol, mm.mesh.n_elements)
+        wf = np.concatenate([mm.frequencies["bending"], mm.frequencies["axial"]])
+        assert np.abs(wf / w - 1).max() == pytest.approx(float(f_err), rel=0.1), rtol
+        errs = {f: rel_err(getattr(mm.integrals, f), getattr(ref, f), field_scale(f, ref)) for f in FIELDS}
+        worst = max(errs, key=errs.get)
+        assert (worst, errs[worst]) == (field, pytest.approx(float(i_err), rel=0.1)), (rtol, errs)
 
 
 def test_mesh_rule_meets_rtol_and_converges_as_h4():
