@@ -93,7 +93,12 @@ def reduced_blocks(B):
         raise ReductionError("no q rows")
     Rq0 = _drop(Rq, modal.qdd)  # q̈ dropped: O(ε²)
     if _has(Rq0, modal.qd):
-        raise ReductionError("the q rows depend on q̇: the rate equation would not be linear")
+        # the only q̇ term allowed is the structural damping Dψ q̇ (issue 21): on the slow manifold it is
+        # O(β ω) relative to Kψ q (ω the motion's frequency), dropped here like q̈; the runtime adds β ω
+        # to the reduction's error bound (flexbeam.simulate)
+        if not _zero(sp.simplify(_col(Rq0, modal.qd) - modal.Dpsi)):
+            raise ReductionError("the q rows depend on q̇ beyond the damping: the rate equation would not be linear")
+        Rq0 = _drop(Rq0, modal.qd)
     Kqq = _col(Rq0, modal.q)
     for a in ACC.values():
         if _has(Kqq, a):
@@ -247,7 +252,7 @@ def reduced_solve(t, yr, n, na, I, LD, t_hi, W):
     (one-sided difference along the motion, within the segment: the loads' profiles are smooth there).
     The load projection F_q = ψᵀ b_x does not depend on q, so one body-component evaluation serves both.
     """
-    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi) = I
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi) = I
     (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
     M, f, F, bx, by, X, Kw = W
     nu, nud, nudd, z, F2, nu2 = X[0], X[1], X[2], X[3], X[4], X[5]
@@ -270,7 +275,7 @@ def reduced_solve(t, yr, n, na, I, LD, t_hi, W):
         body_components_into(tl, nu, LD, bx, by, bx, by, False)
         load_into(nu, xP, psiP, phiP, CP, bx, by, F)
     generalized_into(tl, LD, F)
-    stretch_into(nu, nud, nudd, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, M, f)
+    stretch_into(nu, nud, nudd, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, M, f)
     for i in range(na):
         rq[i] = f[3 + i] + F[3 + i]
         for j in range(na):
@@ -278,7 +283,7 @@ def reduced_solve(t, yr, n, na, I, LD, t_hi, W):
     solve_into(Kw, rq, qv)
     for i in range(na):
         nu[3 + i] = qv[i]
-    reduced_system_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, M, f)
+    reduced_system_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, M, f)
     if nf > 0:  # the projection at the stretched state (moment arms)
         load_into(nu, xP, psiP, phiP, CP, bx, by, F)
         generalized_into(tl, LD, F)

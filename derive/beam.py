@@ -117,12 +117,17 @@ class FloatingBeam:
         Uses x-derivative symbols w1x = ∂w1/∂x, w2x = ∂w2/∂x, w2xx = ∂²w2/∂x²; the foreshortening
         term contributes ∂w_c/∂x = −½ w2x². Returns (density, E, symbols).
         """
+        eps, E, syms = self.axial_strain()
+        return sp.Rational(1, 2) * E * eps**2, E, syms
+
+    def axial_strain(self):
+        """ε_x = ∂u1/∂x + ½[(∂u1/∂x)² + (∂u2/∂x)²] in the x-derivative symbols (see
+        strain_energy_density); also the strain whose rate the damping stress E β ε̇ follows."""
         E = sp.Symbol("E", positive=True)
         w1x, w2x, w2xx = sp.symbols("w1x w2x w2xx", real=True)
         u1x = w1x - y * w2xx - sp.Rational(1, 2) * w2x**2
         u2x = w2x
-        eps = u1x + sp.Rational(1, 2) * (u1x**2 + u2x**2)
-        return sp.Rational(1, 2) * E * eps**2, E, (w1x, w2x, w2xx)
+        return u1x + sp.Rational(1, 2) * (u1x**2 + u2x**2), E, (w1x, w2x, w2xx)
 
 
 # -- the beam description: geometry, attachment, basis -------------------------------------------

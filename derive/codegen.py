@@ -207,7 +207,8 @@ def indent(lines, n=4):
     return [" " * n + ln if ln else "" for ln in lines]
 
 
-INTEGRAL_ARGS = ("Mb", "J0", "Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G", "Kpsi", "Kphi")
+INTEGRAL_ARGS = ("Mb", "J0", "Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G", "Kpsi", "Kphi",
+                 "Dpsi", "Dphi")
 #: a clamped description's kernels take the hub's integrals too (derive.modal.HUB_INTEGRALS)
 HUB_ARGS = INTEGRAL_ARGS + ("S0", "Spsi", "Sphi", "Cmean", "Mh", "Jh")
 POINT_ARGS = ("xP", "psiP", "phiP", "C")
@@ -427,6 +428,15 @@ SYMPY_VERSION = "{sp.__version__}"
         "potential_energy", ["nu"], "Strain energy U = 1/2 q.Kpsi.q + 1/2 eta.Kphi.eta [J].",
         lambda ex: state_lines(ex, ["nu"]),
         [("U", add(pot, None))], lambda t, c: f"{t} = {c}", "U", axial,
+    )
+    parts.append(src)
+    # the damping rows D v̇ (derive.virtual_work.integrate_damping) give the dissipated power v̇ᵀ D v̇
+    rates = {"q": modal.qd, "eta": modal.etad}
+    diss = [rates[t.row].T * t.form for t in deriv.select(effects, source="strain") if t.monomial.startswith("damping")]
+    src, ops["dissipation"] = function(
+        "dissipation", ["nud"], "Power dissipated by the structural damping, qd.Dpsi.qd + etad.Dphi.etad [W] (>= 0).",
+        lambda ex: state_lines(ex, ["nud"]),
+        [("Pd", add(diss, None))], lambda t, c: f"{t} = {c}", "Pd", axial,
     )
     parts.append(src)
 

@@ -58,7 +58,11 @@ Rphiphi = sp.MatrixSymbol("Rphiphi", n_b, n_b)
 G = sp.MatrixSymbol("G", n_b, n_b)
 Kpsi = sp.MatrixSymbol("Kpsi", n_a, n_a)
 Kphi = sp.MatrixSymbol("Kphi", n_b, n_b)
-INTEGRALS = (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi)
+#: structural damping of the modal coordinates (issue 21): D = β K + diag(2 ζ_k ω_k) (Kelvin–Voigt β
+#: and modal ratios ζ_k; zero by default), so that the damping stress does the virtual work −ν̇ᵀ D δν
+Dpsi = sp.MatrixSymbol("Dpsi", n_a, n_a)
+Dphi = sp.MatrixSymbol("Dphi", n_b, n_b)
+INTEGRALS = (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi)
 
 # Integrals that the centroid constraint sets to zero for the free beam and that are real terms
 # for a beam clamped to a hub (derive.beam.HUB): the zeroth and first moments of the mass, the mean
@@ -214,6 +218,9 @@ def _fail(key):
 
 # -- strain energy: ∫ E F ψ'ᵀψ' dx = Kψ, ∫ E I φ''ᵀφ'' dx = Kφ -----------------------------------
 STRAIN_PAIR = {("w1x", 0): (Kpsi, "q"), ("w2xx", 2): (Kphi, "eta")}
+#: the damping matrix of each stiffness integral: the Kelvin–Voigt stress E β ε̇ integrates with the
+#: same strain pair to β K; the modal ratios add diag(2 ζ ω) in the same modal coordinates
+DAMPING_OF = {Kpsi: Dpsi, Kphi: Dphi}
 
 
 # -- point sets: fields evaluated at material points x_j (loads, outputs) --------------------------

@@ -356,7 +356,48 @@ class VirtualWork:
             tags = frozenset({"axial"}) if vec == "q" else frozenset()
             terms.append(Term(row, sp.Integer(1), K * v, tags, "strain", str(tm)))
             potential.append(Term("", sp.Rational(1, 2), v.T * K * v, tags, "potential", str(tm)))
-        return terms, potential
+        return terms + self.integrate_damping(), potential
+
+    def integrate_damping(self):
+        """Structural damping (issue 21): the Kelvin–Voigt stress σ_d = E β ε̇ does the virtual work
+        −∫ E β ε̇ δε_x dV; truncated at O(ε²) like the strain, its terms pair the same fields as the
+        stiffness (STRAIN_PAIR), now with a rate: E β ẇ1' δw1' + E β y² ẇ2'' δw2'' → β Kψ q̇, β Kφ η̇.
+        Modal damping ratios ζ_k add diag(2 ζ_k ω_k) in the same modal coordinates, so the generated
+        rows carry D ν̇ with D = βK + diag(2ζω) (Dpsi, Dphi: numbers at run time, zero by default)."""
+        eps, E, (w1x, w2x, w2xx) = self.beam.axial_strain()
+        e, beta = self.eps, sp.Symbol("beta", positive=True)
+        rates = {s: sp.Symbol(s.name + "_t", real=True) for s in (w1x, w2x, w2xx)}
+        deltas = {s: sp.Symbol("delta_" + s.name, real=True) for s in (w1x, w2x, w2xx)}
+        eps_t = sum(sp.diff(eps, s) * rates[s] for s in rates)
+        d_eps = sum(sp.diff(eps, s) * deltas[s] for s in deltas)
+        rep = {s: e * s for s in (*rates, *rates.values(), *deltas.values())}
+        expanded = sp.expand((E * beta * eps_t * d_eps).xreplace(rep))
+        kept = sp.Add(*[tm for tm in sp.Add.make_args(expanded) if sp.degree(tm, e) <= ORDER]).subs(e, 1)
+        field_of = {v: k.name for k, v in rates.items()}
+        var_of = {v: k.name for k, v in deltas.items()}
+        terms = []
+        for tm in sp.Add.make_args(kept):
+            coeff, mpow, rate, dv = sp.Integer(1), 0, [], None
+            for f in sp.Mul.make_args(tm):
+                base, exp = f.as_base_exp()
+                if base == y:
+                    mpow += int(exp)
+                elif base in field_of:
+                    rate += [field_of[base]] * int(exp)
+                elif base in var_of:
+                    dv = var_of[base]
+                else:
+                    coeff *= f
+            if mpow % 2:
+                continue  # ∫ y dA = 0
+            if rate != [dv] or (dv, mpow) not in modal.STRAIN_PAIR or coeff != E * beta:
+                raise modal.IntegrationError(f"no damping integral for the dissipation term {tm}")
+            K, vec = modal.STRAIN_PAIR[(dv, mpow)]
+            D = modal.DAMPING_OF[K]  # β K (+ the modal ratios' diag(2ζω))
+            tags = frozenset({"axial"}) if vec == "q" else frozenset()
+            terms.append(Term(vec, sp.Integer(1), D * modal.VECTORS[vec][1], tags, "strain", "damping: " + str(tm)))
+        return terms
+
 
     def integrate_point_loads(self):
         """Generalized forces of point forces (SPEC §5), summed over a point set."""

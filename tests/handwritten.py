@@ -220,15 +220,36 @@ def forces(nu, nud, I, effects):
         Qq = Qq + thd * thd * I.Sxpsi                     # centrifugal, axial
     if {"coriolis", "axial"} <= eff:
         Qq = Qq + 2.0 * thd * (I.Mpsiphi @ etad)          # coriolis, axial
+    if {"axial"} <= eff:
+        Qq = Qq - _damping(I, "Dpsi", na) @ qd            # structural damping (axial)
     Q[iq] = Qq
 
-    # Qeta = F_eta - 2 thd Mphipsi qd
+    # Qeta = F_eta - 2 thd Mphipsi qd - Dphi etad
     Qeta = np.zeros(nb)
     if {"coriolis", "axial"} <= eff:
         Qeta = Qeta - 2.0 * thd * (Mphipsi @ qd)          # coriolis, axial
+    Qeta = Qeta - _damping(I, "Dphi", nb) @ etad          # structural damping (every model)
     Q[ie] = Qeta
 
     return Q
+
+
+def _damping(I, name, n):
+    """Damping matrix D (Kelvin–Voigt β K + modal ratios): the virtual work of the damping stress
+    is −ν̇ᵀ D δν (issue 21); integrals without it are undamped."""
+    D = getattr(I, name, None)
+    return np.zeros((n, n)) if D is None else np.asarray(D, dtype=float)
+
+
+def dissipation(nud, I, effects):
+    """Power dissipated by the damping, qd.Dpsi.qd + etad.Dphi.etad [W]."""
+    eff = _effect_set(effects)
+    na, nb = _sizes(I, eff)
+    _, _, _, qd, etad = _split(nud, na, nb)
+    P = etad @ _damping(I, "Dphi", nb) @ etad
+    if "axial" in eff:
+        P += qd @ _damping(I, "Dpsi", na) @ qd
+    return float(P)
 
 
 def residual(nu, nud, nudd, I, effects):

@@ -98,13 +98,27 @@ def test_Q_theta_factor_is_two_theta_dot(blocks):
 
 def test_stiffness_integrals_K44_K55(derivation):
     """(26) K44 = ∫EF ψ'ᵀψ' dx (printed EI ψᵀψ'), K55 = ∫EI φ''ᵀφ'' dx: from E y⁰ w1'δw1' and E y² w2''δw2''."""
-    strain = [tm for tm in derivation.terms if tm.source == "strain"]
+    strain = [tm for tm in derivation.terms if tm.source == "strain" and not tm.monomial.startswith("damping")]
     by_row = {tm.row: tm for tm in strain}
     assert set(by_row) == {"q", "eta"}
     assert "w1x" in by_row["q"].monomial and "y" not in by_row["q"].monomial
     assert "w2xx" in by_row["eta"].monomial and "y**2" in by_row["eta"].monomial
     assert names(by_row["q"].form) == {"Kpsi", "q"}
     assert names(by_row["eta"].form) == {"Kphi", "eta"}
+
+
+def test_damping_is_the_virtual_work_of_the_kelvin_voigt_stress(derivation, blocks):
+    """Issue 21: σ_d = E β ε̇ gives, at the truncation order of the strain, E β ẇ1'δw1' and
+    E β y² ẇ2''δw2'' only (nothing from the foreshortening's ½w2'² at O(ε²)): rows −Dψ q̇ and −Dφ η̇
+    of Q, in every effect set (the q row with `axial`)."""
+    damp = [tm for tm in derivation.terms if tm.monomial.startswith("damping")]
+    by_row = {tm.row: tm for tm in damp}
+    assert len(damp) == 2 and set(by_row) == {"q", "eta"}
+    assert "w1x_t" in by_row["q"].monomial and "beta" in by_row["q"].monomial and "y" not in by_row["q"].monomial
+    assert "w2xx_t" in by_row["eta"].monomial and "y**2" in by_row["eta"].monomial
+    assert names(by_row["q"].form) == {"Dpsi", "qd"} and by_row["q"].effects == frozenset({"axial"})
+    assert names(by_row["eta"].form) == {"Dphi", "etad"} and by_row["eta"].effects == frozenset()
+    assert "Dphi" in names(blocks.Q["eta"]) and "Dpsi" in names(blocks.Q["q"])
 
 
 def test_boxed_term_is_x_times_C(blocks):

@@ -54,7 +54,15 @@ def random_integrals(rng, na, nb):
         G=sym(rng, nb),
         Kpsi=sym(rng, na, 10.0),
         Kphi=sym(rng, nb, 10.0),
+        Dpsi=spd(rng, na, 0.3),
+        Dphi=spd(rng, nb, 0.3),
     )
+
+
+def spd(rng, n, scale=1.0):
+    """A random symmetric positive semi-definite matrix (a damping matrix D = β K + modal ratios)."""
+    a = rng.standard_normal((n, n))
+    return scale * a @ a.T
 
 
 def random_points(rng, na, nb, npts=4):
@@ -94,6 +102,7 @@ def test_presets_equal_handwritten(preset, n):
         assert rel(mod.forces(nu, nud, I), hw.forces(nu, nud, I, eff)) < 1e-12
         M, f = mod.rhs(nu, nud, I)
         assert rel(M @ nudd - f, hw.residual(nu, nud, nudd, I, eff)) < 1e-12
+        assert rel(mod.dissipation(nud, I), hw.dissipation(nud, I, eff)) < 1e-12
         P = random_points(rng, na, nb)
         b = rng.standard_normal((4, 2))
         ref = hw.load_projection(nu, P.x, P.psi, P.phi, P.C, b, eff, Cbar=P.Cbar)
@@ -125,7 +134,7 @@ def nonsymmetric_integrals(rng, na, nb):
     terms must agree for any matrices, so a G used where Gᵀ belongs (or any transpose) shows."""
     I = random_integrals(rng, na, nb)
     for name, n in (("Mpsipsi", na), ("Mphiphi", nb), ("Rphiphi", nb), ("G", nb), ("Kpsi", na),
-                    ("Kphi", nb)):
+                    ("Kphi", nb), ("Dpsi", na), ("Dphi", nb)):
         setattr(I, name, getattr(I, name) + 0.5 * rng.standard_normal((n, n)))
     return I
 
@@ -165,7 +174,7 @@ def test_every_effect_set_equals_handwritten_nonsymmetric(effects):
             assert _mismatch(g, h) < 1e-12, term
 
 
-@pytest.mark.parametrize("name", ["G", "Kphi", "Mphiphi", "Rphiphi", "Mpsipsi", "Kpsi", "C", "Cbar"])
+@pytest.mark.parametrize("name", ["G", "Kphi", "Mphiphi", "Rphiphi", "Mpsipsi", "Kpsi", "Dphi", "Dpsi", "C", "Cbar"])
 def test_nonsymmetric_pass_catches_a_transpose(name):
     """The mutation the symmetric-only comparison could not see: a transposed matrix agrees with
     the hand-written terms when the matrices are symmetric and disagrees when they are not."""
@@ -198,7 +207,8 @@ def test_nonsymmetric_pass_catches_a_transpose(name):
 
 
 def _integral_args(I):
-    return (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi)
+    return (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi, I.Dpsi,
+            I.Dphi)
 
 
 @pytest.mark.parametrize("effects", LOOP_SETS, ids=lambda s: gen.MODULES[s])
@@ -248,9 +258,10 @@ def _energy_rates(mod, I, nu, nud):
     J0, _ = mod.residual_jacobians(nu, nud, np.zeros_like(nud), I)
     Mdot_nud = (Jw - J0) @ nud
     K0 = mod.stiffness(np.zeros_like(nud), I)  # ∇U = K(θ̇ = 0) ν
-    dE = nud @ (M @ nudd) + 0.5 * nud @ Mdot_nud + nud @ (K0 @ nu)
+    Pd = mod.dissipation(nud, I)  # the damping's power: dE/dt = −ν̇ᵀDν̇ without loads
+    dE = nud @ (M @ nudd) + 0.5 * nud @ Mdot_nud + nud @ (K0 @ nu) + Pd
     dH = M[2] @ nudd + Mdot_nud[2]
-    scale_E = abs(nud @ M @ nudd) + abs(nud @ K0 @ nu) + abs(nud @ Mdot_nud)
+    scale_E = abs(nud @ M @ nudd) + abs(nud @ K0 @ nu) + abs(nud @ Mdot_nud) + abs(Pd)
     scale_H = abs(M[2] @ nudd) + abs(Mdot_nud[2])
     return dE / max(scale_E, 1e-300), dH / max(scale_H, 1e-300)
 

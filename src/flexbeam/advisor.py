@@ -423,7 +423,7 @@ def _reduction_check(scene, beam, na, nb):
     from .simulate import axial_reduction_check
 
     na = max(na, 1)
-    mdl = SimpleNamespace(n_axial=na, n_bending=nb, frequencies={
+    mdl = SimpleNamespace(n_axial=na, n_bending=nb, axial_damping=beam.damping, frequencies={
         "axial": [_top_frequency(beam, "axial", 1)], "bending": [_top_frequency(beam, "bending", nb)] if nb else []})
     ok, why, eps = axial_reduction_check(mdl, scene)
     return ok, why, (eps if math.isfinite(eps) else 1.0)

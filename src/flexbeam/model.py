@@ -146,6 +146,25 @@ class Model:
     def potential_energy(self, nu):
         return float(self.module.potential_energy(np.asarray(nu, float), self.integrals))
 
+    @property
+    def is_damped(self) -> bool:
+        """True when the structure has damping (D = βK + modal ratios is not zero)."""
+        return bool(np.any(self.integrals.Dphi) or np.any(self.integrals.Dpsi))
+
+    def dissipation(self, nud):
+        """Power dissipated by the structural damping ν̇ᵀ D ν̇ [W] (generated)."""
+        return float(self.module.dissipation(np.asarray(nud, float), self.integrals))
+
+    def damping_ratios(self) -> dict:
+        """Damping ratio of each of the model's shapes, D_kk / (2 ω_k) (the modal ratio of mode k for
+        the free-free or clamped modes; zeros when undamped)."""
+        fr = self.frequencies
+        out = {}
+        for fam, D in (("bending", self.integrals.Dphi), ("axial", self.integrals.Dpsi)):
+            w = np.asarray(fr[fam], float)
+            out[fam] = np.diag(D) / (2.0 * w) if w.size else np.zeros(0)
+        return out
+
     def energy(self, nu, nud):
         """Total mechanical energy T + U [J]."""
         return self.kinetic_energy(nu, nud) + self.potential_energy(nu)
@@ -224,6 +243,10 @@ class Model:
             lines.append("  bending frequencies [rad/s]: " + ", ".join(f"{w:.6g}" for w in fr["bending"]))
         if self.n_axial:
             lines.append("  axial frequencies [rad/s]: " + ", ".join(f"{w:.6g}" for w in fr["axial"]))
+        if self.is_damped:
+            z = self.damping_ratios()
+            lines.append(f"  damping: beta = {b.damping:g} s" + (f", modal ratios {list(b.modal_damping)}" if b.modal_damping else "")
+                         + "; bending ratios " + ", ".join(f"{v:.4g}" for v in z["bending"]))
         if self.n > 3:
             lines.append(f"  critical spin rate (K(theta_dot) loses definiteness): {self.critical_spin_rate:.6g} rad/s")
         if not self.basis.is_default:

@@ -54,6 +54,7 @@ with load-adapted (static-correction) shapes for point moments at the stations, 
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import numbers
@@ -117,9 +118,16 @@ class Beam:
     area: float = 1.0  #: section area F [m^2]
     inertia: float = 1.0 / 12.0  #: section second moment I [m^4]
     youngs_modulus: float = 181.72e6  #: E [Pa]
+    #: stiffness-proportional (Kelvin–Voigt) damping β [s]: mode k gets ζ_k = β ω_k / 2 (0: undamped)
+    damping: float = 0.0
+    #: modal damping ratios ζ_1, ζ_2, … of the bending modes (added to β's; missing ones are 0)
+    modal_damping: tuple = ()
 
     def __post_init__(self) -> None:
+        _check_damping(self)
         for f in fields(self):
+            if f.name not in _UNITS:
+                continue
             value = getattr(self, f.name)
             unit = _UNITS[f.name]
             ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
@@ -132,6 +140,14 @@ class Beam:
                     f"it must be a finite number > 0"
                 )
             object.__setattr__(self, f.name, value_f)
+
+    @property
+    def is_damped(self) -> bool:
+        return self.damping > 0.0 or any(z > 0.0 for z in self.modal_damping)
+
+    def undamped(self) -> "Beam":
+        """The same beam without damping (its modes and modal integrals are the same)."""
+        return Beam(self.length, self.mass, self.area, self.inertia, self.youngs_modulus)
 
     @classmethod
     def paper(cls) -> "Beam":
@@ -158,6 +174,55 @@ class Beam:
         """Moment of inertia of the rigid beam about its centroid, M_b L^2 / 12 [kg m^2]."""
         return self.mass * self.length**2 / 12.0
 
+
+
+def _check_damping(beam) -> None:
+    b = beam.damping
+    if isinstance(b, bool) or not isinstance(b, numbers.Real) or not math.isfinite(float(b)) or b < 0.0:
+        raise ParameterError(f"beam.damping = {b!r} s is not physical: the Kelvin–Voigt coefficient β must "
+                             "be a finite number >= 0 (mode k then has the damping ratio ζ_k = β ω_k / 2; 0: undamped)")
+    object.__setattr__(beam, "damping", float(b))
+    z = beam.modal_damping
+    if isinstance(z, (numbers.Real, str)) or z is None:
+        z = (z,) if isinstance(z, numbers.Real) and not isinstance(z, bool) else z
+    try:
+        zs = tuple(z)
+    except TypeError:
+        zs = None
+    if zs is None or any(isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(float(v))
+                         or not 0.0 <= float(v) < 1.0 for v in zs):
+        raise ParameterError(f"beam.modal_damping = {beam.modal_damping!r} is not physical: give the damping "
+                             "ratios of the bending modes 1, 2, … as a list of numbers in [0, 1), e.g. [0.005, 0.01]")
+    object.__setattr__(beam, "modal_damping", tuple(float(v) for v in zs))
+
+
+def damping_matrices(beam: "Beam", I: "ModalIntegrals") -> tuple:
+    """(Dpsi, Dphi) of the structural damping of ``beam`` in the shapes of ``I``: D = β K plus, for
+    the bending shapes, the modal ratios ζ_k of the shapes' own modes (the Ritz modes of (Kφ, Mφφ):
+    Mφφ V diag(2 ζ_k ω_k) Vᵀ Mφφ with V mass-normalised, = diag(2 ζ_k ω_k) for the free-free or
+    clamped modes themselves; a load-adapted basis damps its Ritz modes the same way)."""
+    Dpsi = beam.damping * np.asarray(I.Kpsi)
+    Dphi = beam.damping * np.asarray(I.Kphi)
+    nb = I.n_bending
+    if nb and any(z > 0.0 for z in beam.modal_damping):
+        zeta = np.zeros(nb)
+        k = min(nb, len(beam.modal_damping))
+        zeta[:k] = beam.modal_damping[:k]
+        M, K = np.asarray(I.Mphiphi), np.asarray(I.Kphi)
+        lam, V = _sym_eig(K, M)
+        om = np.sqrt(np.clip(lam, 0.0, None))
+        MV = M @ V
+        Dphi = Dphi + (MV * (2.0 * zeta * om)) @ MV.T
+    return _readonly(0.5 * (Dpsi + Dpsi.T)), _readonly(0.5 * (Dphi + Dphi.T))
+
+
+def _sym_eig(K, M):
+    """Eigenpairs of K v = λ M v (M symmetric positive definite), V mass-normalised, λ ascending."""
+    Lc = np.linalg.cholesky(0.5 * (M + M.T))
+    Li = np.linalg.inv(Lc)
+    A = Li @ (0.5 * (K + K.T)) @ Li.T
+    lam, W = np.linalg.eigh(0.5 * (A + A.T))
+    return lam, Li.T @ W
 
 
 # --------------------------------------------------------------------------------------------
@@ -871,8 +936,14 @@ class ModalIntegrals:
     Spsi: np.ndarray = None  #: (na,) ∫γ ψ dV (zeros if not given)
     Sphi: np.ndarray = None  #: (nb,) ∫γ φ dV (≈ 0 free-free: the centroid constraint)
     basis: Basis = _DEFAULT_BASIS  #: the basis the integrals were made with
+    Dpsi: np.ndarray = None  #: (na,na) axial damping β Kψ [kg/s] (zeros: undamped)
+    Dphi: np.ndarray = None  #: (nb,nb) bending damping β Kφ + modal ratios [kg/s] (zeros: undamped)
 
     def __post_init__(self) -> None:
+        if self.Dpsi is None:
+            object.__setattr__(self, "Dpsi", _readonly(np.zeros((self.n_axial, self.n_axial))))
+        if self.Dphi is None:
+            object.__setattr__(self, "Dphi", _readonly(np.zeros((self.n_bending, self.n_bending))))
         if self.Spsi is None:
             object.__setattr__(self, "Spsi", _readonly(np.zeros(self.n_axial)))
         if self.Sphi is None:
@@ -904,7 +975,11 @@ def modal_integrals(beam: Beam, n_axial: int, n_bending: int, basis: Basis | Non
         if n_quad < 1:
             raise OptionError(f"n_quad = {n_quad} is not allowed: it must be an integer >= 1 "
                               "(number of quadrature panels) or None")
-    return _modal_integrals(beam, na, nb, n_quad, basis)
+    I = _modal_integrals(beam.undamped(), na, nb, n_quad, basis)
+    if beam.is_damped:
+        Dpsi, Dphi = damping_matrices(beam, I)
+        I = dataclasses.replace(I, Dpsi=Dpsi, Dphi=Dphi)
+    return I
 
 
 #: tolerance of the centroid constraints of load-adapted shapes, relative to sqrt(M_b) (resp. × L)

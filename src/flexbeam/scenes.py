@@ -1093,12 +1093,13 @@ PARAMETER_HELP: Mapping[str, str] = types.MappingProxyType({
     "beam.area": "section area F [m^2]",
     "beam.inertia": "section second moment I [m^4]",
     "beam.youngs_modulus": "Young's modulus E [Pa]",
+    "beam.damping": "Kelvin-Voigt structural damping beta [s]: mode k gets zeta_k = beta omega_k / 2 (0: undamped)",
 })
 
 
 def _beam_defaults() -> dict[str, float]:
     b = Beam.paper()
-    return {f"beam.{k}": float(getattr(b, k)) for k in BEAM_PARAMETERS}
+    return {**{f"beam.{k}": float(getattr(b, k)) for k in BEAM_PARAMETERS}, "beam.damping": 0.0}
 
 
 def builtin_defaults(name: str) -> dict[str, float]:
@@ -1120,9 +1121,29 @@ _PAPER = Beam.paper()
 
 
 def _make_beam(values: Mapping[str, Any], checks: "_Checks") -> Beam | None:
-    """The beam of the given parameters (each a finite number > 0), None if one is not."""
+    """The beam of the given parameters (each a finite number > 0; ``damping`` >= 0 [s] and
+    ``modal_damping`` a list of ratios in [0, 1) when given), None if one is not."""
     kw = {k: checks.number(f"beam.{k}", values[k], gt=0.0, unit=_BEAM_UNITS[k])
           for k in BEAM_PARAMETERS}
+    if "damping" in values:
+        kw["damping"] = checks.number("beam.damping", values["damping"], ge=0.0, unit="s")
+    if "modal_damping" in values:
+        z = values["modal_damping"]
+        zs = z if isinstance(z, list) else None
+        if zs is None:
+            checks.number("beam.modal_damping", None if _is_real(z) else z)  # the "must be" message
+            if _is_real(z):
+                checks.fail("beam.modal_damping", z, "it must be an array of damping ratios, one per "
+                            "bending mode (e.g. [0.005, 0.01])")
+            kw["modal_damping"] = None
+        else:
+            vals = [checks.number(f"beam.modal_damping[{i}]", v, ge=0.0) for i, v in enumerate(zs, 1)]
+            for i, v in enumerate(vals, 1):
+                if v is not None and not v < 1.0:
+                    checks.fail(f"beam.modal_damping[{i}]", v, "a damping ratio must be < 1 (critical "
+                                "damping is 1; structures have 0.001 to 0.05)")
+                    vals[i - 1] = None
+            kw["modal_damping"] = None if any(v is None for v in vals) else tuple(vals)
     return None if any(v is None for v in kw.values()) else Beam(**kw)
 
 
@@ -1145,7 +1166,8 @@ def builtin_scene(name: str, **params: Any) -> Scene:
                                "it must be a finite number", key, value)
         values[key] = float(value)
     checks = _Checks()
-    beam = _make_beam({k: values[f"beam.{k}"] for k in BEAM_PARAMETERS}, checks)
+    beam = _make_beam({**{k: values[f"beam.{k}"] for k in BEAM_PARAMETERS}, "damping": values["beam.damping"]},
+                      checks)
     checks.raise_if_any(f"scene {name!r}")
     try:
         scene = entry.builder(values, beam)
@@ -1301,7 +1323,9 @@ TOP_KEYS = ("name", "description", "t_end", "dt_out", "window", "beam", "initial
 HUB_TOP_KEYS = ("name", "description", "t_end", "dt_out", "hub", "appendage")
 HUB_KEYS = ("radius", "mass", "inertia", "motion", "torque")
 HUB_MOTIONS = {"kane": ("kind", "omega_s", "t_s"), "constant_rate": ("kind", "omega")}
-APPENDAGE_KEYS = BEAM_PARAMETERS + ("angle", "label")
+#: structural damping of a member: Kelvin–Voigt β [s] and modal damping ratios of the bending modes
+DAMPING_KEYS = ("damping", "modal_damping")
+APPENDAGE_KEYS = BEAM_PARAMETERS + DAMPING_KEYS + ("angle", "label")
 CONTROLLER_KEYS = ("type", "reference", "kp", "kd", "ki", "sample_rate", "actuator", "actuator_x",
                    "sensor", "sensor_x", "u_max", "derivative", "notch", "label")
 INITIAL_KEYS = ("x", "y", "theta", "vx", "vy", "omega", "bending", "axial")
@@ -1424,11 +1448,11 @@ class _Reader:
 
     # ---- sections -----------------------------------------------------------------------------
     def beam(self, doc: dict) -> Beam | None:
-        table = self.keys(doc.get("beam", {}), "beam", BEAM_PARAMETERS, "[beam]")
+        table = self.keys(doc.get("beam", {}), "beam", BEAM_PARAMETERS + DAMPING_KEYS, "[beam]")
         if table is None:
             return None
-        return _make_beam({k: table.get(k, getattr(_PAPER, k)) for k in BEAM_PARAMETERS},
-                          self.c)
+        return _make_beam({**{k: table.get(k, getattr(_PAPER, k)) for k in BEAM_PARAMETERS},
+                           **{k: table[k] for k in DAMPING_KEYS if k in table}}, self.c)
 
     def initial(self, doc: dict) -> Initial | None:
         table = self.keys(doc.get("initial", {}), "initial", INITIAL_KEYS, "[initial]")
@@ -1642,7 +1666,8 @@ class _Reader:
                 t = self.keys(a, path, APPENDAGE_KEYS, f"[[appendage]] {i}")
                 if t is None:
                     continue
-                beam = _make_beam({k: t.get(k, getattr(_KANE, k)) for k in BEAM_PARAMETERS}, _Prefixed(c, path))
+                beam = _make_beam({**{k: t.get(k, getattr(_KANE, k)) for k in BEAM_PARAMETERS},
+                                   **{k: t[k] for k in DAMPING_KEYS if k in t}}, _Prefixed(c, path))
                 ang = c.number(f"{path}.angle", t.get("angle", 0.0), unit="rad")
                 label = t.get("label", f"appendage {i}")
                 if beam is not None and ang is not None:
@@ -1851,6 +1876,10 @@ def scene_to_document(scene: Scene) -> dict[str, Any]:
     if scene.window is not None:
         doc["window"] = list(scene.window)
     doc["beam"] = {k: getattr(scene.beam, k) for k in BEAM_PARAMETERS}
+    if scene.beam.damping:
+        doc["beam"]["damping"] = scene.beam.damping
+    if scene.beam.modal_damping:
+        doc["beam"]["modal_damping"] = list(scene.beam.modal_damping)
     ini = scene.initial
     initial: dict[str, Any] = {k: getattr(ini, k)
                                for k in ("x", "y", "theta", "vx", "vy", "omega")

@@ -47,6 +47,8 @@ AXIAL_OPTIONS = ("dynamic", "quasistatic", "dynamic-equilibrium", "reduced", "au
 #: axial='auto' reduces the axial dofs when ε = ω_slow / ω_axial,1 is at most this (the reduction's
 #: relative error in the stretch and its rate is O(ε²), derive/axial.py; docs/axial.md)
 REDUCED_EPS_MAX = 0.25
+#: the reduced axial dofs drop the axial damping Dψ q̇ (relative size β ω): allowed up to this
+REDUCED_DAMPING_MAX = 0.05
 #: ... and when the highest bending mode kept is at most this times ω_a1 (its Coriolis forcing
 #: 2θ̇ Mψφ η̇ of the axial dofs oscillates at its frequency: error (ω_b/ω_a1)² of its share)
 REDUCED_BENDING_MAX = 0.5
@@ -144,9 +146,20 @@ def axial_reduction_check(model: Model, scene, controller=None) -> tuple[bool, s
     if eps > REDUCED_EPS_MAX:
         return False, (f"ε = ω_slow/ω_a1 = {max(w):.4g}/{wa:.4g} = {eps:.3g} > {REDUCED_EPS_MAX:g}: the spin or the loads "
                        "are not slow enough for the axial modes"), eps
+    damp = ""
+    I = getattr(model, "integrals", None)  # (the advisor passes a sketch of the model with axial_damping = β)
+    beta = (float(np.max(np.abs(np.linalg.eigvals(np.linalg.solve(I.Kpsi, I.Dpsi))))) if I is not None and np.any(I.Dpsi)
+            else float(getattr(model, "axial_damping", 0.0)))
+    if beta > 0.0:  # the reduction drops the axial damping Dψ q̇: relative size β ω (derive/axial.py)
+        delta = beta * max(max(w), wb)
+        if delta > REDUCED_DAMPING_MAX:
+            return False, (f"the axial damping (β = {beta:.3g} s) at the motion's {max(max(w), wb):.4g} rad/s is "
+                           f"β ω = {delta:.3g} > {REDUCED_DAMPING_MAX:g} of the stretch: the reduction, which drops it, "
+                           "would not hold"), max(eps, delta)
+        damp = f"; the dropped axial damping β ω = {delta:.2g} relative"
     return True, (f"ε = ω_slow/ω_a1 = {max(w):.4g}/{wa:.4g} = {eps:.3g} <= {REDUCED_EPS_MAX:g} and the highest bending "
                   f"mode at {wb / wa:.2g} ω_a1 (<= {REDUCED_BENDING_MAX:g}): relative error of the stretch and its rate "
-                  f"O(ε²) = {eps * eps:.2g}"), eps
+                  f"O(ε²) = {eps * eps:.2g}{damp}"), eps
 
 
 #: on the compiled backend, explicit DOP853 is kept for integrated axial dofs up to this ratio of the
@@ -233,6 +246,10 @@ class Result:
     #: how the axial dofs were treated: 'dynamic', 'dynamic-equilibrium', 'reduced', 'quasistatic'
     #: ('none' without axial dofs); axial='auto' resolves to 'reduced' or 'dynamic'
     axial: str = "dynamic"
+    #: work done by the structural damping from t = 0 [J] (None for an undamped model): E(t) +
+    #: dissipated(t) = E(0) + the loads' work. From the dissipated power ν̇ᵀDν̇ at the output samples
+    #: by the cumulative Simpson rule (its error falls as (ω dt_out)⁴; docs/structure.md)
+    dissipated: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
@@ -250,6 +267,8 @@ class Result:
                 cols["x" + name] = xy[:, 0]
                 cols["y" + name] = xy[:, 1]
         cols["energy"] = self.energy
+        if self.dissipated is not None:
+            cols["dissipated"] = self.dissipated
         cols["angmom"] = self.angular_momentum
         cols["omega"] = self.nud[:, 2]
         for i, nm in enumerate(self.model.coordinate_names()[3:]):
@@ -277,6 +296,22 @@ class Result:
             **({"controllers": list(self.control.controllers), "control_samples": int(len(self.control.t))}
                if self.control is not None else {}),
         }
+
+
+def dissipated_work(model, t, nud) -> np.ndarray | None:
+    """W_d(t) = ∫₀ᵗ ν̇ᵀ D ν̇ dτ [J] at the output times (None when the model is undamped): the
+    generated dissipated power at each sample, integrated by the cumulative Simpson rule."""
+    if not model.is_damped:
+        return None
+    t = np.asarray(t, float)
+    if t.size == 0:
+        return np.zeros(0)
+    power = np.array([model.dissipation(v) for v in nud])
+    if t.size < 3:
+        return np.concatenate([[0.0], np.cumsum(0.5 * np.diff(t) * (power[1:] + power[:-1]))])
+    from scipy.integrate import cumulative_simpson
+
+    return cumulative_simpson(power, x=t, initial=0.0)
 
 
 def run_record(res) -> dict:
@@ -848,7 +883,7 @@ def simulate(
         points = _foreshortened_points(mdl, nus, scene)
         reason += "; output points with the foreshortening w_c (kinematics only)"
     return Result(
-        scene=scene, model=mdl, method=method, method_reason=reason,
+        scene=scene, model=mdl, method=method, method_reason=reason, dissipated=dissipated_work(mdl, tt, nuds),
         rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points=points, energy=energy, angular_momentum=H,
         status=run.status, message=run.message, nfev=run.nfev, njev=run.njev, nlu=run.nlu, nsteps=run.nsteps,
         cpu_time=cpu, wall_time=wall, warnings=sorted(run.warnings), backend=backend_used, compile_time=compile_time,
@@ -879,7 +914,7 @@ def _add_initial_layer(mdl, layer, ts, Y):
     e[2] = 1.0
     K2 = mdl.stiffness(e)[iq, iq] - K0
     I = mdl.integrals
-    args = (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi)
+    args = (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi, I.Dpsi, I.Dphi)
 
     def Jof(x):
         return mdl.module._mass_matrix(x, *args)[2, 2]

@@ -312,15 +312,6 @@ def _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va) -> MemberModes:
     G = weighted_C(gm * xq) + np.einsum("j,jab->ab", bm * bx, Cb)
     Cmean = weighted_C(gm) + np.einsum("j,jab->ab", bm, Cb)
 
-    I = ModalIntegrals(
-        L=float(member.length), Mb=float(member.mass), J0=J0,
-        Sxpsi=_readonly(Sxpsi), Sxphi=_readonly(Sxphi),
-        Mpsipsi=_readonly(Mpsipsi), Mphiphi=_readonly(Mphiphi), Rphiphi=_readonly(Rphiphi),
-        Mpsiphi=_readonly(Mpsiphi), G=_readonly(_sym(G)), Kpsi=_readonly(Kpsi),
-        Kphi=_readonly(Kphi), Cmean=_readonly(_sym(Cmean)), n_axial=na, n_bending=nb,
-        S0=S0, Spsi=_readonly(Spsi), Sphi=_readonly(Sphi),
-        basis=Basis(family=member.attachment, root=member.root),
-    )
     freq = {"axial": _readonly(np.sqrt(lam_a)), "bending": _readonly(np.sqrt(lam_b))}
     dmp = member.damping
 
@@ -332,6 +323,15 @@ def _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va) -> MemberModes:
 
     D = ModalDamping(Dpsi=dmat(Kpsi, freq["axial"], dmp.axial),
                      Dphi=dmat(Kphi, freq["bending"], dmp.bending))
+    I = ModalIntegrals(
+        L=float(member.length), Mb=float(member.mass), J0=J0,
+        Sxpsi=_readonly(Sxpsi), Sxphi=_readonly(Sxphi),
+        Mpsipsi=_readonly(Mpsipsi), Mphiphi=_readonly(Mphiphi), Rphiphi=_readonly(Rphiphi),
+        Mpsiphi=_readonly(Mpsiphi), G=_readonly(_sym(G)), Kpsi=_readonly(Kpsi),
+        Kphi=_readonly(Kphi), Cmean=_readonly(_sym(Cmean)), n_axial=na, n_bending=nb,
+        S0=S0, Spsi=_readonly(Spsi), Sphi=_readonly(Sphi),
+        basis=Basis(family=member.attachment, root=member.root), Dpsi=D.Dpsi, Dphi=D.Dphi,
+    )
     for a in (Vb, Va):
         a.setflags(write=False)
     return MemberModes(member=member, mesh=mesh, integrals=I, damping=D, frequencies=freq,
