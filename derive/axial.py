@@ -252,7 +252,7 @@ def reduced_solve(t, yr, n, na, I, LD, t_hi, W):
     (one-sided difference along the motion, within the segment: the loads' profiles are smooth there).
     The load projection F_q = ψᵀ b_x does not depend on q, so one body-component evaluation serves both.
     """
-    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi) = I
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi) = I
     (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
     M, f, F, bx, by, X, Kw = W
     nu, nud, nudd, z, F2, nu2 = X[0], X[1], X[2], X[3], X[4], X[5]
@@ -275,7 +275,7 @@ def reduced_solve(t, yr, n, na, I, LD, t_hi, W):
         body_components_into(tl, nu, LD, bx, by, bx, by, False)
         load_into(nu, xP, psiP, phiP, CP, bx, by, F)
     generalized_into(tl, LD, F)
-    stretch_into(nu, nud, nudd, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, M, f)
+    stretch_into(nu, nud, nudd, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi, M, f)
     for i in range(na):
         rq[i] = f[3 + i] + F[3 + i]
         for j in range(na):
@@ -283,7 +283,7 @@ def reduced_solve(t, yr, n, na, I, LD, t_hi, W):
     solve_into(Kw, rq, qv)
     for i in range(na):
         nu[3 + i] = qv[i]
-    reduced_system_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, M, f)
+    reduced_system_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi, M, f)
     if nf > 0:  # the projection at the stretched state (moment arms)
         load_into(nu, xP, psiP, phiP, CP, bx, by, F)
         generalized_into(tl, LD, F)

@@ -208,7 +208,7 @@ def indent(lines, n=4):
 
 
 INTEGRAL_ARGS = ("Mb", "J0", "Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G", "Kpsi", "Kphi",
-                 "Dpsi", "Dphi")
+                 "Dpsi", "Dphi", "Jphi", "Jphiphi")
 #: a clamped description's kernels take the hub's integrals too (derive.modal.HUB_INTEGRALS)
 HUB_ARGS = INTEGRAL_ARGS + ("S0", "Spsi", "Sphi", "Cmean", "Mh", "Jh")
 POINT_ARGS = ("xP", "psiP", "phiP", "C")

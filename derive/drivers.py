@@ -193,10 +193,10 @@ def workspace(n, npts):
 def full_force_into(t, nu, nud, n, I, LD, t_hi, W):
     """(M, f + F_ext) of the full model at (nu, nud), written into the work arrays W (the
     generated loop kernels: no allocation)."""
-    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi) = I
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi) = I
     (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
     M, f, F, bx, by = W[0], W[1], W[2], W[3], W[4]
-    rhs_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, M, f)
+    rhs_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi, M, f)
     tl = t if t < t_hi else t_hi
     if nf > 0:
         body_components_into(tl, nu, LD, bx, by, bx, by, False)
@@ -215,7 +215,7 @@ def condense(t, yr, n, na, I, LD, t_hi):
     yr = (ν_r, ν̇_r) without the q dofs. Returns (nu, nud, nudd_r) of the full model; the
     coupling of q back into M and f is resolved by fixed-point iteration (q is small).
     """
-    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi) = I
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi) = I
     nr = n - na
     nu = np.zeros(n)
     nud = np.zeros(n)
@@ -225,7 +225,7 @@ def condense(t, yr, n, na, I, LD, t_hi):
     for i in range(3, nr):
         nu[na + i] = yr[i]
         nud[na + i] = yr[nr + i]
-    K = stiffness(nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi)
+    K = stiffness(nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi)
     W = workspace(n, LD[2])
     Mrr = np.empty((nr, nr))
     fr = np.empty(nr)
@@ -284,11 +284,11 @@ def deriv(t, y, n, qs, I, LD, t_hi):
 @_jit
 def jacobian(t, y, n, I, LD, t_hi):
     """Analytic Jacobian of the first-order system from the generated residual and load Jacobians."""
-    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi) = I
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi) = I
     (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
     nu = y[:n]
     nud = y[n:]
-    M, f = rhs_arrays(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi)
+    M, f = rhs_arrays(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi)
     tl = t if t < t_hi else t_hi
     JL = np.zeros((n, n))
     if nf > 0:
@@ -301,7 +301,7 @@ def jacobian(t, y, n, I, LD, t_hi):
         k = 2 * nf + g
         f[gen_dof[g]] += profile_sum(tl, ch_start[k], ch_start[k + 1], kind, par, tab_t, tab_v)
     nudd = np.linalg.solve(M, f)
-    Jp, Jv = residual_jacobians(nu, nud, nudd, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi)
+    Jp, Jv = residual_jacobians(nu, nud, nudd, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi)
     J = np.zeros((2 * n, 2 * n))
     for i in range(n):
         J[i, n + i] = 1.0
@@ -314,7 +314,7 @@ def jacobian(t, y, n, I, LD, t_hi):
 def samples(Y, k, n, I, xP, psiP, phiP, CP):
     """Outputs of the first k full samples Y[i] = (ν, ν̇): positions (k, np, 2) of the points
     (xP, ...), energy T + U (k,) and angular momentum about the centroid (row θ of M times ν̇)."""
-    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi) = I
+    (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi) = I
     pos = np.empty((k, xP.shape[0], 2))
     energy = np.empty(k)
     H = np.empty(k)
@@ -322,9 +322,9 @@ def samples(Y, k, n, I, xP, psiP, phiP, CP):
         nu = np.ascontiguousarray(Y[i, :n])
         nud = np.ascontiguousarray(Y[i, n:])
         pos[i] = point_positions(nu, xP, psiP, phiP, CP)
-        energy[i] = (kinetic_energy(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi)
-                     + potential_energy(nu, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi))
-        M = mass_matrix(nu, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi)
+        energy[i] = (kinetic_energy(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi)
+                     + potential_energy(nu, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi))
+        M = mass_matrix(nu, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi)
         h = 0.0
         for j in range(n):
             h += M[2, j] * nud[j]

@@ -62,7 +62,10 @@ Kphi = sp.MatrixSymbol("Kphi", n_b, n_b)
 #: and modal ratios ζ_k; zero by default), so that the damping stress does the virtual work −ν̇ᵀ D δν
 Dpsi = sp.MatrixSymbol("Dpsi", n_a, n_a)
 Dphi = sp.MatrixSymbol("Dphi", n_b, n_b)
-INTEGRALS = (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi)
+#: lumped rigid bodies' rotary inertia (issue 21): Σ J_j φ'(x_j) (a row) and Σ J_j φ'ᵀφ'(x_j)
+Jphi = sp.MatrixSymbol("Jphi", 1, n_b)
+Jphiphi = sp.MatrixSymbol("Jphiphi", n_b, n_b)
+INTEGRALS = (Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi, Jphiphi)
 
 # Integrals that the centroid constraint sets to zero for the free beam and that are real terms
 # for a beam clamped to a hub (derive.beam.HUB): the zeroth and first moments of the mass, the mean

@@ -461,9 +461,52 @@ class VirtualWork:
                 terms.append(Term(row, coeff, form, frozenset(tags), "position", str(tm)))
         return terms
 
+    def integrate_lumped_rotary(self):
+        """Rigid bodies at stations x_j (issue 21: a payload, a tip mass, a central bus on a truss).
+
+        Their masses are part of γ dV (every mass integral sums them, flexbeam.structure). Their
+        rotary inertia J_j about their own centre: the body turns with the section, by the angle φ_j
+        whose variation is δφ = δθ + δw2'(x_j) at O(ε²) (as for a point moment, point_moment_density),
+        and so φ̈_j = θ̈ + ẅ2'(x_j). The inertia's virtual work −Σ J_j φ̈_j δφ_j and the kinetic energy
+        ½ Σ J_j φ̇_j² are exact for a rigid body in the plane (no centrifugal or Coriolis term: unlike the
+        section's γI of the effect `rotary`, which follows the linearised kinematics). With
+        Jphi = Σ J_j φ'(x_j) and Jphiphi = Σ J_j φ'ᵀφ'(x_j) (zero without bodies): rows θ: Jphi η̈,
+        η: Jphiᵀ θ̈ + Jphiphi η̈; the θθ part Σ J_j is in J0 (flexbeam.structure's J0 includes it).
+        The θ–η coupling is rigid-flexible (effect `inertial`); Jphiphi belongs to every model."""
+        b = self.beam
+        th = self.rigid["theta"]
+        w2p = {k: s for s, (n, k) in self.field_symbols.items() if n == "w2p"}
+        dth, dw = b.variations["theta"], b.variations["w2p"]
+        J = sp.Symbol("J_j", positive=True)
+        density = self.truncate(J * (th[2] + w2p[2]) * (dth + dw))
+        half = sp.Rational(1, 2)
+        terms = []
+        for tm in sp.Add.make_args(sp.expand(density)):
+            has_w = tm.has(w2p[2])
+            row = "theta" if tm.has(dth) else "eta"
+            if row == "theta" and not has_w:
+                continue  # J_j θ̈ δθ: in J0
+            if row == "theta":
+                terms.append(Term("theta", sp.Integer(1), modal.Jphi * modal.etadd, frozenset({"inertial"}), "inertia",
+                                  "lumped rotary: " + str(tm)))
+            elif has_w:
+                terms.append(Term("eta", sp.Integer(1), modal.Jphiphi * modal.etadd, frozenset(), "inertia",
+                                  "lumped rotary: " + str(tm)))
+            else:
+                terms.append(Term("eta", th[2], modal.Jphi.T, frozenset({"inertial"}), "inertia",
+                                  "lumped rotary: " + str(tm)))
+        # T = ½ Σ J (θ̇ + ẇ2')²: the cross and the η̇η̇ parts (½ Σ J θ̇² is in ½ J0 θ̇²)
+        terms.append(Term("", th[1], modal.Jphi * modal.etad, frozenset({"inertial"}), "kinetic",
+                          "lumped rotary: J theta_t w2p_t"))
+        terms.append(Term("", half, modal.etad.T * modal.Jphiphi * modal.etad, frozenset(), "kinetic",
+                          "lumped rotary: J w2p_t^2 / 2"))
+        if len(terms) != 5:
+            raise modal.IntegrationError(f"unexpected lumped rotary-inertia terms: {density}")
+        return terms
+
     def derive(self) -> Derivation:
         strain, potential = self.integrate_strain()
-        terms = self.integrate_inertia() + strain + potential + self.integrate_kinetic()
+        terms = self.integrate_inertia() + self.integrate_lumped_rotary() + strain + potential + self.integrate_kinetic()
         terms += self.integrate_point_loads() + self.integrate_point_moments() + self.point_kinematics()
         return Derivation(terms)
 

@@ -136,6 +136,8 @@ def mass_matrix(nu, I, effects):
         m35 += I.Sxphi                                    # inertial
     if {"inertial", "axial"} <= eff:
         m35 += q @ I.Mpsiphi                              # inertial, axial
+    if {"inertial"} <= eff:
+        m35 += _row(I, "Jphi", nb)                        # inertial: the lumped bodies' J_j phi'(x_j)
     M[th, ie] = m35
     M[ie, th] = m35
 
@@ -143,10 +145,13 @@ def mass_matrix(nu, I, effects):
     if {"axial"} <= eff:
         M[iq, iq] = I.Mpsipsi                             # axial
 
-    # M55 = Mphiphi + Rphiphi
+    # M55 = Mphiphi + Rphiphi + Jphiphi
     M55 = np.array(I.Mphiphi, dtype=float)                # bending (every model)
     if {"rotary"} <= eff:
         M55 = M55 + I.Rphiphi                             # rotary
+    J = getattr(I, "Jphiphi", None)
+    if J is not None:
+        M55 = M55 + np.asarray(J, dtype=float)            # the lumped bodies' rotary inertia (every model)
     M[ie, ie] = M55
 
     return M
@@ -232,6 +237,12 @@ def forces(nu, nud, I, effects):
     Q[ie] = Qeta
 
     return Q
+
+
+def _row(I, name, n):
+    """A lumped-body integral (Jphi: the bodies' Σ J_j φ'(x_j)); zeros when the integrals have none."""
+    v = getattr(I, name, None)
+    return np.zeros(n) if v is None else np.asarray(v, dtype=float)
 
 
 def _damping(I, name, n):

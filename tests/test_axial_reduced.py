@@ -78,7 +78,7 @@ def test_reduced_loop_kernels_match_numpy_kernels(effects):
     mod = mdl.module
     I = mdl.integrals
     rng = np.random.default_rng(3)
-    args = (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi, I.Dpsi, I.Dphi)
+    args = (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi, I.Dpsi, I.Dphi, I.Jphi, I.Jphiphi)
     for _ in range(3):
         nu, nud = _random_state(mdl, rng)
         nudd = rng.normal(size=mdl.n)

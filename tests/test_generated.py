@@ -56,6 +56,8 @@ def random_integrals(rng, na, nb):
         Kphi=sym(rng, nb, 10.0),
         Dpsi=spd(rng, na, 0.3),
         Dphi=spd(rng, nb, 0.3),
+        Jphi=rng.standard_normal(nb),
+        Jphiphi=spd(rng, nb, 0.2),
     )
 
 
@@ -134,7 +136,7 @@ def nonsymmetric_integrals(rng, na, nb):
     terms must agree for any matrices, so a G used where Gᵀ belongs (or any transpose) shows."""
     I = random_integrals(rng, na, nb)
     for name, n in (("Mpsipsi", na), ("Mphiphi", nb), ("Rphiphi", nb), ("G", nb), ("Kpsi", na),
-                    ("Kphi", nb), ("Dpsi", na), ("Dphi", nb)):
+                    ("Kphi", nb), ("Dpsi", na), ("Dphi", nb), ("Jphiphi", nb)):
         setattr(I, name, getattr(I, name) + 0.5 * rng.standard_normal((n, n)))
     return I
 
@@ -174,7 +176,7 @@ def test_every_effect_set_equals_handwritten_nonsymmetric(effects):
             assert _mismatch(g, h) < 1e-12, term
 
 
-@pytest.mark.parametrize("name", ["G", "Kphi", "Mphiphi", "Rphiphi", "Mpsipsi", "Kpsi", "Dphi", "Dpsi", "C", "Cbar"])
+@pytest.mark.parametrize("name", ["G", "Kphi", "Mphiphi", "Rphiphi", "Mpsipsi", "Kpsi", "Dphi", "Dpsi", "Jphiphi", "C", "Cbar"])
 def test_nonsymmetric_pass_catches_a_transpose(name):
     """The mutation the symmetric-only comparison could not see: a transposed matrix agrees with
     the hand-written terms when the matrices are symmetric and disagrees when they are not."""
@@ -208,7 +210,7 @@ def test_nonsymmetric_pass_catches_a_transpose(name):
 
 def _integral_args(I):
     return (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi, I.Dpsi,
-            I.Dphi)
+            I.Dphi, I.Jphi, I.Jphiphi)
 
 
 @pytest.mark.parametrize("effects", LOOP_SETS, ids=lambda s: gen.MODULES[s])

@@ -41,7 +41,7 @@ HUB_ENTRY = HERE / "csrc" / "hub.c"
 #: compiler flags of every build (part of the content hash)
 FLAGS = ("-std=c99", "-O2", "-shared", "-fPIC")
 LIBS = ("-lm",)
-ABI = 2
+ABI = 3
 #: status codes of fb_run (csrc/dop853.c)
 STATUS = {0: "reached", 1: "diverged", 2: "non-finite state", 3: "step size too small", 4: "invalid",
           5: "too many steps", 6: "singular mass matrix", 7: "out of memory"}
@@ -139,7 +139,7 @@ _L = ctypes.POINTER(ctypes.c_long)
 class Model(ctypes.Structure):
     _fields_ = [("na", ctypes.c_long), ("nb", ctypes.c_long), ("n", ctypes.c_long), ("Mb", ctypes.c_double),
                 ("J0", ctypes.c_double)] + [(k, _P) for k in ("Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi",
-                                                              "Rphiphi", "G", "Kpsi", "Kphi", "Dpsi", "Dphi")]
+                                                              "Rphiphi", "G", "Kpsi", "Kphi", "Dpsi", "Dphi", "Jphi", "Jphiphi")]
 
 
 class Loads(ctypes.Structure):
@@ -191,7 +191,7 @@ class Library:
         I, keep = mdl.integrals, []
         s = Model(mdl.n_axial, mdl.n_bending, mdl.n, float(I.Mb), float(I.J0),
                   *[_d(getattr(I, k), keep) for k in ("Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G",
-                                                      "Kpsi", "Kphi", "Dpsi", "Dphi")])
+                                                      "Kpsi", "Kphi", "Dpsi", "Dphi", "Jphi", "Jphiphi")])
         return s, keep
 
     @staticmethod
@@ -274,7 +274,7 @@ def hub_rhs(lib: Library, integrals, n_axial: int, n_bending: int):
     for I in integrals:
         keep = []
         arr = [_d(getattr(I, k), keep) for k in ("Sxpsi", "Sxphi", "Mpsipsi", "Mpsiphi", "Mphiphi", "Rphiphi", "G",
-                                                 "Kpsi", "Kphi", "Dpsi", "Dphi")]
+                                                 "Kpsi", "Kphi", "Dpsi", "Dphi", "Jphi", "Jphiphi")]
         s = HubModel(n_axial, n_bending, n, float(I.Mb), float(I.J0), *arr, float(I.S0), _d(I.Spsi, keep),
                      _d(I.Sphi, keep), _d(I.Cmean, keep), float(I.Mh), float(I.Jh))
         structs.append((s, keep))

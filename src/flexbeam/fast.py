@@ -229,7 +229,7 @@ def integral_tuple(I):
         return np.array(a, dtype=np.float64, order="C")
 
     return (float(I.Mb), float(I.J0), c(I.Sxpsi), c(I.Sxphi), c(I.Mpsipsi), c(I.Mpsiphi), c(I.Mphiphi),
-            c(I.Rphiphi), c(I.G), c(I.Kpsi), c(I.Kphi), c(I.Dpsi), c(I.Dphi))
+            c(I.Rphiphi), c(I.G), c(I.Kpsi), c(I.Kphi), c(I.Dpsi), c(I.Dphi), c(I.Jphi), c(I.Jphiphi))
 
 
 def load_tuple(LD):

@@ -17,6 +17,7 @@ ever calls the module of its own subset, so the code of an effect it leaves out 
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import math
 import warnings
@@ -93,6 +94,18 @@ class Model:
     integrals: ModalIntegrals
     module: object = field(repr=False)
     basis: Basis = Basis()  #: the assumed shapes (flexbeam.modes.Basis; default: free-free modes)
+    #: a non-uniform member (flexbeam.structure.Member: sections, lumped bodies) whose finite-element
+    #: modes replace the uniform beam's (``beam`` is then its uniform equivalent, for estimates); None
+    member: object = None
+    member_modes: object = field(default=None, repr=False)  #: its flexbeam.structure.MemberModes
+
+    def frame_x(self, xs) -> np.ndarray:
+        """Frame coordinates of beam stations ``xs`` (measured from the mid-span, as in scene files):
+        the same for a uniform beam; for a member shifted by its centroid (lumped bodies included)."""
+        xs = np.atleast_1d(np.asarray(xs, dtype=float))
+        if self.member is None:
+            return xs
+        return xs + 0.5 * self.member.length - self.member.centroid
 
     @property
     def n(self) -> int:
@@ -175,9 +188,13 @@ class Model:
         return float(self.mass_matrix(nu)[2] @ nud)
 
     def linear_momentum(self, nud):
-        return self.beam.mass * np.asarray(nud, float)[:2]
+        return self.integrals.Mb * np.asarray(nud, float)[:2]
 
     def points(self, xs) -> PointEval:
+        """Mode values at beam stations ``xs`` [m] (from the mid-span; PointEval.x is the frame coordinate)."""
+        if self.member is not None:
+            P = self.member_modes.point_eval(self.frame_x(xs))
+            return dataclasses.replace(P, Cbar=np.asarray(self.integrals.Cmean) / self.integrals.Mb)
         return point_eval(self.beam, tuple(float(v) for v in np.atleast_1d(xs)), self.n_axial, self.n_bending,
                           basis=self.basis)
 
@@ -199,7 +216,10 @@ class Model:
     def frequencies(self) -> dict:
         """Non-rotating natural frequencies [rad/s] of the shapes in the model (free-free modes; for a
         load-adapted basis the Rayleigh–Ritz frequencies of its shapes)."""
-        fr = basis_frequencies(self.beam, self.n_axial, self.n_bending, self.basis)
+        if self.member_modes is not None:
+            fr = self.member_modes.frequencies
+        else:
+            fr = basis_frequencies(self.beam, self.n_axial, self.n_bending, self.basis)
         return {"bending": fr["bending"], "axial": fr["axial"]}
 
     def effective_stiffness(self, theta_dot: float) -> np.ndarray:
@@ -239,6 +259,12 @@ class Model:
             f"  beam: L = {b.length:g} m, M_b = {b.mass:g} kg, F = {b.area:g} m^2, I = {b.inertia:g} m^4, "
             f"E = {b.youngs_modulus:g} Pa",
         ]
+        if self.member is not None:
+            mb = self.member
+            lines[2] = (f"  member: L = {mb.length:g} m, mass = {mb.mass:g} kg (bodies included), {len(mb.sections)} "
+                        f"section piece(s), {len(mb.bodies)} lumped bod{'y' if len(mb.bodies) == 1 else 'ies'}, centroid "
+                        f"{mb.centroid - 0.5 * mb.length:+g} m from the mid-span; finite-element modes "
+                        f"({self.member_modes.mesh.n_elements} elements)")
         if self.n_bending:
             lines.append("  bending frequencies [rad/s]: " + ", ".join(f"{w:.6g}" for w in fr["bending"]))
         if self.n_axial:
@@ -255,8 +281,17 @@ class Model:
         return "\n".join(lines)
 
 
+def member_integrals(member, n_axial: int, n_bending: int, effects=None):
+    """(MemberModes, ModalIntegrals) of a free-free member for the generated free-beam models (the
+    lumped bodies' rotary inertia in Jphi, Jphiphi: derive.virtual_work.integrate_lumped_rotary)."""
+    from .structure import member_modes
+
+    mm = member_modes(member, n_axial, n_bending)
+    return mm, mm.integrals
+
+
 def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam | None = None,
-               basis: Basis | None = None) -> Model:
+               basis: Basis | None = None, member=None) -> Model:
     """Build a model.
 
     model: a preset name ('Un', 'Z', 'Sz', 'F') or a collection of effect names;
@@ -292,9 +327,22 @@ def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam
         raise OptionError(f"basis {basis.describe()}: the generated models are derived for a free-free "
                           "beam with the frame at the centroid; the clamped (hub) configuration is not "
                           "available through load_model yet (issue 13)")
-    integrals = modal_integrals(beam, n_axial, n_bending, basis=basis)
+    mm = None
+    if member is not None:
+        from .structure import Member
+
+        if not isinstance(member, Member) or member.attachment != "free-free":
+            raise OptionError(f"member must be a free-free flexbeam.structure.Member, got {member!r} "
+                              "(a clamped member is an appendage of a hub scene)")
+        if not basis.is_default:
+            raise OptionError("the load-adapted basis is not available for a non-uniform member or one with "
+                              "lumped bodies yet: its finite-element modes are the basis (issue 21; "
+                              "docs/ARCHITECTURE.md)")
+        mm, integrals = member_integrals(member, n_axial, n_bending, eff)
+    else:
+        integrals = modal_integrals(beam, n_axial, n_bending, basis=basis)
     module = importlib.import_module("flexbeam_generated." + _gen.MODULES[eff])
-    m = Model(eff, name, beam, n_axial, n_bending, integrals, module, basis)
+    m = Model(eff, name, beam, n_axial, n_bending, integrals, module, basis, member, mm)
     if not m.is_lagrangian:
         warnings.warn(
             f"effect set {name} keeps only part of inertial/centrifugal/coriolis: these come from the same "

@@ -938,8 +938,16 @@ class ModalIntegrals:
     basis: Basis = _DEFAULT_BASIS  #: the basis the integrals were made with
     Dpsi: np.ndarray = None  #: (na,na) axial damping β Kψ [kg/s] (zeros: undamped)
     Dphi: np.ndarray = None  #: (nb,nb) bending damping β Kφ + modal ratios [kg/s] (zeros: undamped)
+    #: (nb,) Σ J_j φ'(x_j): the lumped bodies' rotary inertia coupling θ and η (zeros: no bodies)
+    Jphi: np.ndarray = None
+    #: (nb,nb) Σ J_j φ'ᵀφ'(x_j): the lumped bodies' rotary inertia of the η dofs (zeros: no bodies)
+    Jphiphi: np.ndarray = None
 
     def __post_init__(self) -> None:
+        if self.Jphi is None:
+            object.__setattr__(self, "Jphi", _readonly(np.zeros(self.n_bending)))
+        if self.Jphiphi is None:
+            object.__setattr__(self, "Jphiphi", _readonly(np.zeros((self.n_bending, self.n_bending))))
         if self.Dpsi is None:
             object.__setattr__(self, "Dpsi", _readonly(np.zeros((self.n_axial, self.n_axial))))
         if self.Dphi is None:

@@ -634,6 +634,10 @@ class Scene:
     window: tuple[float, float] | None = None
     controllers: tuple[AttitudeController, ...] = ()
     point_moments: tuple[PointMoment, ...] = ()
+    #: a non-uniform beam or one with lumped bodies ([[section]], [[mass]] tables): a free-free
+    #: flexbeam.structure.Member whose finite-element modes the model uses; ``beam`` is then the
+    #: uniform beam as written in [beam] (or the sections' averages), for estimates only. None: uniform
+    member: Any = None
 
     def __post_init__(self) -> None:
         c = _Checks()
@@ -1318,7 +1322,11 @@ def _apply_override(doc: dict, key: str, value: Any, source: str) -> str:
 # ============================================================================================
 _MISSING = object()
 TOP_KEYS = ("name", "description", "t_end", "dt_out", "window", "beam", "initial", "load",
-            "point", "controller")
+            "point", "controller", "section", "mass")
+#: [[section]]: a piece [x0, x1] of the beam (x from the mid-span) with its own properties (each a
+#: number or [value at x0, value at x1]); [[mass]]: a lumped body at x
+SECTION_KEYS = ("x0", "x1", "mass_per_length", "EA", "EI", "rotary", "label")
+MASS_KEYS = ("x", "mass", "inertia", "label")
 #: a hub with appendages (issue 13): [hub] and [[appendage]] instead of [beam] and the loads
 HUB_TOP_KEYS = ("name", "description", "t_end", "dt_out", "hub", "appendage")
 HUB_KEYS = ("radius", "mass", "inertia", "motion", "torque")
@@ -1453,6 +1461,114 @@ class _Reader:
             return None
         return _make_beam({**{k: table.get(k, getattr(_PAPER, k)) for k in BEAM_PARAMETERS},
                            **{k: table[k] for k in DAMPING_KEYS if k in table}}, self.c)
+
+    def member(self, doc: dict, beam: Beam | None):
+        """(member, beam) of the [[section]] and [[mass]] tables: (None, beam) without them. With
+        sections, [beam] gives only the length (and damping); the returned beam is the uniform one of
+        the sections' mean mass per length, EA and EI (for estimates)."""
+        secs_doc, mass_doc = doc.get("section"), doc.get("mass")
+        if secs_doc is None and mass_doc is None:
+            return None, beam
+        from flexbeam.structure import Damping, LumpedBody, Member, Section
+
+        c = self.c
+        bt = doc.get("beam", {}) if isinstance(doc.get("beam", {}), dict) else {}
+        L = beam.length if beam is not None else None
+        pieces, bodies = [], []
+        if secs_doc is not None and self.array(secs_doc, "section", "of [[section]] tables") is not None:
+            for k in ("mass", "area", "inertia", "youngs_modulus"):
+                if k in bt:
+                    c.note(f"beam.{k}", f"beam.{k} = {_show(bt[k])} and [[section]] tables both define the "
+                           f"section: give mass_per_length, EA, EI in the [[section]] tables only (and "
+                           f"beam.length)", bt[k])
+            for i, t in enumerate(secs_doc, start=1):
+                path = f"section[{i}]"
+                t = self.keys(t, path, SECTION_KEYS, f"[[section]] {i}")
+                if t is None:
+                    continue
+                vals = {}
+                for key in ("x0", "x1", "mass_per_length", "EA", "EI"):
+                    v = self.required(t, key, path, {"x0": "where the piece starts (m from the mid-span)",
+                                                     "x1": "where the piece ends (m from the mid-span)"}
+                                      .get(key, f"the piece's {key} (a number, or [at x0, at x1])"))
+                    vals[key] = v
+                if "rotary" in t:
+                    vals["rotary"] = t["rotary"]
+                if any(v is _MISSING for v in vals.values()):
+                    continue
+                ok = True
+                for key in ("x0", "x1"):
+                    if c.number(f"{path}.{key}", vals[key], unit="m") is None:
+                        ok = False
+                for key in ("mass_per_length", "EA", "EI", "rotary"):
+                    if key not in vals:
+                        continue
+                    v = vals[key]
+                    items = v if isinstance(v, list) and len(v) == 2 else [v]
+                    if isinstance(v, list) and len(v) != 2:
+                        c.fail(f"{path}.{key}", v, "it must be a number or a pair [value at x0, value at x1]")
+                        ok = False
+                        continue
+                    for j, item in enumerate(items):
+                        where = f"{path}.{key}" + (f"[{j + 1}]" if len(items) == 2 else "")
+                        bound = {"ge": 0.0} if key == "rotary" else {"gt": 0.0}
+                        if c.number(where, item, **bound) is None:
+                            ok = False
+                    vals[key] = tuple(float(x) for x in items) if len(items) == 2 and ok else (
+                        float(items[0]) if ok else None)
+                if not ok or L is None:
+                    continue
+                half = 0.5 * L
+                x0, x1 = float(vals.pop("x0")), float(vals.pop("x1"))
+                if not (-half - 1e-9 * L <= x0 < x1 <= half + 1e-9 * L):
+                    c.fail(f"{path}.x1", vals.get("x1", x1), f"the piece [x0, x1] = [{x0:g}, {x1:g}] m must lie on the "
+                           f"beam, -L/2 <= x0 < x1 <= L/2 = {half:g} m (x from the mid-span)")
+                    continue
+                try:
+                    pieces.append(Section(x0 + half, x1 + half, **vals))
+                except ParameterError as exc:
+                    c.fail(path, t, str(exc))
+        if mass_doc is not None and self.array(mass_doc, "mass", "of [[mass]] tables") is not None:
+            for i, t in enumerate(mass_doc, start=1):
+                path = f"mass[{i}]"
+                t = self.keys(t, path, MASS_KEYS, f"[[mass]] {i}")
+                if t is None:
+                    continue
+                x = self.required(t, "x", path, "where the body sits (m from the mid-span)")
+                if x is _MISSING:
+                    continue
+                x = c.number(f"{path}.x", x, unit="m")
+                m = c.number(f"{path}.mass", t.get("mass", 0.0), ge=0.0, unit="kg")
+                J = c.number(f"{path}.inertia", t.get("inertia", 0.0), ge=0.0, unit="kg m^2")
+                if None in (x, m, J) or L is None:
+                    continue
+                if abs(x) > 0.5 * L * (1 + 1e-9):
+                    c.fail(f"{path}.x", x, f"the body must sit on the beam, |x| <= L/2 = {0.5 * L:g} m "
+                           "(x from the mid-span)")
+                    continue
+                if m == 0.0 and J == 0.0:
+                    c.fail(f"{path}.mass", m, "the body has neither mass nor inertia: give mass [kg] and/or "
+                           "inertia [kg m^2] > 0, or remove the table")
+                    continue
+                bodies.append(LumpedBody(x + 0.5 * L, m, J))
+        if c or beam is None:
+            return None, beam
+        damping = Damping(beta=beam.damping, bending=beam.modal_damping)
+        try:
+            if secs_doc is None:
+                member = Member.uniform(beam, bodies=tuple(bodies), damping=damping)
+            else:
+                member = Member(L, tuple(pieces), tuple(bodies), damping)
+        except (ParameterError, ValueError) as exc:
+            c.fail("section" if secs_doc is not None else "mass", None, str(exc))
+            return None, beam
+        if secs_doc is not None:  # the uniform equivalent, for estimates (same length and mass)
+            ei = sum(p_.value("EI", 0.5 * (p_.x0 + p_.x1)) * p_.length for p_ in member.sections) / L
+            ea = sum(p_.value("EA", 0.5 * (p_.x0 + p_.x1)) * p_.length for p_ in member.sections) / L
+            mass = sum(p_.mass for p_ in member.sections)
+            beam = Beam(length=L, mass=mass, area=1.0, inertia=ei / ea, youngs_modulus=ea,
+                        damping=beam.damping, modal_damping=beam.modal_damping)
+        return member, beam
 
     def initial(self, doc: dict) -> Initial | None:
         table = self.keys(doc.get("initial", {}), "initial", INITIAL_KEYS, "[initial]")
@@ -1692,6 +1808,7 @@ class _Reader:
             # a plot window, clipped to the run (so that --set t_end=... stays valid)
             window = (window[0], min(window[1], t_end)) if window[0] < t_end else None
         beam = self.beam(doc)
+        member, beam = self.member(doc, beam)
         initial = self.initial(doc)
         forces, gen, force_paths, gen_paths = self.loads(doc, beam or _PAPER)
         points, point_paths = self.points(doc)
@@ -1711,7 +1828,7 @@ class _Reader:
                           t_end=1.0 if t_end_bad else t_end, dt_out=dt_out, points=points,
                           initial=initial or Initial(), point_forces=forces, generalized=gen,
                           params=params, window=window, controllers=ctrls,
-                          point_moments=tuple(self.moments))
+                          point_moments=tuple(self.moments), member=member)
         except SceneError as exc:
             for p in map(where, getattr(exc, "problems", ())):
                 if c.failed(p.path) or (t_end_bad and p.path.split("[")[0] in ("dt_out", "window")) \
@@ -1880,6 +1997,22 @@ def scene_to_document(scene: Scene) -> dict[str, Any]:
         doc["beam"]["damping"] = scene.beam.damping
     if scene.beam.modal_damping:
         doc["beam"]["modal_damping"] = list(scene.beam.modal_damping)
+    member = getattr(scene, "member", None)
+    if member is not None:
+        half = 0.5 * member.length
+        from flexbeam.structure import Member
+
+        if member.sections != Member.uniform(scene.beam).sections:  # [[section]] tables, not [beam]'s
+            doc["beam"] = {k: v for k, v in doc["beam"].items() if k not in ("mass", "area", "inertia", "youngs_modulus")}
+
+            def val(pair):
+                return pair[0] if pair[0] == pair[1] else list(pair)
+
+            doc["section"] = [{"x0": p_.x0 - half, "x1": p_.x1 - half, "mass_per_length": val(p_.mass_per_length),
+                               "EA": val(p_.EA), "EI": val(p_.EI), **({"rotary": val(p_.rotary)} if any(p_.rotary) else {})}
+                              for p_ in member.sections]
+        if member.bodies:
+            doc["mass"] = [{"x": b.x - half, "mass": b.mass, "inertia": b.inertia} for b in member.bodies]
     ini = scene.initial
     initial: dict[str, Any] = {k: getattr(ini, k)
                                for k in ("x", "y", "theta", "vx", "vy", "omega")

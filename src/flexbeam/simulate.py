@@ -716,10 +716,13 @@ def simulate(
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", ModelWarning)
             mdl = load_model(model, effects=effects, n_axial=n_axial, n_bending=4 if n_bending is None else n_bending, beam=scene.beam,
-                             basis=bas)
+                             basis=bas, member=getattr(scene, "member", None))
         model_warnings = [str(w.message) for w in caught if issubclass(w.category, ModelWarning)]
     if mdl.beam != scene.beam:
         raise OptionError("the model was built for another beam than the scene's: build it with beam=scene.beam")
+    if mdl.member != getattr(scene, "member", None):
+        raise OptionError("the model was built for another structure than the scene's ([[section]], [[mass]]): "
+                          "build it with member=scene.member")
     model_warnings = [] if isinstance(model, Model) else model_warnings
     if axial not in AXIAL_OPTIONS:
         raise OptionError(
@@ -914,7 +917,7 @@ def _add_initial_layer(mdl, layer, ts, Y):
     e[2] = 1.0
     K2 = mdl.stiffness(e)[iq, iq] - K0
     I = mdl.integrals
-    args = (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi, I.Dpsi, I.Dphi)
+    args = (I.Mb, I.J0, I.Sxpsi, I.Sxphi, I.Mpsipsi, I.Mpsiphi, I.Mphiphi, I.Rphiphi, I.G, I.Kpsi, I.Kphi, I.Dpsi, I.Dphi, I.Jphi, I.Jphiphi)
 
     def Jof(x):
         return mdl.module._mass_matrix(x, *args)[2, 2]
@@ -965,7 +968,7 @@ def _add_initial_layer(mdl, layer, ts, Y):
 def _foreshortened_points(mdl, nus, scene):
     """Output points of the samples with the first-order kinematics (w_c) of the same coordinates."""
     fmdl = load_model(effects=mdl.effects | {"foreshortening"}, n_axial=mdl.n_axial or None,
-                      n_bending=mdl.n_bending, beam=mdl.beam, basis=mdl.basis)
+                      n_bending=mdl.n_bending, beam=mdl.beam, basis=mdl.basis, member=mdl.member)
     names = [nm for nm, _ in scene.points]
     P = fmdl.points([x for _, x in scene.points])
     points = {nm: np.empty((len(nus), 2)) for nm in names}

@@ -22,12 +22,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define FB_ABI 2
+#define FB_ABI 3
 
 typedef struct {
     long na, nb, n;
     double Mb, J0;
-    const double *Sxpsi, *Sxphi, *Mpsipsi, *Mpsiphi, *Mphiphi, *Rphiphi, *G, *Kpsi, *Kphi, *Dpsi, *Dphi;
+    const double *Sxpsi, *Sxphi, *Mpsipsi, *Mpsiphi, *Mphiphi, *Rphiphi, *G, *Kpsi, *Kphi, *Dpsi, *Dphi, *Jphi, *Jphiphi;
 } fb_model;
 
 typedef struct {  /* flexbeam.fast.compile_loads, integer arrays as int64 */
@@ -174,7 +174,7 @@ static int solve_into(long n, double *M, double *f, double *x) {
     return 0;
 }
 
-#define FB_I(P) P->Mb, P->J0, P->Sxpsi, P->Sxphi, P->Mpsipsi, P->Mpsiphi, P->Mphiphi, P->Rphiphi, P->G, P->Kpsi, P->Kphi, P->Dpsi, P->Dphi
+#define FB_I(P) P->Mb, P->J0, P->Sxpsi, P->Sxphi, P->Mpsipsi, P->Mpsiphi, P->Mphiphi, P->Rphiphi, P->G, P->Kpsi, P->Kphi, P->Dpsi, P->Dphi, P->Jphi, P->Jphiphi
 
 /* (M, f + F_ext) of the full model at (nu, nud) into W->M, W->f. */
 static void full_force_into(const fb_model *P, const fb_loads *L, double t, const double *nu, const double *nud,

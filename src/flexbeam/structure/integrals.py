@@ -286,7 +286,7 @@ def _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va) -> MemberModes:
     Mpsipsi = _gram(psi, gm) + _gram(psi_b, bm)
     Mphiphi = _gram(phi, gm) + _gram(phi_b, bm)
     Mpsiphi = _gram(psi, gm, phi) + _gram(psi_b, bm, phi_b)
-    Rphiphi = _gram(dphi, rot * w) + _gram(dphi_b, bJ)
+    Rphiphi = _gram(dphi, rot * w)  # the sections' γI (effect `rotary`); the bodies' J: Jphi, Jphiphi
     Kpsi = _gram(dpsi, ea * w)
     Kphi = _gram(ddphi, ei * w)
 
@@ -331,6 +331,7 @@ def _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va) -> MemberModes:
         Kphi=_readonly(Kphi), Cmean=_readonly(_sym(Cmean)), n_axial=na, n_bending=nb,
         S0=S0, Spsi=_readonly(Spsi), Sphi=_readonly(Sphi),
         basis=Basis(family=member.attachment, root=member.root), Dpsi=D.Dpsi, Dphi=D.Dphi,
+        Jphi=_readonly(bJ @ dphi_b), Jphiphi=_readonly(_gram(dphi_b, bJ)),
     )
     for a in (Vb, Va):
         a.setflags(write=False)

@@ -1,0 +1,260 @@
+"""Members in the runtime (issue 21): [[section]] and [[mass]] scenes, the lumped bodies' rotary
+inertia in the derivation (Jphi, Jphiphi), and two descriptions of one physics that must agree.
+
+Evidence computed here: the two descriptions (a free bus with two arrays, and the free-free beam
+of twice the length with the bus as a lumped body at its middle) are different generated models
+(clamped-free hub appendages / free-free finite-element member modes), different bases and frames;
+they agree only if the derivation treats the bus's mass and rotary inertia right on both sides.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import flexbeam
+from flexbeam.errors import SceneError
+from flexbeam.hub import Appendage, Hub, HubScene, load_hub_model, simulate_hub
+from flexbeam.modes import Beam
+from flexbeam.profiles import CosineTorque
+from flexbeam.scenes import Scene, PointMoment, load_scene, scene_to_document
+from flexbeam.structure import Damping, LumpedBody, Member, Section, member_modes
+
+from conftest import requires_cc
+
+ARM = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)  # Kane's beam
+WHOLE = Beam(length=20.0, mass=24.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
+M_BUS, J_BUS = 50.0, 20.0
+#: the first-order model without the section's rotary inertia γI (whose linearised kinematics differ
+#: between the clamped and the floating frame at O(γI/J): 1e-4 here) and without axial dofs; the
+#: free-free side keeps the mean of w_c (relief), which the hub frame keeps as Cmean
+EFF_HUB = flexbeam.PRESETS["F"] - {"axial", "rotary"}
+EFF_FREE = EFF_HUB | {"relief"}
+N_ARM, N_FREE = 8, 12  # bending modes per arm / of the whole (converged: test below)
+
+
+def free_frequencies(M, K, n_rigid):
+    lam = np.sort(np.linalg.eigvals(np.linalg.solve(M, K)).real)
+    return np.sqrt(np.clip(lam[n_rigid:], 0.0, None))
+
+
+def beam_model_frequencies(mdl):
+    z = np.zeros(mdl.n)
+    M, _ = mdl.rhs(z, z)
+    return free_frequencies(M, mdl.stiffness(z), 3)
+
+
+def bus_with_arms(n_b, beam=ARM, damping=None):
+    b = beam if damping is None else Beam(**{**_fields(beam), "damping": damping})
+    return load_hub_model(Hub(0.0, M_BUS, J_BUS), effects=EFF_HUB, n_bending=n_b,
+                          appendages=(Appendage(b, 0.0, "a"), Appendage(b, math.pi, "b")))
+
+
+def _fields(b):
+    return {k: getattr(b, k) for k in ("length", "mass", "area", "inertia", "youngs_modulus")}
+
+
+def truss(damping=None):
+    return Member.uniform(WHOLE, bodies=(LumpedBody(10.0, M_BUS, J_BUS),),
+                          damping=Damping(beta=damping) if damping else None)
+
+
+@pytest.mark.parametrize("J_bus", [J_BUS, 0.0])
+def test_bus_with_two_arms_has_the_frequencies_of_the_beam_with_a_central_body(J_bus):
+    """The first three elastic frequencies of the two descriptions within 1e-5 (issue 21)."""
+    hub = load_hub_model(Hub(0.0, M_BUS, J_bus), effects=EFF_HUB, n_bending=N_ARM,
+                         appendages=(Appendage(ARM, 0.0), Appendage(ARM, math.pi)))
+    fh = hub.frequencies(prescribed=False)
+    fh = fh[fh > 1e-6 * fh.max()][:3]
+    body = LumpedBody(10.0, M_BUS, J_bus) if J_bus else LumpedBody(10.0, M_BUS)
+    mdl = flexbeam.load_model(effects=EFF_FREE, n_bending=N_FREE, beam=WHOLE,
+                              member=Member.uniform(WHOLE, bodies=(body,)))
+    ff = beam_model_frequencies(mdl)[:3]
+    np.testing.assert_allclose(ff, fh, rtol=1e-5)
+    # and they are the member's finite-element frequencies (no section rotary inertia here)
+    np.testing.assert_allclose(ff, mdl.frequencies["bending"][:3], rtol=1e-9)
+
+
+def test_the_mode_counts_are_converged():
+    """The counts used above: one more step changes the first three frequencies by < 1e-6."""
+    def hub_f(n):
+        f = bus_with_arms(n).frequencies(prescribed=False)
+        return f[f > 1e-6 * f.max()][:3]
+
+    assert np.max(np.abs(hub_f(N_ARM + 2) / hub_f(N_ARM) - 1)) < 1e-6
+    a = beam_model_frequencies(flexbeam.load_model(effects=EFF_FREE, n_bending=N_FREE, beam=WHOLE, member=truss()))
+    b = beam_model_frequencies(flexbeam.load_model(effects=EFF_FREE, n_bending=N_FREE + 2, beam=WHOLE, member=truss()))
+    assert np.max(np.abs(b[:3] / a[:3] - 1)) < 1e-6
+
+
+def test_without_the_bodies_rotary_terms_the_descriptions_disagree():
+    """The test above can fail: the free-free model with the lumped bus's Jphi, Jphiphi zeroed (as
+    the derivation had it before) is off by far more than 1e-5 on the antisymmetric modes."""
+    import dataclasses
+
+    mdl = flexbeam.load_model(effects=EFF_FREE, n_bending=N_FREE, beam=WHOLE, member=truss())
+    broken = dataclasses.replace(mdl, integrals=dataclasses.replace(
+        mdl.integrals, Jphi=np.zeros(N_FREE), Jphiphi=np.zeros((N_FREE, N_FREE))))
+    fh = bus_with_arms(N_ARM).frequencies(prescribed=False)
+    fh = fh[fh > 1e-6 * fh.max()][:3]
+    assert np.max(np.abs(beam_model_frequencies(broken)[:3] / fh - 1)) > 1e-2
+
+
+def _tips_inertial(res):
+    """(n_t, 2, 2) inertial positions of the two arm tips of a hub run."""
+    th = res.nu[:, 2]
+    out = np.empty((len(res.t), 2, 2))
+    for k, alpha in enumerate((0.0, math.pi)):
+        u, v = res.tips[:, k, 0], res.tips[:, k, 1]
+        c, s = np.cos(th + alpha), np.sin(th + alpha)
+        a = ARM.length + u
+        out[:, k, 0] = res.nu[:, 0] + c * a - s * v
+        out[:, k, 1] = res.nu[:, 1] + s * a + c * v
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("damping", [None, 0.01])
+def test_bus_torque_and_centre_moment_move_the_tips_alike(damping):
+    """The time response: a torque on the bus (hub description) and the same moment at the middle
+    of the free-free beam with the central body. Tip positions within 0.1 % of the peak deflection,
+    undamped and damped (β = 0.01 s on both sides)."""
+    T_e, amp = 4.0, 15.0
+    prof = CosineTorque(amp, T_e)
+    arm = ARM if damping is None else Beam(**_fields(ARM), damping=damping)
+    hs = HubScene("bus", "", Hub(0.0, M_BUS, J_BUS), (Appendage(arm, 0.0), Appendage(arm, math.pi)),
+                  t_end=8.0, dt_out=0.05, torque=prof)
+    h = simulate_hub(hs, effects=EFF_HUB, n_bending=N_ARM, rtol=1e-10, atol=1e-12)
+    whole = WHOLE if damping is None else Beam(**_fields(WHOLE), damping=damping)
+    sc = Scene(name="beam", description="", beam=whole, t_end=8.0, dt_out=0.05,
+               point_moments=(PointMoment(0.0, prof),), member=truss(damping))
+    f = flexbeam.simulate(sc, effects=EFF_FREE, n_bending=N_FREE, rtol=1e-10, atol=1e-12, backend="numpy")
+    assert h.ok and f.ok, (h.message, f.message)
+    tips = _tips_inertial(h)
+    defl = np.max(np.abs(h.tips[:, :, 1]))
+    assert defl > 1e-3  # the arms really bend
+    err = max(np.max(np.abs(tips[:, 0] - f.points["r"])), np.max(np.abs(tips[:, 1] - f.points["l"])))
+    print(f"tip error {err:.3g} m = {err / defl:.2e} of the peak deflection {defl:.3g} m")
+    assert err < 1e-3 * defl, (err, defl)
+    if damping:
+        assert f.dissipated[-1] > 0
+
+
+# -- [[section]] and [[mass]] scenes --------------------------------------------------------------
+SCENE = """
+name = "truss"
+t_end = 3.0
+[beam]
+length = 200.0
+[[section]]
+x0 = -100.0
+x1 = -30.0
+mass_per_length = 3.0
+EA = 1.8e8
+EI = 1.5e7
+[[section]]
+x0 = -30.0
+x1 = 30.0
+mass_per_length = [3.0, 4.0]
+EA = 1.8e8
+EI = 2.0e7
+[[section]]
+x0 = 30.0
+x1 = 100.0
+mass_per_length = 4.0
+EA = 1.8e8
+EI = 1.5e7
+[[mass]]
+x = 0.0
+mass = 300.0
+inertia = 500.0
+[[mass]]
+x = 100.0
+mass = 20.0
+[initial]
+bending = [{mode = 1, end_deflection = 0.5}]
+"""
+
+
+def _load(text, tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    return load_scene(p)
+
+
+def test_section_and_mass_tables_make_the_member(tmp_path):
+    sc = _load(SCENE, tmp_path)
+    m = sc.member
+    assert len(m.sections) == 3 and len(m.bodies) == 2
+    assert m.sections[1].mass_per_length == (3.0, 4.0) and m.sections[0].x0 == 0.0  # s from the left end
+    assert m.bodies[0].x == 100.0 and m.bodies[0].inertia == 500.0
+    expect = 70 * 3.0 + 60 * 3.5 + 70 * 4.0 + 320.0
+    assert math.isclose(m.mass, expect)
+    doc = scene_to_document(sc)
+    assert len(doc["section"]) == 3 and doc["section"][1]["mass_per_length"] == [3.0, 4.0]
+    assert doc["mass"][0] == {"x": 0.0, "mass": 300.0, "inertia": 500.0}
+    assert "mass" not in doc["beam"]
+
+
+def test_member_run_uses_the_member_modes_and_conserves(tmp_path):
+    """The run's frequencies are the member's; positions refer to the centroid of the whole (bodies
+    included); energy and angular momentum are conserved (no loads, undamped)."""
+    sc = _load(SCENE, tmp_path)
+    res = flexbeam.simulate(sc, "F", n_axial=1, n_bending=4, rtol=1e-10, atol=1e-12, backend="numpy",
+                            axial="dynamic", method="DOP853")
+    assert res.ok, res.message
+    mm = member_modes(sc.member, 1, 4)
+    np.testing.assert_allclose(res.model.frequencies["bending"], mm.frequencies["bending"], rtol=1e-12)
+    L, sc_ = sc.member.length, sc.member.centroid
+    x_end = L - sc_  # frame coordinate of the right end
+    assert abs(res.points["r"][0, 0] - x_end) < 1e-9 * L + 1.0  # the end, bent by 0.5 m
+    assert abs(res.points["r"][0, 1] - 0.5) < 1e-9  # the initial end deflection asked for
+    E, H = res.energy, res.angular_momentum
+    assert np.max(np.abs(E - E[0])) < 1e-7 * abs(E).max()
+    assert np.max(np.abs(H - H[0])) < 1e-9 * max(1.0, abs(H).max()) + 1e-6
+    # the centroid of the whole does not move (free, no loads)
+    assert np.max(np.abs(res.nu[:, :2])) < 1e-9
+
+
+@requires_cc
+def test_member_run_in_c_equals_numpy(tmp_path):
+    sc = _load(SCENE.replace("t_end = 3.0", "t_end = 2.0") + "\n[[load]]\ntype = \"point_force\"\nx = 100.0\n"
+               "frame = \"body\"\nfy = {kind = \"constant\", value = 30.0}\n", tmp_path)
+    kw = dict(n_axial=1, n_bending=4, rtol=1e-10, atol=1e-12, method="DOP853", axial="dynamic")
+    a = flexbeam.simulate(sc, "F", backend="numpy", **kw)
+    b = flexbeam.simulate(sc, "F", backend="c", **kw)
+    assert a.ok and b.ok and b.backend == "c"
+    assert np.max(np.abs(a.nu - b.nu)) < 1e-7 * max(1.0, np.abs(a.nu).max())
+    for k in a.points:
+        assert np.max(np.abs(a.points[k] - b.points[k])) < 1e-7 * 100
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ("x0 = -30.0\nx1 = 30.0", "x0 = -20.0\nx1 = 30.0", ["gap", "contiguous"]),
+    ("mass_per_length = 4.0", "mass_per_length = -4.0", ["section[3].mass_per_length", "> 0"]),
+    ("mass_per_length = [3.0, 4.0]", "mass_per_length = [3.0, 4.0, 5.0]", ["section[2].mass_per_length", "pair"]),
+    ("x = 100.0\nmass = 20.0", "x = 140.0\nmass = 20.0", ["mass[2].x", "L/2"]),
+    ("x = 100.0\nmass = 20.0", "x = 100.0\nmas = 20.0", ["unknown key mass[2].mas", "mass"]),
+    ("length = 200.0", "length = 200.0\nmass = 600.0", ["beam.mass", "[[section]]"]),
+])
+def test_bad_section_and_mass_tables_say_what_and_how(old, new, words, tmp_path):
+    assert old in SCENE
+    with pytest.raises(SceneError) as e:
+        _load(SCENE.replace(old, new, 1), tmp_path)
+    for w in words:
+        assert w in str(e.value), str(e.value)
+
+
+def test_uniform_beam_with_a_tip_mass_lowers_the_first_frequency(tmp_path):
+    """[[mass]] on the [beam] of the paper: the member is the uniform beam with the body; its modes
+    satisfy the centroid constraints with the body, and a tip mass lowers ω1 (Rayleigh)."""
+    text = 'name = "tip"\nt_end = 1.0\n[[mass]]\nx = 100.0\nmass = 60.0\n'
+    sc = _load(text, tmp_path)
+    mdl = flexbeam.load_model("F", n_bending=3, beam=sc.beam, member=sc.member)
+    w_plain = flexbeam.load_model("F", n_bending=3).frequencies["bending"][0]
+    assert mdl.frequencies["bending"][0] < w_plain
+    I = mdl.integrals
+    assert abs(I.Mb - 660.0) < 1e-9
+    assert np.max(np.abs(I.Sphi)) < 1e-8 * math.sqrt(I.Mb)
