@@ -326,7 +326,6 @@ def simpson_integrals(mm, n=2001):
         out["Sxphi"] = out["Sxphi"] + b.mass * x * P.phi[0]
         out["M"] = out["M"] + b.mass * np.outer(P.phi[0], P.phi[0])
         out["MJ"] = out["MJ"] + b.inertia * np.outer(P.dphi[0], P.dphi[0])
-        out["R"] = out["R"] + b.inertia * np.outer(P.dphi[0], P.dphi[0])
         out["Mpsiphi"] = out["Mpsiphi"] + b.mass * np.outer(P.psi[0], P.phi[0])
         out["G"] = out["G"] + b.mass * x * P.C[0]
         out["Cmean"] = out["Cmean"] + b.mass * P.C[0]
@@ -360,7 +359,10 @@ def test_centroid_constraint_and_normalisation_with_lumped_bodies():
     # the other mass-weighted integrals with the bodies, by the same own quadrature
     for f in ("G", "Cmean", "Mpsiphi"):
         assert rel_err(getattr(I, f), q[f], 1.0) <= 1e-8, f
-    assert rel_err(I.Rphiphi, q["R"], 1.0) <= 1e-8
+    assert rel_err(I.Rphiphi, q["R"], 1.0) <= 1e-8  # the sections' γI only (effect `rotary`)
+    # the bodies' rotary inertia in their own integrals (derive.virtual_work.integrate_lumped_rotary)
+    np.testing.assert_allclose(I.Jphi, q["Rot"], atol=1e-10 * sq * L)
+    np.testing.assert_allclose(I.Jphiphi, q["MJ"], atol=1e-9)
     np.testing.assert_allclose(I.Kphi, np.diag(mm.frequencies["bending"] ** 2),
                                atol=1e-10 * mm.frequencies["bending"][-1] ** 2)
 

@@ -258,3 +258,45 @@ def test_uniform_beam_with_a_tip_mass_lowers_the_first_frequency(tmp_path):
     I = mdl.integrals
     assert abs(I.Mb - 660.0) < 1e-9
     assert np.max(np.abs(I.Sphi)) < 1e-8 * math.sqrt(I.Mb)
+
+
+def test_animate_draws_the_member_run_from_its_own_modes(tmp_path):
+    """`flexbeam animate` rebuilds a member run's model from its meta file: the drawn points are the
+    run's own positions (its ends l, r at the output times), not a uniform beam's."""
+    from flexbeam.animate import load_run
+    from flexbeam.io import write_result
+
+    sc = _load(SCENE, tmp_path)
+    res = flexbeam.simulate(sc, "F", n_axial=1, n_bending=4, backend="numpy")
+    write_result(res, tmp_path / "run.csv")
+    shape = load_run(tmp_path / "run.csv", n_points=3)
+    assert shape.model.member == sc.member
+    for i in (0, len(res.t) // 2, len(res.t) - 1):
+        xy = shape.shape(res.t[i])
+        np.testing.assert_allclose(xy[0], res.points["l"][i], atol=1e-9)
+        np.testing.assert_allclose(xy[-1], res.points["r"][i], atol=1e-9)
+
+
+def test_campbell_takes_the_member_and_the_other_tools_refuse_it(tmp_path):
+    """`flexbeam campbell` on a damped member scene: at rest each branch is the member's FE mode with
+    the damped frequency ω√(1−ζ²) and the growth rate −ζω, ζ = β ω / 2. The advisor, which does not
+    know members yet, refuses with the reason instead of advising the uniform beam."""
+    from flexbeam.cli import main
+    from flexbeam.io import read_csv
+
+    text = SCENE.replace("length = 200.0", "length = 200.0\ndamping = 0.01")
+    (tmp_path / "truss.toml").write_text(text)
+    out = tmp_path / "c.csv"
+    assert main(["campbell", str(tmp_path / "truss.toml"), "--model", "Sz", "--n-bending", "3",
+                 "--spin-rates", "0,0.5", "--out", str(out)]) == 0
+    c = read_csv(out)
+    rest = np.asarray(c["spin_rate"]) == 0.0
+    w = member_modes(_load(text, tmp_path).member, 0, 3).frequencies["bending"]
+    zeta = 0.01 * w / 2
+    np.testing.assert_allclose(np.asarray(c["frequency"])[rest], w * np.sqrt(1 - zeta**2), rtol=1e-8)
+    np.testing.assert_allclose(np.asarray(c["growth_rate"])[rest], -zeta * w, rtol=1e-6)
+    from flexbeam.advisor import advise
+    from flexbeam.errors import OptionError
+
+    with pytest.raises(OptionError, match=r"\[\[section\]\] or \[\[mass\]\]"):
+        advise(_load(text, tmp_path))

@@ -487,6 +487,9 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         from .scenes import load_scene
 
         scene = load_scene(scene)
+    from .hub import uniform_beam_only
+
+    uniform_beam_only(scene, "the advisor")
     if reference not in ("F", "FR"):
         raise OptionError(f"reference = {reference!r}: choose 'F' (the paper's first-order model) or 'FR' (F + relief)")
     ref_effects = PRESETS[reference]

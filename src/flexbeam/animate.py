@@ -74,6 +74,7 @@ def load_run(path: str | os.PathLike, n_points: int = 41, label: str | None = No
     import warnings
 
     from flexbeam.model import ModelWarning, load_model
+    from flexbeam.modes import Beam
 
     data: RunData = read_csv(path)
     meta = data.meta
@@ -97,9 +98,16 @@ def load_run(path: str | os.PathLike, n_points: int = 41, label: str | None = No
     if len(data["t"]) == 0:
         raise OptionError(f"{where} has no rows")
     beam = _beam_from_meta(meta)
+    member = None
+    if isinstance(meta.get("member"), dict):  # [[section]] / [[mass]]: the run's own FE modes
+        from flexbeam.structure import Member
+
+        member = Member.from_dict(meta["member"])
+        beam = Beam(length=member.length, mass=beam.mass, area=beam.area, inertia=beam.inertia,
+                    youngs_modulus=beam.youngs_modulus)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ModelWarning)  # a non-Lagrangian effect set: drawn as run
-        model = load_model(effects=effects, n_axial=n_axial or None, n_bending=n_bending, beam=beam)
+        model = load_model(effects=effects, n_axial=n_axial or None, n_bending=n_bending, beam=beam, member=member)
     xs = np.linspace(-0.5 * beam.length, 0.5 * beam.length, n_points)
     nu = np.column_stack([data[c] for c in names])
     return RunShape(label or data.label, model, model.points(xs), np.asarray(data["t"]), nu)

@@ -505,9 +505,10 @@ def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
 
     overrides = parse_set_options(args.overrides)
     scene = load_scene(args.scene, overrides)
-    from flexbeam.hub import free_beam_only
+    from flexbeam.hub import free_beam_only, uniform_beam_only
 
     free_beam_only(scene, "flexbeam crosscheck")
+    uniform_beam_only(scene, "flexbeam crosscheck")
     effects = parse_effects(args.effects) if args.effects is not None else None
     out = Path(args.out)
     if out.exists() and not out.is_dir():

@@ -329,9 +329,10 @@ def crosscheck(scene, model="F", *, n_axial=None, n_bending=None, effects=None, 
         from flexbeam.scenes import load_scene
 
         scene = load_scene(scene)
-    from .hub import free_beam_only
+    from .hub import free_beam_only, uniform_beam_only
 
     free_beam_only(scene, "the ANCF cross-check")
+    uniform_beam_only(scene, "the ANCF cross-check")
     _exudyn()  # fail before the model run when Exudyn is missing
     elements = DEFAULT_ELEMENTS if elements is None else elements
     resolve_step(scene.beam, elements, scene.dt_out, step, safety)  # bad options: fail early

@@ -220,6 +220,15 @@ def free_beam_only(scene, what: str) -> None:
                           "reference `python -m flexbeam.ancf_hub`)")
 
 
+def uniform_beam_only(scene, what: str) -> None:
+    """Refuse a scene with [[section]] / [[mass]] tables (a flexbeam.structure.Member) in a tool that
+    does not know members yet (issues 24, 25), with a clear message: not silently the uniform beam."""
+    if getattr(scene, "member", None) is not None:
+        raise OptionError(f"{what} does not know non-uniform beams or lumped bodies yet; scene {scene.name!r} has "
+                          "[[section]] or [[mass]] tables (docs/ARCHITECTURE.md: `flexbeam simulate`, `flexbeam "
+                          "plot`, `flexbeam animate` and `flexbeam campbell` take them)")
+
+
 def kane_beam() -> Beam:
     """Kane et al. (1987)'s beam: L = 10 m, ρA = 1.2 kg/m, EA = 2.8e7 N, EI = 1.4e4 N m²."""
     return Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)

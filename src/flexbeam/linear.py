@@ -532,13 +532,13 @@ def cmd_campbell(args, err) -> int:
     from .cli import _check_out, _note
     from .scenes import load_scene
 
-    beam = None
+    beam = member = None
     if args.scene is not None:
         sc = load_scene(args.scene, args.set)
         from .hub import free_beam_only
 
         free_beam_only(sc, "flexbeam campbell")
-        beam = sc.beam
+        beam, member = sc.beam, sc.member
     elif args.set:
         raise OptionError("--set needs a SCENE")
     rates = parse_spin_rates(args.spin_rates)
@@ -547,15 +547,15 @@ def cmd_campbell(args, err) -> int:
         raise OptionError(f"--plot {args.plot!r} is not allowed: give a file name ending in .png")
     mdl = load_model(args.model if args.effects is None else None,
                      effects=None if args.effects is None else ([] if args.effects == "none" else args.effects),
-                     n_axial=args.n_axial, n_bending=args.n_bending, beam=beam)
+                     n_axial=args.n_axial, n_bending=args.n_bending, beam=beam, member=member)
     diag = campbell(mdl, rates)
     write_campbell_csv(diag, out)
     msg = f"wrote {out} ({rates.size} spin rates x {mdl.n_bending} bending branches, model {mdl.name})"
     if args.plot:
         ref = None
         if mdl.effects != load_model("F", n_bending=mdl.n_bending, beam=mdl.beam).effects:
-            ref = campbell(load_model("F", n_bending=mdl.n_bending, beam=mdl.beam), rates)
-        crit = load_model("Sz", n_bending=mdl.n_bending, beam=mdl.beam).critical_spin_rate
+            ref = campbell(load_model("F", n_bending=mdl.n_bending, beam=mdl.beam, member=member), rates)
+        crit = load_model("Sz", n_bending=mdl.n_bending, beam=mdl.beam, member=member).critical_spin_rate
         Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
         plot_campbell(diag, args.plot, reference=ref, critical_rate=crit)
         msg += f" and {args.plot}"

@@ -289,6 +289,9 @@ class Result:
             "n_axial": self.model.n_axial,
             "n_bending": self.model.n_bending,
             "basis": self.model.basis.to_dict() | {"description": self.model.basis.describe()},
+            **({"member": self.model.member.to_dict()} if self.model.member is not None else {}),
+            **({"damping": {"beta": self.model.beam.damping, "modal": list(self.model.beam.modal_damping)}}
+               if self.model.is_damped else {}),
             "axial": self.axial,
             "compile_time": self.compile_time,
             "output_foreshortening": self.output_foreshortening,

@@ -583,9 +583,10 @@ def _scene_for(spec: SweepSpec, values: Mapping[str, Any], texts: Mapping[str, s
     overrides.update(values)
     try:
         sc = load_scene(spec.scene, overrides)
-        from .hub import free_beam_only
+        from .hub import free_beam_only, uniform_beam_only
 
         free_beam_only(sc, "flexbeam sweep")
+        uniform_beam_only(sc, "flexbeam sweep")
         return sc
     except SceneError as exc:
         msg = str(exc)

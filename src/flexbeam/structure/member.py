@@ -294,6 +294,28 @@ class Member:
             pieces.append(Section(s[k], s[k + 1], **kw))
         return cls(s[-1], tuple(pieces), tuple(bodies), damping or _NO_DAMPING, attachment, root)
 
+    # plain data (a run's meta file) -------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """JSON-serialisable description (member coordinates s); :meth:`from_dict` rebuilds it."""
+        return {"length": self.length, "attachment": self.attachment, "root": self.root,
+                "sections": [{"x0": p.x0, "x1": p.x1, "mass_per_length": list(p.mass_per_length),
+                              "EA": list(p.EA), "EI": list(p.EI), "rotary": list(p.rotary)} for p in self.sections],
+                "bodies": [{"x": b.x, "mass": b.mass, "inertia": b.inertia} for b in self.bodies],
+                "damping": {"beta": self.damping.beta, "bending": list(self.damping.bending),
+                            "axial": list(self.damping.axial)}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Member":
+        try:
+            return cls(float(d["length"]),
+                       tuple(Section(p["x0"], p["x1"], tuple(p["mass_per_length"]), tuple(p["EA"]), tuple(p["EI"]),
+                                     rotary=tuple(p["rotary"])) for p in d["sections"]),
+                       tuple(LumpedBody(b["x"], b["mass"], b["inertia"]) for b in d.get("bodies", ())),
+                       Damping(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in d.get("damping", {}).items()}),
+                       d.get("attachment", "free-free"), d.get("root", 0.0))
+        except (KeyError, TypeError) as exc:
+            raise ParameterError(f"not a member description ({exc}): expected the keys of Member.to_dict") from None
+
     # derived quantities ---------------------------------------------------------------------
     @property
     def mass(self) -> float:
