@@ -52,7 +52,7 @@ class ReductionError(ValueError):
 
 
 def _zero(e):
-    from .codegen import _is_zero
+    from .emit import _is_zero
 
     return _is_zero(e)
 
@@ -72,12 +72,12 @@ def _drop(e, var):
 
 def _col(e, var):
     """The coefficient of var in e (e linear in var), in Jacobian layout."""
-    from .codegen import jac
+    from .emit import jac
 
     d = jac(e, var)
     if _zero(d):
         return 0
-    from .codegen import jac as _j
+    from .emit import jac as _j
 
     if not _zero(_j(d, var)):
         raise ReductionError(f"{e} is not linear in {var}")
@@ -86,7 +86,7 @@ def _col(e, var):
 
 def reduced_blocks(B):
     """(system blocks, stretch blocks): lists of (array, row, col, expr) for loops.loop_kernel."""
-    from .codegen import add, jac
+    from .emit import add, jac
 
     Rq = B.R.get("q", 0)
     if _zero(Rq):
@@ -163,7 +163,7 @@ def parts(B, axial_on, ops, c_parts=None):
     """Generated source parts (NumPy kernels + loop kernels) appended to an axial model module."""
     if not axial_on:
         return []
-    from .codegen import INTEGRAL_ARGS, SLICE, _function as function, state_lines
+    from .emit import INTEGRAL_ARGS, SLICE, _function as function, state_lines
 
     system, stretch = reduced_blocks(B)
     out = []

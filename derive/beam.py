@@ -147,12 +147,12 @@ class Description:
                 (r0 the hub centre, θ its angle): those moments are real terms (S0, Spsi, Sphi,
                 Cmean) and the hub's own mass Mh and inertia Jh about its centre enter the rigid rows.
     basis:      what the runtime's shapes ψ, φ must satisfy for the derivation to hold (checked by
-                the runtime, flexbeam.modes.Basis): the attachment's constraints and nothing else —
+                the runtime, flexbeam.structure.modes.Basis): the attachment's constraints and nothing else —
                 the mass and stiffness integrals are general symmetric matrices, so free-free modes,
                 load-adapted (attachment) shapes added to them, or clamped-free modes all fit.
     Several appendages on one hub are one clamped description each, mounted at an angle α_k:
     the frame of appendage k is the hub frame turned by α_k, so its equations are this
-    description's with θ + α_k in place of θ (assembled by the runtime, flexbeam.hub).
+    description's with θ + α_k in place of θ (assembled by the runtime, flexbeam.runtime.hub).
     """
 
     name: str

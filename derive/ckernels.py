@@ -13,8 +13,8 @@ holds the C twins of the module's loop kernels (derive/loops.py
     fb_stretch_into                derive/axial.py; FB_AXIAL is 1)
 
 Only data arrays in and out (row-major, M is n x n with n = 3 + na + nb), no allocation and no
-integrator: the one integrator of the C backend is src/flexbeam/csrc/dop853.c, which the runtime
-(flexbeam.cbackend) compiles in one translation unit after this file.
+integrator: the one integrator of the C backend is src/flexbeam/runtime/csrc/dop853.c, which the runtime
+(flexbeam.runtime.cbackend) compiles in one translation unit after this file.
 """
 
 from __future__ import annotations
@@ -29,15 +29,15 @@ def c_module(module: str, parts: list[str], axial: bool, header: str, hub: bool 
     """Text of generated/<module>.c from the C kernels `parts` (in the order the module has them).
 
     A hub description's file (hub) has only fb_rhs_into with the hub integrals; its entry point is
-    src/flexbeam/csrc/hub.c (flexbeam.hub assembles the appendages)."""
+    src/flexbeam/runtime/csrc/hub.c (flexbeam.runtime.hub assembles the appendages)."""
     lines = [
-        f"// C99 kernels of flexbeam_generated.{module} (the C backend: flexbeam.cbackend).",
+        f"// C99 kernels of flexbeam_generated.{module} (the C backend: flexbeam.runtime.cbackend).",
         *("// " + ln if ln else "//" for ln in header.splitlines()),
         "//",
         *(("// Same expressions as the loop kernels of the NumPy module; the integrator is",
-           "// src/flexbeam/csrc/dop853.c (compiled after this file).") if not hub else
+           "// src/flexbeam/runtime/csrc/dop853.c (compiled after this file).") if not hub else
           ("// The appendage kernel of the hub description (the expressions of its NumPy rhs); the entry",
-           "// point is src/flexbeam/csrc/hub.c (compiled after this file).")),
+           "// point is src/flexbeam/runtime/csrc/hub.c (compiled after this file).")),
         "#include <math.h>",
         "",
         f'#define FB_MODULE "{module}"',

@@ -1,7 +1,7 @@
 """The compiled drivers: one numba module per generated model, emitted by ``python -m derive``.
 
 Each driver ``generated/fast_<letters>.py`` wraps the kernels of ``generated/eom_<letters>.py`` with
-``numba.njit`` and adds what the compiled backend (:mod:`flexbeam.fast`) runs: the loads as data
+``numba.njit`` and adds what the compiled backend (:mod:`flexbeam.runtime.fast`) runs: the loads as data
 (a table of profile terms, evaluated in compiled code), the DOP853 step loop (SciPy's tableau, error
 norm, step control and 7th-order dense output; one loop for dynamic and quasi-static axial dofs),
 the right-hand side and analytic Jacobian for SciPy's implicit methods, the quasi-static
@@ -44,13 +44,13 @@ def driver_module(module: str, module_text: str, header: str) -> str:
 _TEMPLATE = r'''"""Compiled driver (numba) of flexbeam_generated.@MODULE@: loads, DOP853, Jacobian, outputs.
 
 @HEADER@
-Wraps the generated module whose text has the hash MODULE_HASH (flexbeam.fast checks it).
+Wraps the generated module whose text has the hash MODULE_HASH (flexbeam.runtime.fast checks it).
 
 Entry points (ENTRY_POINTS, compiled and cached on disk by numba on first use):
 run (the DOP853 step loop), deriv and jacobian (for SciPy's solvers), condense (quasi-static axial
 dofs), samples (point positions, energy and angular momentum of the output samples).
-I is the tuple of modal arrays (flexbeam.fast.integral_tuple), LD the loads as data
-(flexbeam.fast.load_tuple), qs the number of quasi-static (statically condensed) axial dofs.
+I is the tuple of modal arrays (flexbeam.runtime.fast.integral_tuple), LD the loads as data
+(flexbeam.runtime.fast.load_tuple), qs the number of quasi-static (statically condensed) axial dofs.
 """
 import math
 

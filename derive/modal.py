@@ -7,7 +7,7 @@ w_c = −½ ηᵀ C(x) η, every term of the virtual-work density is a product o
 
 and its volume integral ∫γ(...)dV is one of a short list of modal integrals. This module holds
 that list. The integrals themselves are *numbers*, computed at run time by quadrature
-(`flexbeam.modes`): here they are matrix symbols with symbolic sizes n_a, n_b, so that the
+(`flexbeam.structure.modes`): here they are matrix symbols with symbolic sizes n_a, n_b, so that the
 generated code works for any number of modes.
 
 Rules (each one is a fact about the centroidal floating frame or the section):
@@ -75,7 +75,7 @@ Spsi = sp.MatrixSymbol("Spsi", 1, n_a)  # ∫γ ψ dV
 Sphi = sp.MatrixSymbol("Sphi", 1, n_b)  # ∫γ φ dV
 Cmean = sp.MatrixSymbol("Cmean", n_b, n_b)  # ∫γ C dV
 #: free beam: C̄ = (1/M_b)∫γ C dV, the mass-weighted mean of C(x) (w̄_c = −½ ηᵀ C̄ η); a point-set
-#: quantity of the generated point kernels (flexbeam.modes.PointEval.Cbar)
+#: quantity of the generated point kernels (flexbeam.structure.modes.PointEval.Cbar)
 Cbar = sp.MatrixSymbol("Cbar", n_b, n_b)
 Mh, Jh = sp.symbols("Mh Jh", nonnegative=True)  # hub mass [kg], hub inertia about its centre [kg m²]
 HUB_INTEGRALS = (S0, Spsi, Sphi, Cmean, Mh, Jh)

@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import pytest  # noqa: E402
 
-from flexbeam import cbackend  # noqa: E402
+from flexbeam.runtime import cbackend  # noqa: E402
 
 #: the compiled backend of the tests (tests import it: ``from conftest import COMPILED, requires_cc``)
 COMPILED = "c"

@@ -1,7 +1,7 @@
 """The advisor (flexbeam.advise, `flexbeam advise`, `--model auto`): the advice is checked against
 full runs of the reference (F, REFERENCE_AXIAL / REFERENCE_BENDING modes), not against itself.
 
-- the quick cases (default run) and every validation case (slow) of flexbeam.advisor_check: the
+- the quick cases (default run) and every validation case (slow) of flexbeam.tools.advisor_check: the
   advised run's tracked points are within the tolerance of the reference;
 - single error channels against the error they predict, measured on full runs (leaving out the axial
   dofs in a free spin, the foreshortening kinematics in the transport, modal truncation);
@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 import flexbeam
-from flexbeam.advisor import REFERENCE_AXIAL, REFERENCE_BENDING, Advice, advise
-from flexbeam.advisor_check import CASES, QUICK, run_case, tracked_error
+from flexbeam.tools.advisor import REFERENCE_AXIAL, REFERENCE_BENDING, Advice, advise
+from flexbeam.tools.advisor_check import CASES, QUICK, run_case, tracked_error
 from flexbeam.cli import main
 from flexbeam.errors import OptionError
 from flexbeam.scenes import builtin_scene
@@ -109,8 +109,7 @@ def test_foreshortening_kinematics_prediction_on_transport():
 def test_truncation_prediction_is_conservative_and_tight():
     """F without axial dofs on transport at n_b = 2, 4, 6 against the reference: the predicted
     truncation error is at least the measured one and at most 5 times it."""
-    from flexbeam import advisor
-
+    from flexbeam.tools import advisor
     scene = builtin_scene("transport")
     advise(scene)
     ch = dict(advisor.LAST_CHANNELS)
@@ -231,11 +230,10 @@ def test_cli_tolerances_need_auto(tmp_path, capsys):
 def test_committed_validation_report_is_current_and_all_within():
     from pathlib import Path
 
-    from flexbeam import advisor_check as ac
-
+    from flexbeam.tools import advisor_check as ac
     root = Path(__file__).resolve().parents[1]
     rows, first = ac.load(root / "docs/data/advisor_validation.json")
-    assert [r["case"] for r in rows] == [c for c, _ in CASES], "re-run python -m flexbeam.advisor_check"
+    assert [r["case"] for r in rows] == [c for c, _ in CASES], "re-run python -m flexbeam.tools.advisor_check"
     assert all(r["within"] for r in rows)
     assert all(r["actual_error"] <= r["tolerance"] for r in rows)
     doc = (root / "docs/advisor.md").read_text()

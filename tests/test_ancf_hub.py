@@ -1,4 +1,4 @@
-"""The Exudyn ANCF reference of the hub configuration (flexbeam.ancf_hub) against physics.
+"""The Exudyn ANCF reference of the hub configuration (flexbeam.references.ancf_hub) against physics.
 
 Independent values: the centrifugal stretch of a spinning bar (closed form), a hub at rest, a
 modal solution of the linear rotating cantilever written here (clamped-free modes from
@@ -19,9 +19,9 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from flexbeam.ancf import exudyn_available
+from flexbeam.references.ancf import exudyn_available
 from flexbeam.errors import OptionError, ParameterError
-from flexbeam.modes import Beam
+from flexbeam.structure.modes import Beam
 
 needs_exudyn = pytest.mark.skipif(not exudyn_available(),
                                   reason="Exudyn (the [crosscheck] extra) is not installed")
@@ -29,7 +29,7 @@ needs_exudyn = pytest.mark.skipif(not exudyn_available(),
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "docs" / "data" / "kane_ancf.json"
 
-# Kane's beam, from its physical data (not through flexbeam.ancf_hub.kane_beam)
+# Kane's beam, from its physical data (not through flexbeam.references.ancf_hub.kane_beam)
 L, RHO_A, EA, EI = 10.0, 1.2, 2.8e7, 1.4e4
 E, RHO = 7e10, 3000.0
 
@@ -122,7 +122,7 @@ def test_constant_rate_gives_the_centrifugal_stretch(radius):
     EA/2 ∫u'² dx; kinetic energy ½ ρA Ω² ∫(r + x)² dx (both to the stretch's relative size).
     tip_v: zero up to the time-integration error of the start-up at full rate (the
     generalized-α lag of the rigid rotation, second order: 4x smaller at half the step)."""
-    from flexbeam.ancf_hub import constant_rate, simulate_hub
+    from flexbeam.references.ancf_hub import constant_rate, simulate_hub
 
     om = 10.0
     kw = dict(radius=radius, elements=8, t_end=1.0, dt_out=0.05)
@@ -147,7 +147,7 @@ def test_constant_rate_gives_the_centrifugal_stretch(radius):
 @needs_exudyn
 @pytest.mark.parametrize("radius", [0.0, 1.5])
 def test_hub_at_rest_gives_no_deflection(radius):
-    from flexbeam.ancf_hub import at_rest, simulate_hub
+    from flexbeam.references.ancf_hub import at_rest, simulate_hub
 
     r = simulate_hub(at_rest(), kane_beam(), radius=radius, elements=4, step=5e-3, t_end=2.0,
                      dt_out=0.1)
@@ -160,7 +160,7 @@ def test_hub_at_rest_gives_no_deflection(radius):
 def test_slow_spin_up_matches_the_linear_modal_solution():
     """Ω_s = 0.05 rad/s (θ̇ ≪ ω₁: stiffening negligible, deflection 5 mm): tip_v against the
     modal solution of this file, during the spin-up and the free vibration after it."""
-    from flexbeam.ancf_hub import kane_profile, simulate_hub
+    from flexbeam.references.ancf_hub import kane_profile, simulate_hub
 
     om, ts = 0.05, 15.0
     r = simulate_hub(kane_profile(om, ts), kane_beam(), elements=8, step=2e-3, t_end=20.0,
@@ -182,7 +182,7 @@ def test_spin_up_in_plus_theta_lags_the_tip_and_mirrors():
     """Sign convention: a spin-up in +θ leaves the tip behind the root direction -- read from
     the inertial tip position (its polar angle below θ) -- i.e. tip_v < 0; the spin-up in −θ is
     the mirror image (tip_u equal, tip_v opposite)."""
-    from flexbeam.ancf_hub import kane_profile, simulate_hub
+    from flexbeam.references.ancf_hub import kane_profile, simulate_hub
 
     kw = dict(elements=4, step=2e-3, t_end=7.5, dt_out=0.25)
     plus = simulate_hub(kane_profile(2.0), kane_beam(), **kw)
@@ -203,7 +203,7 @@ def test_kane_omega6_against_the_first_order_linear_model_and_two_meshes():
     """Ω_s = 6 rad/s (above ω₁ = 3.80 rad/s): the ANCF beam stays bounded and follows the
     linear first-order (stiffened) modal model of this file to 0.5 % of the peak, not the
     unstiffened one; 4 and 8 elements agree to 1 mm."""
-    from flexbeam.ancf_hub import kane_profile, simulate_hub
+    from flexbeam.references.ancf_hub import kane_profile, simulate_hub
 
     kw = dict(step=2e-3, t_end=20.0, dt_out=0.05)
     coarse = simulate_hub(kane_profile(6.0), kane_beam(), elements=4, **kw)
@@ -224,7 +224,7 @@ def test_kane_omega6_against_the_first_order_linear_model_and_two_meshes():
 # options, errors, CLI
 # ============================================================================================
 def test_profile_values():
-    from flexbeam.ancf_hub import kane_profile
+    from flexbeam.references.ancf_hub import kane_profile
 
     p, ref = kane_profile(6.0, 15.0), kane_theta(6.0, 15.0)
     for t in (0.0, 1.0, 7.5, 14.999, 15.0, 18.0):
@@ -246,14 +246,14 @@ def test_profile_values():
     (dict(spectral_radius=1.5), OptionError, "spectral_radius"),
 ])
 def test_bad_options(kwargs, err, text):
-    from flexbeam.ancf_hub import kane_profile, simulate_hub
+    from flexbeam.references.ancf_hub import kane_profile, simulate_hub
 
     with pytest.raises(err, match=text):
         simulate_hub(kane_profile(6.0), kane_beam(), **{"dt_out": 0.05, **kwargs})
 
 
 def test_bad_profile():
-    from flexbeam.ancf_hub import HubProfile, kane_profile, simulate_hub
+    from flexbeam.references.ancf_hub import HubProfile, kane_profile, simulate_hub
 
     with pytest.raises(ParameterError, match="omega_s"):
         kane_profile(float("nan"))
@@ -267,7 +267,7 @@ def test_bad_profile():
 
 
 def test_missing_exudyn_is_a_clear_error(monkeypatch, tmp_path, capsys):
-    from flexbeam.ancf_hub import kane_profile, main, simulate_hub
+    from flexbeam.references.ancf_hub import kane_profile, main, simulate_hub
 
     monkeypatch.setitem(sys.modules, "exudyn", None)  # import exudyn -> ImportError
     with pytest.raises(OptionError, match=r"pip install 'flexbeam\[crosscheck\]'"):
@@ -280,7 +280,7 @@ def test_missing_exudyn_is_a_clear_error(monkeypatch, tmp_path, capsys):
 
 @needs_exudyn
 def test_cli_writes_the_json(tmp_path, capsys):
-    from flexbeam.ancf_hub import main
+    from flexbeam.references.ancf_hub import main
 
     out = tmp_path / "k.json"
     rc = main(["--out", str(out), "--omega-s", "1", "2", "--t-end", "1", "--dt-out", "0.1",
@@ -305,7 +305,7 @@ def test_cli_writes_the_json(tmp_path, capsys):
 # ============================================================================================
 def _data() -> dict:
     if not DATA.exists():
-        pytest.fail(f"{DATA} is missing: run python -m flexbeam.ancf_hub --out {DATA}")
+        pytest.fail(f"{DATA} is missing: run python -m flexbeam.references.ancf_hub --out {DATA}")
     return json.loads(DATA.read_text())
 
 
@@ -342,7 +342,7 @@ def test_reference_data_is_converged_and_physical():
 @pytest.mark.slow
 def test_reference_data_reproduces():
     """One curve of docs/data/kane_ancf.json recomputed with its mesh and step."""
-    from flexbeam.ancf_hub import kane_profile, simulate_hub
+    from flexbeam.references.ancf_hub import kane_profile, simulate_hub
 
     d = _data()
     c = [c for c in d["curves"] if c["omega_s"] == 10.0][0]
@@ -355,7 +355,7 @@ def test_reference_data_reproduces():
 @needs_exudyn
 @pytest.mark.slow
 def test_kane_omega10_against_the_first_order_model_on_16_elements():
-    from flexbeam.ancf_hub import kane_profile, simulate_hub
+    from flexbeam.references.ancf_hub import kane_profile, simulate_hub
 
     r = simulate_hub(kane_profile(10.0), kane_beam(), elements=16, step=1e-3, t_end=20.0,
                      dt_out=0.05)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import flexbeam
-from flexbeam.animate import animate_runs, build_animation
+from flexbeam.reports.animate import animate_runs, build_animation
 from flexbeam.cli import main
 from flexbeam.errors import OptionError
 from flexbeam.io import read_csv

@@ -16,7 +16,7 @@ import pytest
 import flexbeam
 import flexbeam_generated as gen
 from flexbeam.errors import OptionError
-from flexbeam.model import load_model
+from flexbeam.runtime.model import load_model
 from flexbeam.scenes import builtin_defaults, builtin_scene
 
 from conftest import COMPILED, requires_cc
@@ -102,7 +102,7 @@ def test_every_axial_model_has_the_reduced_kernels():
 def test_rate_is_the_derivative_of_the_stretch_along_the_motion():
     """q̇ of the reduced system = d q_s/dt by a central difference along (ν̇_r, ν̈_r): checks the
     symbolic differentiation (up to the dropped θ⃛ term, O(η θ⃛), and O(h²))."""
-    from flexbeam.simulate import _Loads, _ReducedRHS
+    from flexbeam.runtime.simulate import _Loads, _ReducedRHS
 
     sc = builtin_scene("freespin", fac=0.8)
     mdl = load_model("F", n_axial=3, n_bending=4, beam=sc.beam)
@@ -171,7 +171,7 @@ def test_initial_layer_numpy_short_run():
     """freespin 1.2 (5 s, NumPy backend): the reduced run with the closed-form initial layer stays
     within 2.5 mm of the integrated axial dofs (1.6 mm measured); the slow manifold alone is off by the layer's
     amplitude (the integrated axial dofs vibrate about the stretch), so the check can fail."""
-    S = importlib.import_module("flexbeam.simulate")
+    S = importlib.import_module("flexbeam.runtime.simulate")
 
     sc = builtin_scene("freespin", fac=1.2, t_end=5.0)
     kw = dict(n_axial=2, n_bending=4, rtol=1e-9, backend="numpy")
@@ -194,7 +194,7 @@ def test_initial_layer_numpy_short_run():
 
 def test_auto_reduces_where_the_bound_holds():
     mdl = load_model("F", n_axial=2, n_bending=4)
-    from flexbeam.simulate import axial_reduction_check
+    from flexbeam.runtime.simulate import axial_reduction_check
 
     ok, why, eps = axial_reduction_check(mdl, builtin_scene("freespin", fac=0.8))
     assert ok and 0.005 < eps < 0.02 and "O(ε²)" in why  # 1.005 / 122.25
@@ -240,7 +240,7 @@ def test_reduced_output_with_the_layer_conserves_energy_and_angular_momentum(fac
 
 
 def test_docs_state_the_bound_the_code_uses():
-    from flexbeam.simulate import REDUCED_BENDING_MAX, REDUCED_EPS_MAX
+    from flexbeam.runtime.simulate import REDUCED_BENDING_MAX, REDUCED_EPS_MAX
 
     root = Path(__file__).resolve().parents[1]
     readme, doc = (root / "README.md").read_text(), (root / "docs/axial.md").read_text()
@@ -251,7 +251,7 @@ def test_docs_state_the_bound_the_code_uses():
 def test_spin_rate_bound_covers_the_rate_a_spin_up_reaches():
     """A spin-up from rest starts at θ̇ = 0: the bound counts the rate the torque gives (the old
     check looked at the initial rate only and would have reduced a spin-up to any rate)."""
-    from flexbeam.simulate import axial_reduction_check, spin_rate_bound
+    from flexbeam.runtime.simulate import axial_reduction_check, spin_rate_bound
 
     sc = builtin_scene("spinup", fac=0.8, t_end=30.0)
     r = flexbeam.simulate(sc, "F", n_axial=2, axial="dynamic")
@@ -269,8 +269,9 @@ def test_references_stay_integrated():
     whatever the default."""
     import inspect
 
-    from flexbeam import crosscheck, sweep
+    from flexbeam.references import crosscheck
 
+    from flexbeam.tools import sweep
     assert inspect.signature(crosscheck.run_model).parameters["axial"].default == "dynamic"
     spec = sweep.SweepSpec(scene="freespin", models=sweep.parse_models("Sz,F"), grid=[sweep.parse_grid("fac=0.8")],
                            base_set={"t_end": 1.0})
@@ -302,7 +303,7 @@ def test_advisor_offers_the_reduced_axial_dofs():
     assert "axial" in adv.effects and adv.axial == "reduced"
     assert adv.simulate_kwargs()["axial"] == "reduced" and "(reduced)" in adv.summary()
     assert any("axial dofs reduced" in r and "ε" in r for r in adv.reasons)
-    from flexbeam.advisor import _reduction_check
+    from flexbeam.tools.advisor import _reduction_check
 
     sc = builtin_scene("endpulse")
     ok, why, _ = _reduction_check(sc, sc.beam, 2, 4)

@@ -20,9 +20,9 @@ import numpy as np
 import pytest
 
 import flexbeam
-from flexbeam import cbackend
+from flexbeam.runtime import cbackend
 from flexbeam.errors import OptionError
-from flexbeam.profiles import CosineTorque
+from flexbeam.scenes.profiles import CosineTorque
 from flexbeam.scenes import PointMoment, Scene, builtin_scene
 
 pytestmark = pytest.mark.skipif(cbackend.find_compiler() is None, reason="no C compiler")
@@ -89,7 +89,7 @@ def test_c_closed_loop_slew_equals_numpy():
 
 
 def test_c_point_moment_equals_numpy():
-    from flexbeam.modes import Beam
+    from flexbeam.structure.modes import Beam
 
     beam = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
     sc = Scene(name="pm", description="", beam=beam, t_end=15.0, dt_out=0.05,
@@ -109,8 +109,8 @@ def test_c_divergence_is_a_status_with_partial_result():
 
 def test_c_rhs_equals_numpy_rhs_with_loads():
     """One evaluation of the C right-hand side at a random state equals the NumPy model's."""
-    from flexbeam import fast
-    from flexbeam.simulate import _Loads, _RHS
+    from flexbeam.runtime import fast
+    from flexbeam.runtime.simulate import _Loads, _RHS
 
     sc = builtin_scene("transport", t_end=30.0)
     mdl = flexbeam.load_model("F", n_axial=2, n_bending=4)
@@ -146,7 +146,7 @@ def test_library_is_cached_by_content_and_rebuilt_when_the_source_changes(tmp_pa
 
 
 def test_concurrent_builds_of_one_model_are_safe(tmp_path):
-    code = ("import sys; from flexbeam import cbackend; lib = cbackend.library(sys.argv[1], notice=False); "
+    code = ("import sys; from flexbeam.runtime import cbackend; lib = cbackend.library(sys.argv[1], notice=False); "
             "print(lib.path)")
     env = dict(os.environ, FLEXBEAM_CACHE=str(tmp_path))
     procs = [subprocess.Popen([sys.executable, "-c", code, "flexbeam_generated.eom_ckr"], env=env,
@@ -171,7 +171,7 @@ def test_build_notice_is_one_line_on_stderr(tmp_path, monkeypatch, capsys):
 def test_no_compiler_falls_back_to_numpy_with_one_line(monkeypatch, capsys):
     import importlib
 
-    sim = importlib.import_module("flexbeam.simulate")
+    sim = importlib.import_module("flexbeam.runtime.options")
 
     monkeypatch.setattr(cbackend, "find_compiler", lambda: None)
     monkeypatch.setattr(sim, "_NOTED", set())
@@ -220,7 +220,8 @@ def test_generated_c_kernels_exist_and_are_stamped():
 def test_hub_run_on_c_kernels_equals_numpy(model, kw):
     """A hub scene (Kane's spin-up) with the appendage kernel in C (generated eom_hub_*.c, csrc/hub.c)
     and SciPy's solver equals the NumPy kernels' run: same solver, same steps, kernels equal to round-off."""
-    from flexbeam.hub import kane_scene, simulate_hub
+    from flexbeam.scenes.hub import kane_scene
+    from flexbeam.runtime.hub import simulate_hub
 
     sc = kane_scene(t_end=4.0)
     a = simulate_hub(sc, model, n_bending=3, rtol=1e-10, atol=1e-10, backend="numpy", **kw)

@@ -62,7 +62,7 @@ def fake_runtime(monkeypatch):
         return queue.pop(0) if queue else FakeResult()
 
     def advise(scene, **kwargs):
-        from flexbeam.advisor import Advice
+        from flexbeam.tools.advisor import Advice
 
         return Advice(scene=scene.name, effects=frozenset({"inertial", "rotary"}), model_name="{inertial,rotary}",
                       n_axial=0, n_bending=3, output_foreshortening=False, method="DOP853", tol_rel=0.01,

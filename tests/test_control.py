@@ -15,7 +15,7 @@ import pytest
 import flexbeam
 from flexbeam.errors import OptionError, SceneError
 from flexbeam.scenes import AttitudeController, builtin_scene, load_scene
-from flexbeam.profiles import Slew
+from flexbeam.scenes.profiles import Slew
 
 from conftest import COMPILED, c_param, numba_param, requires_cc
 

@@ -1,5 +1,5 @@
 """docs/control.md's linearisation numbers and load-adapted summary come from data
-(python -m flexbeam.control_report): doc == render(data), and the data are recomputed."""
+(python -m flexbeam.reports.control_report): doc == render(data), and the data are recomputed."""
 
 from __future__ import annotations
 
@@ -8,8 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from flexbeam import control_report as cr
-
+from flexbeam.reports import control_report as cr
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "docs" / "data" / "control_linearization.json"
 LOAD_ADAPTED = ROOT / "docs" / "data" / "load_adapted.json"
@@ -27,7 +26,7 @@ def test_doc_matches_data(data):
     for name in cr.SECTIONS:
         assert doc[name] == rendered[name], (
             f"docs/control.md section {name!r} differs from its data: "
-            "run python -m flexbeam.control_report --render-only --update-doc (or re-measure)")
+            "run python -m flexbeam.reports.control_report --render-only --update-doc (or re-measure)")
 
 
 def test_missing_markers_are_named():

@@ -1,4 +1,4 @@
-"""The Exudyn ANCF cross-check (flexbeam.crosscheck, `flexbeam crosscheck`).
+"""The Exudyn ANCF cross-check (flexbeam.references.crosscheck, `flexbeam crosscheck`).
 
 The discrete-beam algebra (mass, centroid, mean axis, strain energy, initial state) is NumPy and
 always tested.  Everything that runs Exudyn is skipped cleanly when it is missing (install the
@@ -21,9 +21,9 @@ import math
 import numpy as np
 import pytest
 
-from flexbeam.crosscheck import (AncfMesh, compare_runs, default_step, exudyn_available,
+from flexbeam.references.crosscheck import (AncfMesh, compare_runs, default_step, exudyn_available,
                                  initial_rows)
-from flexbeam.modes import Beam, bending_modes, first_bending_frequency
+from flexbeam.structure.modes import Beam, bending_modes, first_bending_frequency
 from flexbeam.scenes import builtin_scene
 
 needs_exudyn = pytest.mark.skipif(not exudyn_available(),
@@ -112,7 +112,7 @@ def _assembled_max_frequency(mesh: AncfMesh) -> float:
     assembled by hand (Gauss 4), the highest generalized eigenvalue with the consistent mass."""
     from scipy.linalg import eigh
 
-    from flexbeam.ancf import _gauss, _hermite
+    from flexbeam.references.ancf import _gauss, _hermite
 
     ka, kb = np.zeros_like(mesh.Ms), np.zeros_like(mesh.Ms)
     xg, wg = _gauss(4, mesh.h)
@@ -130,7 +130,7 @@ def _assembled_max_frequency(mesh: AncfMesh) -> float:
 def test_exudyn_eigenvalues_and_energies_match_the_discrete_beam(n):
     """The stability limit comes from Exudyn's ComputeODE2Eigenvalues and the energies of a run
     from its KineticEnergy / PotentialEnergy outputs: both against the exact discrete beam."""
-    from flexbeam.ancf import _add_cable, _exudyn, exudyn_energies
+    from flexbeam.references.ancf import _add_cable, _exudyn, exudyn_energies
 
     mesh = AncfMesh(BEAM, n)
     assert mesh.max_frequency() == pytest.approx(_assembled_max_frequency(mesh), rel=1e-8)
@@ -197,7 +197,7 @@ def test_compare_runs_definitions():
 
 
 def test_cli_without_exudyn(monkeypatch, tmp_path, capsys):
-    import flexbeam.crosscheck as xc
+    import flexbeam.references.crosscheck as xc
     from flexbeam.cli import main
 
     monkeypatch.setattr(xc, "exudyn_available", lambda: False)
@@ -211,7 +211,7 @@ def test_cli_without_exudyn(monkeypatch, tmp_path, capsys):
 # against Exudyn
 # ============================================================================================
 def _crosscheck(scene, model, elements, refine=False):
-    from flexbeam.crosscheck import crosscheck
+    from flexbeam.references.crosscheck import crosscheck
 
     return crosscheck(scene, model, method="DOP853", elements=elements, refine=refine)
 
@@ -219,7 +219,7 @@ def _crosscheck(scene, model, elements, refine=False):
 @pytest.fixture(scope="module")
 def freespin_runs():
     """freespin (fac 0.8 and 1.2, 20 s): F vs ANCF (32 elements), and the Sz model."""
-    from flexbeam.crosscheck import run_model
+    from flexbeam.references.crosscheck import run_model
 
     out = {}
     for fac in (0.8, 1.2):
@@ -237,7 +237,7 @@ def endpulse_run():
 
 
 def _crosscheck_modes(scene, model, elements, **kw):
-    from flexbeam.crosscheck import crosscheck
+    from flexbeam.references.crosscheck import crosscheck
 
     return crosscheck(scene, model, method="DOP853", elements=elements, refine=False, **kw)
 
@@ -295,8 +295,8 @@ def test_spinup_F_with_12_modes_agrees_with_ancf(fac):
     modes 4.1 / 6.3 cm (truncation of the end couple), Sz 0.39 / 77 m (diverges above the
     critical rate). Positions carry F's neglected mean of w_c, a shift along the axis of
     4.1 / 8.2 cm (docs/crosscheck.md)."""
-    from flexbeam.crosscheck import run_model
-    from flexbeam.crosscheck_report import _mean_wc
+    from flexbeam.references.crosscheck import run_model
+    from flexbeam.references.crosscheck_report import _mean_wc
 
     scene = builtin_scene("spinup", fac=fac, t_end=30.0)
     cc = _crosscheck_modes(scene, "F", 32, n_bending=12)
@@ -330,7 +330,7 @@ def test_endpulse_F_agrees_with_ancf_and_balances(endpulse_run):
     assert bm["energy"]["relative"] < 1e-4
     # with 8 bending modes F's deflection error drops from ~5 mm (truncation of the end force
     # to 4 modes) to below 1 mm, towards F's own (second-order) modelling error
-    from flexbeam.crosscheck import run_model
+    from flexbeam.references.crosscheck import run_model
 
     f8 = run_model(cc.scene, "F", n_bending=8, method="DOP853")
     d8 = compare_runs(f8.columns(), cc.ancf.columns())
@@ -349,8 +349,8 @@ def test_every_load_kind_balances():
     the model's impulse and work."""
     import dataclasses
 
-    from flexbeam.crosscheck import crosscheck
-    from flexbeam.profiles import CosineTorque, Pulse
+    from flexbeam.references.crosscheck import crosscheck
+    from flexbeam.scenes.profiles import CosineTorque, Pulse
     from flexbeam.scenes import EXAMPLE_SCENE, GeneralizedLoad, load_scene
 
     scene = load_scene(str(EXAMPLE_SCENE), {"t_end": "6"})

@@ -17,7 +17,7 @@ from scipy.integrate import cumulative_simpson
 
 import flexbeam
 from flexbeam.errors import ParameterError, SceneError
-from flexbeam.modes import Basis, Beam, bending_frequencies, modal_integrals
+from flexbeam.structure.modes import Basis, Beam, bending_frequencies, modal_integrals
 from flexbeam.scenes import Initial, Scene, builtin_scene, load_scene
 
 from conftest import requires_cc
@@ -97,7 +97,7 @@ def test_energy_balance_closes_with_the_dissipated_work(preset):
 def test_energy_balance_with_the_work_of_a_torque():
     """A torque τ(t) on θ (eq. 28's profile) does the work ∫ τ θ̇ dt (from the run's own θ̇, Simpson):
     E(t) + W_d(t) = E(0) + W_τ(t)."""
-    from flexbeam.profiles import CosineTorque
+    from flexbeam.scenes.profiles import CosineTorque
     from flexbeam.scenes import GeneralizedLoad
 
     beam = Beam(damping=BETA)
@@ -182,7 +182,7 @@ def test_c_backend_equals_numpy_on_damped_runs(scene, params, preset):
 
 def test_reduced_axial_bound_counts_the_dropped_axial_damping():
     """axial='reduced' drops Dψ q̇ (relative size β ω): allowed while small, refused with the reason."""
-    from flexbeam.simulate import axial_reduction_check
+    from flexbeam.runtime.simulate import axial_reduction_check
 
     sc = builtin_scene("spinup", fac=0.3, T_e=4.0, t_end=6.0)
     ok, why, _ = axial_reduction_check(flexbeam.load_model("F", beam=Beam(damping=1e-3), n_bending=3), sc)

@@ -1,6 +1,6 @@
 """The compiled backend integrates the same equations as the NumPy backend (issue 5).
 
-The compiled DOP853 (flexbeam.fast: generated loop kernels, allocation-free step loop) uses SciPy's
+The compiled DOP853 (flexbeam.runtime.fast: generated loop kernels, allocation-free step loop) uses SciPy's
 tableau, error norm and step control; it returns to Python about 20 times per run (progress), so
 its step sequence differs slightly from scipy's DOP853 and the two trajectories differ by their
 integration errors. At a tight tolerance they must therefore agree to about that tolerance: a
@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 import flexbeam
-from flexbeam import fast
-from flexbeam.profiles import CosineTorque, Pulse, Table
+from flexbeam.runtime import fast
+from flexbeam.scenes.profiles import CosineTorque, Pulse, Table
 from flexbeam.scenes import GeneralizedLoad, PointForce, builtin_scene
 
 # numba is an optional backend (the compiled backend of the default test run is C, tests/test_cbackend.py):
@@ -183,7 +183,7 @@ def test_stale_cache_entries_are_removed(tmp_path, monkeypatch):
 def test_compiled_outputs_equal_numpy_outputs():
     """The per-sample outputs computed in the compiled driver (samples: positions, energy, angular
     momentum) equal the NumPy model methods on the same states."""
-    from flexbeam.model import load_model
+    from flexbeam.runtime.model import load_model
 
     m = load_model("F", n_axial=2, n_bending=3)
     drv = fast.driver(m.module.__name__)
@@ -227,7 +227,7 @@ def test_compiled_jacobian_matches_finite_differences_with_loads():
     """The compiled Jacobian (generated residual and load Jacobians, plus the rotation of the dead
     forces into the body frame) equals central differences of the compiled right-hand side, at a
     time when the transport thrusters act (dead and follower forces)."""
-    from flexbeam.model import load_model
+    from flexbeam.runtime.model import load_model
 
     sc = builtin_scene("transport")
     m = load_model("F", n_axial=2)

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import flexbeam_generated as gen
-from flexbeam.modes import Beam, first_bending_frequency, modal_integrals, point_eval
+from flexbeam.structure.modes import Beam, first_bending_frequency, modal_integrals, point_eval
 
 import handwritten as hw
 
@@ -363,7 +363,7 @@ def test_loads_are_the_virtual_work_of_the_point_positions(preset):
 
 def test_free_free_frequencies_from_generated_model():
     """Linearised at rest without rotary inertia: ω_i = (β_i/L)² √(EI/γF), i ≤ 20, to 1e-9."""
-    from flexbeam.modes import bending_roots
+    from flexbeam.structure.modes import bending_roots
 
     beam = Beam.paper()
     I = modal_integrals(beam, 0, 20)

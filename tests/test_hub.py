@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 import flexbeam_generated as gen
-from flexbeam.hub import Appendage, ConstantRate, Hub, HubScene, KaneSpinUp, kane_beam, kane_scene, load_hub_model, simulate_hub
-from flexbeam.modes import Beam, bending_frequencies, cantilever_roots
+from flexbeam.scenes.hub import Appendage, ConstantRate, Hub, HubScene, KaneSpinUp, kane_beam, kane_scene
+from flexbeam.runtime.hub import load_hub_model, simulate_hub
+from flexbeam.structure.modes import Beam, bending_frequencies, cantilever_roots
 
 import handwritten_hub as hwh
 from test_generated import ALL_SETS, random_integrals, rel, sizes
@@ -180,15 +181,14 @@ def test_kane_zero_order_diverges_first_order_bounded(omega_s):
 def _hub_data():
     import json
 
-    from flexbeam import hub_report
-
+    from flexbeam.reports import hub_report
     return hub_report, json.loads(hub_report.DATA.read_text())
 
 
 def test_hub_doc_shows_the_data_and_f_matches_ancf():
     hr, data = _hub_data()
     doc = hr.DOC.read_text()
-    assert hr.render_doc(doc, data) == doc, "docs/hub.md is stale: run python -m flexbeam.hub_report --render-only"
+    assert hr.render_doc(doc, data) == doc, "docs/hub.md is stale: run python -m flexbeam.reports.hub_report --render-only"
     assert hr.FIGURE.exists()
     assert [c["omega_s"] for c in data["curves"]] == [4.0, 6.0, 10.0]
     for c in data["curves"]:
@@ -223,7 +223,7 @@ def test_kane_scene_from_the_cli_and_toml(tmp_path):
     assert (tmp_path / "k.partial.csv").exists()
     head = (tmp_path / "k.partial.csv").read_text().splitlines()[0].split(",")
     assert head[:5] == ["t", "theta", "theta_dot", "tip_u", "tip_v"]
-    from flexbeam.plot import plot_runs
+    from flexbeam.reports.plot import plot_runs
 
     png = plot_runs([tmp_path / "k.partial.csv"], tmp_path / "k.png")  # the hub figure (tip_v, spin rate)
     assert png.stat().st_size > 10_000
@@ -272,7 +272,7 @@ def test_symmetric_pair_spun_up_moves_like_the_free_free_beam():
     moment at its middle (inertial positions; the free beam neglects the mean of w_c, the hub model keeps
     it: second order)."""
     import flexbeam
-    from flexbeam.profiles import CosineTorque
+    from flexbeam.scenes.profiles import CosineTorque
     from flexbeam.scenes import PointMoment, Scene
 
     half = Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)

@@ -1,4 +1,4 @@
-"""Linearised models about the steady spin (flexbeam.linear) and the Campbell diagram.
+"""Linearised models about the steady spin (flexbeam.tools.linear) and the Campbell diagram.
 
 The references are independent of the linearisation code: closed forms from the modal integrals
 (generalized eigenproblems of the K55/M55 blocks written out by hand), central differences of the
@@ -18,7 +18,7 @@ import scipy.linalg as sl
 import flexbeam
 from flexbeam.cli import main
 from flexbeam.errors import OptionError
-from flexbeam.linear import campbell, linearize, parse_spin_rates, relative_equilibrium
+from flexbeam.tools.linear import campbell, linearize, parse_spin_rates, relative_equilibrium
 from flexbeam.scenes import builtin_scene
 
 F_NO_AXIAL = ("inertial", "centrifugal", "coriolis", "foreshortening", "rotary")
@@ -340,9 +340,9 @@ def test_linear_and_control_do_not_import_sympy():
     import subprocess
     import sys
 
-    code = ("import sys, flexbeam, flexbeam.linear\n"
+    code = ("import sys, flexbeam, flexbeam.tools.linear\n"
             "lin = flexbeam.linearize('F', 1.0, n_axial=1, n_bending=2)\n"
-            "flexbeam.linear.campbell('Sz', [0.0, 1.5], n_bending=2)\n"
+            "flexbeam.tools.linear.campbell('Sz', [0.0, 1.5], n_bending=2)\n"
             "try:\n    lin.to_control()\nexcept flexbeam.OptionError:\n    pass\n"
             "print('sympy' in sys.modules)\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

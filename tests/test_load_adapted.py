@@ -18,12 +18,12 @@ import numpy as np
 import pytest
 
 import flexbeam
-from flexbeam import load_adapted as la
+from flexbeam.reports import load_adapted as la
 from flexbeam.errors import OptionError, SceneError
-from flexbeam.model import load_model
-from flexbeam.modes import Basis
+from flexbeam.runtime.model import load_model
+from flexbeam.structure.modes import Basis
 from flexbeam.scenes import AttitudeController, PointMoment, builtin_scene
-from flexbeam.simulate import scene_basis, simulate
+from flexbeam.runtime.simulate import scene_basis, simulate
 
 from conftest import c_param, numba_param
 
@@ -45,7 +45,7 @@ def test_model_and_simulate_take_the_basis():
     assert m.points([0.0]).basis == m.basis
     assert "basis: free-free + load-adapted shapes for moment stations at x = 0 m" in m.describe()
     # the first three Ritz frequencies are free-free ones, the fourth is the station shape's
-    np.testing.assert_allclose(m.frequencies["bending"][:3], flexbeam.modes.bending_frequencies(la.BEAM, 3),
+    np.testing.assert_allclose(m.frequencies["bending"][:3], flexbeam.structure.modes.bending_frequencies(la.BEAM, 3),
                                rtol=1e-10)
     r = simulate(sc, "F", n_axial=2, n_bending=4, basis="load-adapted", backend="numpy")
     assert r.ok and r.model.basis == m.basis
@@ -73,7 +73,7 @@ def test_basis_errors_are_clear():
 
 
 def test_advisor_refuses_a_non_default_basis():
-    from flexbeam.advisor import advise
+    from flexbeam.tools.advisor import advise
 
     with pytest.raises(OptionError, match="assumes the plain free-free modal basis"):
         advise(builtin_scene("freespin", t_end=1.0), basis=Basis.load_adapted([0.0]))
@@ -176,7 +176,7 @@ def test_point_moment_actuator_backends_agree_with_the_load_adapted_basis(backen
     assert a.ok and b.ok and a.backend == backend and b.backend == "numpy"
     assert np.abs(a.nu - b.nu).max() < 1e-6 * np.abs(a.nu).max()
     # the same wheel as an open-loop point moment with the recorded command gives the same run
-    from flexbeam.profiles import Pulse, Sum
+    from flexbeam.scenes.profiles import Pulse, Sum
 
     cmd = a.control.commands["point_moment@0"]
     tk = list(a.control.t) + [sc.t_end]
@@ -189,10 +189,10 @@ def test_point_moment_actuator_backends_agree_with_the_load_adapted_basis(backen
 def test_point_moment_actuator_errors():
     sc = builtin_scene("freespin", fac=0.0, t_end=1.0)
     with pytest.raises(SceneError, match="actuator_x is missing"):
-        AttitudeController(sc.reference if hasattr(sc, "reference") else flexbeam.profiles.Constant(0.0),
+        AttitudeController(sc.reference if hasattr(sc, "reference") else flexbeam.scenes.profiles.Constant(0.0),
                            kp=1.0, kd=1.0, sample_rate=1.0, actuator="point_moment")
     with pytest.raises(SceneError, match="actuator_x"):
-        dataclasses.replace(sc, controllers=(AttitudeController(flexbeam.profiles.Constant(0.0), kp=1.0, kd=1.0,
+        dataclasses.replace(sc, controllers=(AttitudeController(flexbeam.scenes.profiles.Constant(0.0), kp=1.0, kd=1.0,
                                                                 sample_rate=1.0, actuator="point_moment",
                                                                 actuator_x=150.0),))
     with pytest.raises(OptionError, match="off the beam"):

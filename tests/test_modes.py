@@ -1,4 +1,4 @@
-"""Tests of flexbeam.modes: roots, stable mode shapes, orthogonality, frequencies, modal integrals.
+"""Tests of flexbeam.structure.modes: roots, stable mode shapes, orthogonality, frequencies, modal integrals.
 
 Reference values are published/analytic numbers only (β_i from the literature, ω_1 = 1.25667 rad/s
 of SPEC §6, closed-form integrals) or independent computations done here (own quadrature, own
@@ -12,7 +12,7 @@ import pytest
 import scipy.linalg
 
 from flexbeam.errors import FlexbeamError, OptionError, ParameterError
-from flexbeam.modes import (
+from flexbeam.structure.modes import (
     Beam,
     ModalIntegrals,
     PointEval,
@@ -403,10 +403,10 @@ def test_option_validation():
 
 
 # ==================================================================================== Basis
-# The runtime basis (flexbeam.modes.Basis): the default is the plain free-free basis above,
+# The runtime basis (flexbeam.structure.modes.Basis): the default is the plain free-free basis above,
 # bit-identical; the clamped-free family (a beam clamped at x = r to a hub, issue 13) is checked
 # against closed forms and multiprecision evaluations of the textbook cantilever modes.
-from flexbeam.modes import (  # noqa: E402
+from flexbeam.structure.modes import (  # noqa: E402
     Basis,
     basis_axial_modes,
     basis_bending_modes,
@@ -646,7 +646,7 @@ def _split_rule(a, b, cuts, n=200):
 def test_station_shape_is_the_static_response(xs):
     """s solves EI s'''' = (unit moment at xs) − γF x/J_s weakly: ∫EI s''φ'' dx = φ'(xs) for every
     free-free mode φ (whose first moment vanishes); no rigid part; free ends; curvature jump −1/EI."""
-    from flexbeam.modes import _station_shapes
+    from flexbeam.structure.modes import _station_shapes
 
     Lk = KANE.length
     x, w = _split_rule(-Lk / 2, Lk / 2, [xs])

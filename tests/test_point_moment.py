@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from flexbeam.errors import OptionError, SceneError
-from flexbeam.model import load_model
-from flexbeam.modes import Beam
-from flexbeam.profiles import CosineTorque
+from flexbeam.runtime.model import load_model
+from flexbeam.structure.modes import Beam
+from flexbeam.scenes.profiles import CosineTorque
 from flexbeam.scenes import PointForce, PointMoment, Scene, load_scene
-from flexbeam.simulate import simulate
+from flexbeam.runtime.simulate import simulate
 
 from conftest import COMPILED, HAVE_CC
 
@@ -127,8 +127,8 @@ def test_moment_equals_a_close_force_couple_in_a_run():
 
 
 def test_unsupported_consumers_refuse_point_moments():
-    from flexbeam.advisor import advise
-    from flexbeam.crosscheck import _model_loads
+    from flexbeam.tools.advisor import advise
+    from flexbeam.references.crosscheck import _model_loads
 
     with pytest.raises(OptionError, match="point moments"):
         advise(moment_scene())

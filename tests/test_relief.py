@@ -21,7 +21,7 @@ import pytest
 
 from flexbeam import load_model
 from flexbeam.errors import OptionError
-from flexbeam.modes import Beam, bending_modes
+from flexbeam.structure.modes import Beam, bending_modes
 from flexbeam.scenes import builtin_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -120,8 +120,7 @@ def test_towed_scene_parameters_are_checked():
 
 
 def test_doc_matches_data():
-    from flexbeam import relief
-
+    from flexbeam.reports import relief
     data = json.loads((ROOT / relief.DATA).read_text())
     assert relief.doc_section((ROOT / relief.DOC).read_text()) == relief.render_markdown(data)
 
@@ -130,8 +129,7 @@ def test_figure_is_drawn_from_the_committed_data(tmp_path):
     """The relief figure renders from docs/data/relief.json without error, and the doc references the
     committed figure file (docs/figures/relief_errors.png)."""
     pytest.importorskip("matplotlib")
-    from flexbeam import relief
-
+    from flexbeam.reports import relief
     data = json.loads((ROOT / relief.DATA).read_text())
     out = relief.render_figure(data, tmp_path / "relief.png")
     assert out.stat().st_size > 10_000
@@ -141,7 +139,7 @@ def test_figure_is_drawn_from_the_committed_data(tmp_path):
 
 
 def test_chord_offset_and_frequency_helpers():
-    from flexbeam.relief import chord_offset, frequency
+    from flexbeam.reports.relief import chord_offset, frequency
 
     t = np.linspace(0.0, 40.0, 4001)
     d = 0.3 * np.sin(1.7 * t + 0.2)
@@ -158,8 +156,7 @@ def test_towed_follows_ancf(force):
     peak and its frequency to 0.5 %; the paper's F misses both. Recomputed here (ANCF 32 elements,
     40 s; a few minutes on the NumPy backend)."""
     pytest.importorskip("exudyn")
-    from flexbeam import relief
-
+    from flexbeam.reports import relief
     c = relief.towed_case({"force": force}, bending=(8,), log=lambda *a: None)
     fr, f = c["models"]["FR, n_bending = 8"], c["models"]["F, n_bending = 8"]
     assert fr["offset_error"] < 0.02 and fr["omega_error"] < 0.005
@@ -169,8 +166,7 @@ def test_towed_follows_ancf(force):
 # -- the advisor's relief channel ----------------------------------------------------------------------
 
 def test_advisor_keeps_relief_for_a_towed_beam_and_not_for_a_side_pulse():
-    from flexbeam import advisor
-
+    from flexbeam.tools import advisor
     towed = advisor.advise(builtin_scene("towed", force=2000.0, t_end=10.0), reference="FR")
     assert "relief" in towed.effects
     assert towed.kept["relief (dynamics)"] > towed.tolerance
@@ -199,7 +195,7 @@ def test_advisor_keeps_relief_for_a_towed_beam_and_not_for_a_side_pulse():
 ])
 def test_relief_validation_cases_within_tolerance(label):
     """The advice on the towed and pushed beams, run against the new reference FR (REFERENCE_AXIAL / REFERENCE_BENDING modes)."""
-    from flexbeam.advisor_check import RELIEF_CASES, run_case
+    from flexbeam.tools.advisor_check import RELIEF_CASES, run_case
 
     row = run_case(label, dict(RELIEF_CASES)[label](), reference="FR")
     assert row["reference_status"] == "success"

@@ -1,4 +1,4 @@
-"""The paper comparison (python -m flexbeam.reproduce): the pipeline runs, and the tables that
+"""The paper comparison (python -m flexbeam.reports.reproduce): the pipeline runs, and the tables that
 docs/paper_comparison.md quotes are the ones the script wrote (docs/data/reproduce_summary.md)."""
 
 import json
@@ -42,7 +42,7 @@ def test_summary_says_how_the_axial_dofs_were_treated():
 
 @pytest.mark.slow
 def test_quick_pipeline_runs(tmp_path):
-    from flexbeam.reproduce import main
+    from flexbeam.reports.reproduce import main
 
     assert main(["--quick", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "data/reproduce_summary.json").read_text())

@@ -17,8 +17,8 @@ from scipy import integrate
 import flexbeam
 from flexbeam.cli import main
 from flexbeam.io import read_csv
-from flexbeam.modes import axial_modes, bending_modes
-from flexbeam.profiles import SmoothedRampAcceleration
+from flexbeam.structure.modes import axial_modes, bending_modes
+from flexbeam.scenes.profiles import SmoothedRampAcceleration
 from flexbeam.scenes import builtin_scene
 
 STANDARD = ["t", "xl", "yl", "xm", "ym", "xr", "yr", "xc", "yc", "theta"]
@@ -88,7 +88,7 @@ def test_cli_and_api_agree(tmp_path):
 # 2. tracked points: the generated kinematics and an independent hand computation
 # --------------------------------------------------------------------------------------------
 def _C_by_hand(beam, nb, x):
-    """C(x) = ∫_{−L/2}^{x} φ'ᵀφ' dξ by adaptive quadrature (independent of flexbeam.modes' rule)."""
+    """C(x) = ∫_{−L/2}^{x} φ'ᵀφ' dξ by adaptive quadrature (independent of flexbeam.structure.modes' rule)."""
     if x <= -0.5 * beam.length:
         return np.zeros((nb, nb))
 

@@ -13,8 +13,8 @@ import pytest
 from scipy.integrate import quad
 
 from flexbeam.errors import SceneError
-from flexbeam.modes import Beam, first_bending_frequency
-from flexbeam.profiles import (
+from flexbeam.structure.modes import Beam, first_bending_frequency
+from flexbeam.scenes.profiles import (
     ZERO,
     Constant,
     CosineTorque,

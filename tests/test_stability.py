@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 import flexbeam
-from flexbeam.modes import first_bending_frequency
+from flexbeam.structure.modes import first_bending_frequency
 from flexbeam.scenes import builtin_scene
-from flexbeam.simulate import default_method
+from flexbeam.runtime.simulate import default_method
 
 from conftest import COMPILED, requires_cc
 

@@ -1,4 +1,4 @@
-"""docs/stability.md's numbers come from docs/data/stability.json (python -m flexbeam.stability_report).
+"""docs/stability.md's numbers come from docs/data/stability.json (python -m flexbeam.reports.stability_report).
 
 * the doc's marked passages equal the rendering of the data (fails when either is edited alone);
 * the data satisfy the doc's claims (bounds of tests/test_stability.py, fitted ≈ predicted rates);
@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import flexbeam
-from flexbeam import stability_report as sr
-from flexbeam.modes import first_bending_frequency
+from flexbeam.reports import stability_report as sr
+from flexbeam.structure.modes import first_bending_frequency
 from flexbeam.scenes import builtin_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,7 +35,7 @@ def test_doc_matches_data(data):
     for name in sr.SECTIONS:
         assert doc[name] == rendered[name], (
             f"docs/stability.md section {name!r} differs from docs/data/stability.json: "
-            "run python -m flexbeam.stability_report --render-only --update-doc (or re-measure)")
+            "run python -m flexbeam.reports.stability_report --render-only --update-doc (or re-measure)")
 
 
 def test_render_doc_is_idempotent(data):
@@ -75,7 +75,7 @@ def test_data_holds_the_docs_claims(data):
 
 
 def test_first_bending_frequency_is_current(data):
-    assert first_bending_frequency(flexbeam.modes.Beam()) == pytest.approx(data["omega1"], rel=1e-12)
+    assert first_bending_frequency(flexbeam.structure.modes.Beam()) == pytest.approx(data["omega1"], rel=1e-12)
 
 
 @pytest.mark.parametrize("model", ["Z", "Sz"])

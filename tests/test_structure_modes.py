@@ -1,6 +1,6 @@
 """Tests of flexbeam.structure: member descriptions and their finite-element modes and integrals.
 
-References are independent of the finite elements: the analytic modes of flexbeam.modes (uniform
+References are independent of the finite elements: the analytic modes of flexbeam.structure.modes (uniform
 beam), a closed-form frequency equation (free-free beam with a central lumped body, derived in
 the docstring of :func:`central_body_frequencies`), a transfer-matrix solution of piecewise-uniform
 beams (matrix exponential of the first-order field equations, scipy.linalg.expm) and own Simpson
@@ -17,7 +17,7 @@ import scipy.linalg
 from scipy.optimize import brentq
 
 from flexbeam.errors import OptionError, ParameterError
-from flexbeam.modes import Basis, Beam, ModalIntegrals, PointEval, modal_integrals, point_eval
+from flexbeam.structure.modes import Basis, Beam, ModalIntegrals, PointEval, modal_integrals, point_eval
 from flexbeam.structure import Damping, LumpedBody, Member, MemberModes, Section, member_modes
 
 BEAM = Beam.paper()
@@ -56,15 +56,15 @@ def test_uniform_member_matches_analytic_modes(family, root):
     errs = {f: rel_err(getattr(I, f), getattr(ref, f), field_scale(f, ref)) for f in FIELDS}
     assert max(errs.values()) <= 1e-8, errs
     if family == "free-free":
-        from flexbeam.modes import axial_frequencies, bending_frequencies
+        from flexbeam.structure.modes import axial_frequencies, bending_frequencies
         wa, wb = axial_frequencies(BEAM, NA), bending_frequencies(BEAM, NB)
     else:
-        from flexbeam.modes import cantilever_frequencies, clamped_axial_frequencies
+        from flexbeam.structure.modes import cantilever_frequencies, clamped_axial_frequencies
         wa, wb = clamped_axial_frequencies(BEAM, NA), cantilever_frequencies(BEAM, NB)
     np.testing.assert_allclose(mm.frequencies["bending"], wb, rtol=1e-9)
     np.testing.assert_allclose(mm.frequencies["axial"], wa, rtol=1e-9)
 
-    # point_eval: same shapes and (signs included) the same values as flexbeam.modes (between
+    # point_eval: same shapes and (signs included) the same values as flexbeam.structure.modes (between
     # nodes φ' is interpolated by the cubic: O(h³), ~1e-7 of its peak here)
     lo, hi = member.domain()
     xs = np.array([lo, lo + 0.3 * BEAM.length, 0.5 * (lo + hi), hi])
@@ -82,7 +82,7 @@ def test_doc_accuracy_table_is_what_the_code_gives():
     frequency and worst-integral errors to the two digits shown (10 %), with the field named."""
     from pathlib import Path
 
-    from flexbeam.modes import axial_frequencies, bending_frequencies
+    from flexbeam.structure.modes import axial_frequencies, bending_frequencies
 
     doc = (Path(__file__).resolve().parents[1] / "docs" / "structure.md").read_text()
     rows = re.findall(r"^\| (1e-\d+) \| (\d+) \| ([0-9.e-]+) \| ([0-9.e-]+) \((\w+)\) \|$", doc, re.M)
@@ -103,7 +103,7 @@ def test_doc_accuracy_table_is_what_the_code_gives():
 def test_mesh_rule_meets_rtol_and_converges_as_h4():
     """The automatic mesh keeps the error of ω² below the stated rtol (bending and axial, each
     driving the mesh on its own); the error falls as h⁴."""
-    from flexbeam.modes import axial_frequencies, bending_frequencies
+    from flexbeam.structure.modes import axial_frequencies, bending_frequencies
 
     member = Member.uniform(BEAM)
     wb, wa = bending_frequencies(BEAM, 4), axial_frequencies(BEAM, 4)
@@ -121,7 +121,7 @@ def test_runtime_does_not_import_sympy():
     import subprocess
     import sys
 
-    code = ("import sys\nfrom flexbeam.modes import Beam\n"
+    code = ("import sys\nfrom flexbeam.structure.modes import Beam\n"
             "from flexbeam.structure import Member, member_modes\n"
             "member_modes(Member.uniform(Beam()), 1, 2, n_elements=10)\n"
             "assert 'sympy' not in sys.modules, 'sympy imported'")
@@ -167,7 +167,7 @@ def central_body_frequencies(L, mp, EI, m0, J0, n):
 
 def test_closed_form_reproduces_free_free_roots():
     """The closed form itself: without the body it gives the free-free roots of cos β cosh β = 1."""
-    from flexbeam.modes import bending_frequencies
+    from flexbeam.structure.modes import bending_frequencies
 
     w = central_body_frequencies(BEAM.length, BEAM.mass / BEAM.length, BEAM.EI, 0.0, 0.0, 6)
     np.testing.assert_allclose(w, bending_frequencies(BEAM, 6), rtol=1e-12)
@@ -369,7 +369,7 @@ def test_centroid_constraint_and_normalisation_with_lumped_bodies():
 
 def test_signs_match_flexbeam_modes():
     """Bending modes positive at the right end / tip; axial positive at the left end / rising
-    from the root (the conventions of flexbeam.modes)."""
+    from the root (the conventions of flexbeam.structure.modes)."""
     for att in ("free-free", "clamped-free"):
         member = three_piece_member(att, (LumpedBody(5.0, 1.0, 0.2),))
         mm = member_modes(member, 3, 5, n_elements=60)

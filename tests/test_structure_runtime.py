@@ -16,9 +16,10 @@ import pytest
 
 import flexbeam
 from flexbeam.errors import SceneError
-from flexbeam.hub import Appendage, Hub, HubScene, load_hub_model, simulate_hub
-from flexbeam.modes import Beam
-from flexbeam.profiles import CosineTorque
+from flexbeam.scenes.hub import Appendage, Hub, HubScene
+from flexbeam.runtime.hub import load_hub_model, simulate_hub
+from flexbeam.structure.modes import Beam
+from flexbeam.scenes.profiles import CosineTorque
 from flexbeam.scenes import Scene, PointMoment, load_scene, scene_to_document
 from flexbeam.structure import Damping, LumpedBody, Member, Section, member_modes
 
@@ -263,7 +264,7 @@ def test_uniform_beam_with_a_tip_mass_lowers_the_first_frequency(tmp_path):
 def test_animate_draws_the_member_run_from_its_own_modes(tmp_path):
     """`flexbeam animate` rebuilds a member run's model from its meta file: the drawn points are the
     run's own positions (its ends l, r at the output times), not a uniform beam's."""
-    from flexbeam.animate import load_run
+    from flexbeam.reports.animate import load_run
     from flexbeam.io import write_result
 
     sc = _load(SCENE, tmp_path)
@@ -295,7 +296,7 @@ def test_campbell_takes_the_member_and_the_other_tools_refuse_it(tmp_path):
     zeta = 0.01 * w / 2
     np.testing.assert_allclose(np.asarray(c["frequency"])[rest], w * np.sqrt(1 - zeta**2), rtol=1e-8)
     np.testing.assert_allclose(np.asarray(c["growth_rate"])[rest], -zeta * w, rtol=1e-6)
-    from flexbeam.advisor import advise
+    from flexbeam.tools.advisor import advise
     from flexbeam.errors import OptionError
 
     with pytest.raises(OptionError, match=r"\[\[section\]\] or \[\[mass\]\]"):

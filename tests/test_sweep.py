@@ -21,7 +21,7 @@ pytest.importorskip("dask.distributed")
 import cloudpickle  # noqa: E402  (installed with distributed)
 
 import flexbeam  # noqa: E402
-from flexbeam import sweep as sw  # noqa: E402
+from flexbeam.tools import sweep as sw  # noqa: E402
 from flexbeam.cli import main  # noqa: E402
 from flexbeam.io import read_csv, write_result  # noqa: E402
 from flexbeam.scenes import builtin_scene  # noqa: E402
@@ -391,9 +391,9 @@ def test_docs_sweep_file(tmp_path):
 
 
 def test_check_advisor_over_a_grid(tmp_path):
-    """--check-advisor's table holds, per grid point, what flexbeam.advisor_check.run_case gives
+    """--check-advisor's table holds, per grid point, what flexbeam.tools.advisor_check.run_case gives
     for that point's scene (advice, predicted and actual error, tolerance); plot-sweep draws it."""
-    from flexbeam.advisor_check import run_case
+    from flexbeam.tools.advisor_check import run_case
 
     spec = _spec(grid=[sw.parse_grid("fac=0.5,1.3"), sw.parse_grid("T_e=4")],
                  base_set={"t_end": 6.0})

@@ -1,5 +1,5 @@
 """docs/sweeps.md's cost paragraph is rendered from the committed sweep record
-(python -m flexbeam.sweeps_report): doc == render(record), and the record is consistent."""
+(python -m flexbeam.reports.sweeps_report): doc == render(record), and the record is consistent."""
 
 from __future__ import annotations
 
@@ -9,8 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from flexbeam import sweeps_report as swr
-
+from flexbeam.reports import sweeps_report as swr
 ROOT = Path(__file__).resolve().parents[1]
 RECORD = ROOT / "docs" / "data" / "fidelity_map_sweep.json"
 DOC = ROOT / "docs" / "sweeps.md"
@@ -19,7 +18,7 @@ DOC = ROOT / "docs" / "sweeps.md"
 def test_doc_matches_record():
     rec = json.loads(RECORD.read_text())
     assert swr.doc_sections(DOC.read_text()) == swr.render_sections(rec), (
-        "docs/sweeps.md differs from docs/data/fidelity_map_sweep.json: run python -m flexbeam.sweeps_report --update-doc")
+        "docs/sweeps.md differs from docs/data/fidelity_map_sweep.json: run python -m flexbeam.reports.sweeps_report --update-doc")
 
 
 def test_record_is_consistent_with_its_spec():

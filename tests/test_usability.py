@@ -16,7 +16,7 @@ import pytest
 
 import flexbeam
 import flexbeam.io
-import flexbeam.modes
+import flexbeam.structure.modes
 from flexbeam import cli
 from flexbeam.cli import main
 from flexbeam.progress import CompileNotice, ProgressBar
@@ -164,7 +164,7 @@ def test_model_repr_is_one_line_and_describe_the_long_form():
     assert "\n" not in r and len(r) < 200 and "array" not in r
     assert r.startswith("Model('F', effects=axial,inertial,") and "n_bending=6" in r
     d = m.describe()
-    w1 = flexbeam.modes.bending_frequencies(m.beam, 1)[0]
+    w1 = flexbeam.structure.modes.bending_frequencies(m.beam, 1)[0]
     assert f"{w1:.6g}" in d and "eta6" in d and f"{m.critical_spin_rate:.6g}" in d
 
 
@@ -193,8 +193,7 @@ def test_compile_notice_silent_when_quick_and_explains_when_slow():
 @pytest.mark.slow  # numba (optional backend) compiles the model
 def test_compile_notice_is_shown_by_a_cold_numba_run(tmp_path, monkeypatch):
     pytest.importorskip("numba")
-    from flexbeam import fast
-
+    from flexbeam.runtime import fast
     shown = []
     monkeypatch.setattr(fast, "warm_up", lambda *a, **k: time.sleep(1.3) or 1.3)
     import flexbeam.progress as pg

@@ -10,10 +10,10 @@ The equations are derived with SymPy in ``derive/`` and generated into the packa
 ``flexbeam_generated``; this runtime never imports SymPy.
 """
 
-from .errors import FlexbeamError, OptionError, ParameterError, SceneError, SolverError
-from .model import EFFECTS, PRESETS, Model, load_model, resolve_effects
-from .modes import Beam, modal_integrals, point_eval
-from .simulate import METHODS, Result, simulate
+from flexbeam.errors import FlexbeamError, OptionError, ParameterError, SceneError, SolverError
+from flexbeam.runtime.model import EFFECTS, PRESETS, Model, load_model, resolve_effects
+from flexbeam.structure.modes import Beam, modal_integrals, point_eval
+from flexbeam.runtime.simulate import METHODS, Result, simulate
 
 __all__ = [
     "EFFECTS", "PRESETS", "METHODS", "Beam", "Model", "Result", "FlexbeamError", "OptionError",
@@ -23,16 +23,16 @@ __all__ = [
 
 
 def advise(scene, **kwargs):
-    """The cheapest configuration a scene needs to a tolerance: an :class:`flexbeam.advisor.Advice`
-    (effects, mode counts, method, predicted errors and cost, reasons). See flexbeam.advisor."""
-    from .advisor import advise as _advise
+    """The cheapest configuration a scene needs to a tolerance: an :class:`flexbeam.tools.advisor.Advice`
+    (effects, mode counts, method, predicted errors and cost, reasons). See flexbeam.tools.advisor."""
+    from flexbeam.tools.advisor import advise as _advise
 
     return _advise(scene, **kwargs)
 
 
 def linearize(model="Sz", spin_rate=0.0, inputs=("torque",), outputs=("theta_dot", ("deflection", "right")), **kwargs):
     """A linearised state-space model (A, B, C, D with named states, inputs, outputs) about the
-    steady spin at `spin_rate` [rad/s]: a :class:`flexbeam.linear.LinearModel`. See flexbeam.linear."""
-    from .linear import linearize as _linearize
+    steady spin at `spin_rate` [rad/s]: a :class:`flexbeam.tools.linear.LinearModel`. See flexbeam.tools.linear."""
+    from flexbeam.tools.linear import linearize as _linearize
 
     return _linearize(model, spin_rate, inputs, outputs, **kwargs)

@@ -14,4 +14,4 @@ figures ``bench/figures/*.png`` are written at the end, every file atomically):
 The runtime never imports this package; only the child process of baseline (a) imports SymPy.
 """
 
-from .common import config  # noqa: F401
+from flexbeam.bench.common import config  # noqa: F401

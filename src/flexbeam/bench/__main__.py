@@ -15,9 +15,9 @@ import sys
 import time
 from pathlib import Path
 
-from .common import Log, config, machine_info, read_json, write_json
-from .context import Context
-from .report import FullReportProtected
+from flexbeam.bench.common import Log, config, machine_info, read_json, write_json
+from flexbeam.bench.context import Context
+from flexbeam.bench.report import FullReportProtected
 
 SECTIONS = ("wp", "percall", "derive", "baselines", "fixed", "axred", "cbackend")
 
@@ -41,7 +41,7 @@ def default_out(mode: str) -> Path:
 def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrides=None,
         allow_overwrite_full: bool = False) -> dict:
     """Run the benchmark sections of `mode` and write the outputs into `out`; returns the results."""
-    from . import baselines, derivation, fixedcost, percall, report, workprecision
+    from flexbeam.bench import baselines, derivation, fixedcost, percall, report, workprecision
 
     report.check_overwrite(Path(out), mode, allow_overwrite_full)  # before minutes of work
     log = log or Log()
@@ -62,8 +62,7 @@ def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrid
             results, merged = old, True
     notes = results["config"].setdefault("notes", [])
     if cfg.backend == "numba":
-        from flexbeam import fast
-
+        from flexbeam.runtime import fast
         if not fast.HAVE_NUMBA:
             notes.append("numba is not installed: the sweeps run on the NumPy backend")
             cfg.backend = "numpy"
@@ -98,12 +97,12 @@ def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrid
         results["fixed"] = fixedcost.run(ctx)
         save()
     if "axred" in sections:  # issue 14: reduced axial dofs against integrated ones
-        from . import axialred
+        from flexbeam.bench import axialred
 
         results["axial_reduced"] = axialred.run(ctx)
         save()
     if "cbackend" in sections:  # issue 23: cold start, warm CLI and cost per evaluation of the C backend
-        from . import cstart
+        from flexbeam.bench import cstart
 
         results["cbackend"] = cstart.run(ctx)
         results["cbackend"]["measured"] = time.strftime("%Y-%m-%d", time.gmtime())
@@ -134,7 +133,7 @@ def main(argv=None) -> int:
     if args.out is None:
         args.out = default_out(mode)
     if args.report_only:
-        from . import report
+        from flexbeam.bench import report
 
         results = read_json(args.out / "data" / "results.json")
         for p in report.write_all(args.out, results, allow_overwrite_full=args.overwrite_full):

@@ -50,7 +50,7 @@ def _err(a, b):
 def measure(cases=CASES, repeats=3, t_end=None, n_axial=3, n_bending=6, rtol=1e-9, backend="auto", log=None):
     """Rows of the comparison (see the module docstring)."""
     import flexbeam
-    from flexbeam.modes import axial_frequencies
+    from flexbeam.structure.modes import axial_frequencies
 
     rows = []
     for name, fac, es in cases:
@@ -134,10 +134,10 @@ ANCF_DEFAULT = "docs/data/axial_reduced_ancf.json"
 
 def measure_ancf(cases=ANCF_CASES, elements=32, log=None):
     """Distance of F (default modes, n_a = 2, n_b = 4) with integrated and with reduced axial dofs from
-    the Exudyn ANCF reference (flexbeam.crosscheck; needs the [crosscheck] extra)."""
+    the Exudyn ANCF reference (flexbeam.references.crosscheck; needs the [crosscheck] extra)."""
     import flexbeam
-    from flexbeam.ancf import simulate_ancf
-    from flexbeam.crosscheck import compare_runs
+    from flexbeam.references.ancf import simulate_ancf
+    from flexbeam.references.crosscheck import compare_runs
 
     rows = []
     for name, fac, t_end in cases:
@@ -195,7 +195,7 @@ def update_doc(path, data, begin=BEGIN, end=END, render=None) -> None:
 
 
 def main(argv=None) -> int:
-    from .common import write_json
+    from flexbeam.bench.common import write_json
 
     ap = argparse.ArgumentParser(prog="python -m flexbeam.bench.axialred", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)

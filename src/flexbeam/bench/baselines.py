@@ -26,9 +26,9 @@ import time
 
 import numpy as np
 
-from .common import ModelSpec, SceneSpec, end_error, ends, median, run_sim
-from .context import Context
-from .handwritten import simulate_handwritten
+from flexbeam.bench.common import ModelSpec, SceneSpec, end_error, ends, median, run_sim
+from flexbeam.bench.context import Context
+from flexbeam.bench.handwritten import simulate_handwritten
 
 SZ = ModelSpec("Sz", "Sz", False)
 F = ModelSpec("F", "F", True)
@@ -61,9 +61,8 @@ def target_transport(ctx: Context) -> dict:
                          f"(b) hand-written NumPy + solve_ivp {h['cpu_s']:.2f} s")
     bp = bp_res = None
     if ours_res.backend == "numba":  # (b′) the hand-written rhs compiled, in the same compiled DOP853
-        from flexbeam import fast
-
-        from . import handwritten_numba
+        from flexbeam.runtime import fast
+        from flexbeam.bench import handwritten_numba
 
         bp = []
         for i in range(n):
@@ -85,9 +84,9 @@ def target_transport(ctx: Context) -> dict:
     out["ratio"] = out["hand_cpu_s"] / out["ours_cpu_s"]
     out["ours_us_per_eval"] = out["ours_cpu_s"] / ours_res.nfev * 1e6
     if ours_res.backend == "numba":  # point 3: how far from the arithmetic limit
-        from flexbeam.model import load_model
+        from flexbeam.runtime.model import load_model
 
-        from . import kernelops
+        from flexbeam.bench import kernelops
 
         ops = kernelops.count(load_model("Sz", n_bending=4, beam=scene.beam), scene)
         mhz = kernelops.cpu_mhz()
@@ -214,7 +213,7 @@ def target_freespin(ctx: Context) -> dict:
 def naive(ctx: Context, derive_s=None) -> dict:
     """Baseline (a): one child process per n_b (stops after the first that does not finish)."""
     cfg, log = ctx.cfg, ctx.log
-    from .percall import _timeit
+    from flexbeam.bench.percall import _timeit
 
     rows = []
     t_end = cfg.naive_t_end
@@ -249,7 +248,7 @@ def naive(ctx: Context, derive_s=None) -> dict:
         r = run_sim(scene, SZ, nb, 0, rtol=1e-8, backend=cfg.backend)
         rn = run_sim(scene, SZ, nb, 0, rtol=1e-8, backend="numpy")
         row.update(ours_sim_cpu_s=r.cpu_time, ours_sim_nfev=r.nfev, ours_numpy_sim_cpu_s=rn.cpu_time)
-        from flexbeam.model import load_model
+        from flexbeam.runtime.model import load_model
 
         m = load_model("Sz", n_bending=nb)
         nu = np.zeros(m.n)

@@ -50,7 +50,7 @@ class ModelSpec:
 
 def simulate_supports(name: str) -> bool:
     """True when flexbeam.simulate accepts the keyword `name` (the runtime evolves in parallel)."""
-    from flexbeam.simulate import simulate
+    from flexbeam.runtime.simulate import simulate
 
     return name in inspect.signature(simulate).parameters
 
@@ -65,7 +65,7 @@ def model_specs(include_qs: bool = True) -> list[ModelSpec]:
     ]
     if include_qs and simulate_supports("axial"):
         specs.append(ModelSpec("F-qs", "F", True, (("axial", "quasistatic"),)))
-        if "reduced" in getattr(__import__("flexbeam.simulate", fromlist=["AXIAL_OPTIONS"]), "AXIAL_OPTIONS", ()):
+        if "reduced" in getattr(__import__("flexbeam.runtime.options", fromlist=["AXIAL_OPTIONS"]), "AXIAL_OPTIONS", ()):
             specs.append(ModelSpec("F-red", "F", True, (("axial", "reduced"),)))
     return specs
 
@@ -220,7 +220,7 @@ class Log:
 # ---------------------------------------------------------------------------------------------
 def run_sim(scene, spec: ModelSpec, n_bending, n_axial, *, rtol, method="DOP853", backend="numba", **kw):
     """One flexbeam.simulate run with the model warnings silenced (they are recorded in the result)."""
-    from flexbeam.simulate import simulate
+    from flexbeam.runtime.simulate import simulate
 
     args = spec.kwargs(n_bending, n_axial)
     args.update(kw)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .common import Config, Log, ModelSpec, SceneSpec, end_error, ends, run_sim
+from flexbeam.bench.common import Config, Log, ModelSpec, SceneSpec, end_error, ends, run_sim
 
 
 @dataclass

@@ -18,9 +18,9 @@ import sys
 import tempfile
 import time
 
-from .common import median
-from .context import Context
-from .fixedcost import BASE, _child_cpu
+from flexbeam.bench.common import median
+from flexbeam.bench.context import Context
+from flexbeam.bench.fixedcost import BASE, _child_cpu
 
 COLD = ["simulate", "transport", "--model", "F", "--n-axial", "2", "--n-bending", "4", "--backend", "c"]
 WARM = {
@@ -41,7 +41,7 @@ def _wall(cmd, env) -> float:
 def per_eval(repeats=5, log=None, numba=True) -> dict:
     """µs per right-hand-side evaluation in the step loop, C and numba, transport Sz n_b 4."""
     import flexbeam
-    from flexbeam import fast
+    from flexbeam.runtime import fast
     from flexbeam.scenes import builtin_scene
 
     sc = builtin_scene("transport")

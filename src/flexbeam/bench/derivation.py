@@ -17,8 +17,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from .common import median
-from .context import Context
+from flexbeam.bench.common import median
+from flexbeam.bench.context import Context
 
 FUNCS = ("mass_matrix", "stiffness", "forces", "rhs", "residual_jacobians", "load_projection_body",
          "load_jacobian_body", "point_positions", "kinetic_energy", "potential_energy")

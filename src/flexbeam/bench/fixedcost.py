@@ -19,8 +19,8 @@ import sys
 import tempfile
 import time
 
-from .common import median
-from .context import Context
+from flexbeam.bench.common import median
+from flexbeam.bench.context import Context
 
 CLI_ARGS = ["simulate", "transport", "--model", "Sz", "--n-bending", "4", "--rtol", "1e-8", "--atol", "1e-8"]
 BASE = "import numpy, scipy.integrate"
@@ -42,8 +42,8 @@ out["import flexbeam (CLI modules)"] = T() - t; t = T()
 import numba
 out["import numba"] = T() - t; t = T()
 from flexbeam.scenes import builtin_scene
-from flexbeam.model import load_model
-from flexbeam import fast
+from flexbeam.runtime.model import load_model
+from flexbeam.runtime import fast
 import numpy as np, math
 sc = builtin_scene("transport"{params})
 m = load_model("Sz", n_bending=4)
@@ -145,6 +145,6 @@ def run(ctx: Context) -> dict:
 
 
 def _transport_spec(cfg):
-    from .common import SceneSpec
+    from flexbeam.bench.common import SceneSpec
 
     return SceneSpec("transport", "transport", tuple(cfg.transport_target), "transport")

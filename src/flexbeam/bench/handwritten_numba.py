@@ -100,10 +100,10 @@ def simulate(scene, n_bending, rtol, cache: Path) -> dict:
     compiled DOP853. Returns t, l, r (end trajectories), cpu_s (the step loop only), nfev."""
     import time
 
-    from flexbeam import fast
-    from flexbeam.model import load_model
+    from flexbeam.runtime import fast
+    from flexbeam.runtime.model import load_model
 
-    from .handwritten import HandwrittenBeam
+    from flexbeam.bench.handwritten import HandwrittenBeam
 
     drv = driver(cache)
     hb = HandwrittenBeam(scene.beam, n_bending, 0, False)

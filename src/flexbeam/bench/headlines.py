@@ -15,7 +15,7 @@ import difflib
 import sys
 from pathlib import Path
 
-from .common import fmt_m, fmt_s, read_json
+from flexbeam.bench.common import fmt_m, fmt_s, read_json
 
 BEGIN = "<!-- bench:headlines:begin -->"
 END = "<!-- bench:headlines:end -->"
@@ -116,7 +116,7 @@ def render(results: dict) -> str:
                      f"{fmt_s(top['derive_s'])} to derive at n_b = {top['n_b']} and grows with the mode count; "
                      f"`make derive` takes {fmt_s(dv['wall_median_s'])} for all 64 models at any mode count.")
     if wp:
-        from .workprecision import cheapest
+        from flexbeam.bench.workprecision import cheapest
 
         best = dict(cheapest(wp["rows"], "transport", (1.0, 0.01)))
         b1, b2 = best.get(1.0), best.get(0.01)

@@ -107,8 +107,7 @@ def _obj(a):
 
 def count(model, scene, seed=3) -> dict:
     """Operations per evaluation of the compiled right-hand side of `model` on `scene`'s loads."""
-    from flexbeam import fast
-
+    from flexbeam.runtime import fast
     drv = fast.driver(model.module.__name__)
     mod = model.module
     n = model.n

@@ -144,7 +144,7 @@ def main(argv=None) -> int:
     import numpy as np
     from scipy.integrate import solve_ivp
 
-    from flexbeam.modes import Beam, first_bending_frequency
+    from flexbeam.structure.modes import Beam, first_bending_frequency
 
     n = len(qs)
 

@@ -5,7 +5,7 @@ For each preset and n_b in ``cfg.percall_nb`` (n_a = 2 for axial models), at a r
 * NumPy path: the model methods the runtime calls (``mass_matrix``, ``rhs`` = (M, f),
   ``residual_jacobians``, ``load_projection`` of two end forces) and the whole ODE right-hand
   side as the NumPy engine evaluates it (rhs + load projection + solve);
-* numba, called from Python: the compiled kernels of :func:`flexbeam.fast.driver`
+* numba, called from Python: the compiled kernels of :func:`flexbeam.runtime.fast.driver`
   (``_rhs``, ``_rjac``, ``_load``, ``deriv``; ``_mass_matrix`` is compiled here) -- this includes
   numba's dispatch overhead (boxing of ~12 array arguments, a few µs);
 * numba, inside compiled code: the kernels called N times from a compiled loop -- the cost the
@@ -15,7 +15,7 @@ For each preset and n_b in ``cfg.percall_nb`` (n_a = 2 for axial models), at a r
   every NumPy operation allocates) are timed too (``*_array``) to show what the lowering to loops
   buys;
 * ``solve``: the linear solve inside every ODE right-hand side (NumPy: ``np.linalg.solve``;
-  compiled: the in-place elimination of :func:`flexbeam.fast.solve_into`, including the copy of
+  compiled: the in-place elimination of :func:`flexbeam.runtime.fast.solve_into`, including the copy of
   M and f it overwrites).
 """
 
@@ -29,7 +29,7 @@ import warnings
 
 import numpy as np
 
-from .context import Context
+from flexbeam.bench.context import Context
 
 FUNCS = ("mass_matrix", "rhs", "rhs_array", "residual_jacobians", "load_projection", "load_projection_array", "ode_rhs",
          "solve")
@@ -172,8 +172,8 @@ def _loop_time(call, budget):
 
 
 def run(ctx: Context) -> dict:
-    from flexbeam import fast
-    from flexbeam.model import load_model
+    from flexbeam.runtime import fast
+    from flexbeam.runtime.model import load_model
     from flexbeam.scenes import builtin_scene
 
     cfg, log = ctx.cfg, ctx.log
@@ -262,6 +262,5 @@ def run(ctx: Context) -> dict:
 def _warm_up_takes_scene():
     import inspect
 
-    from flexbeam import fast
-
+    from flexbeam.runtime import fast
     return "scene" in inspect.signature(fast.warm_up).parameters

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .common import MODEL_HELP, fmt_m, fmt_s, save_figure, write_csv
-from .workprecision import cheapest
+from flexbeam.bench.common import MODEL_HELP, fmt_m, fmt_s, save_figure, write_csv
+from flexbeam.bench.workprecision import cheapest
 
 COLORS = {"Un": "tab:gray", "Z": "tab:orange", "Sz": "tab:green", "F": "tab:blue", "F-ax": "tab:purple",
           "F-qs": "tab:cyan", "F-red": "tab:red"}
@@ -312,7 +312,7 @@ def full_report_in(out: Path) -> bool:
     if not p.exists():
         return False
     try:
-        from .common import read_json
+        from flexbeam.bench.common import read_json
 
         return read_json(p).get("config", {}).get("mode") == "full"
     except (OSError, ValueError):
@@ -738,7 +738,7 @@ def render(results: dict) -> str:
           f"{_pf(fx['pass_inproc'])}). The first run of a process pays the fixed cost above.\n")
     ar = results.get("axial_reduced")
     if ar and ar.get("rows"):
-        from .axialred import section as _axred_section
+        from flexbeam.bench.axialred import section as _axred_section
 
         a("## Reduced axial dofs (issue 14)\n")
         a("F with its axial dofs reduced to the slow manifold (the stretch and its rate, `axial='reduced'`, "
@@ -747,10 +747,10 @@ def render(results: dict) -> str:
         a("\n".join(_axred_section(ar)) + "\n")
     cb = results.get("cbackend")
     if cb:
-        from .cstart import section as _c_section
+        from flexbeam.bench.cstart import section as _c_section
 
         a("## The C backend (issue 23)\n")
-        a("Generated C kernels and the one C integrator (`src/flexbeam/csrc/dop853.c`), built by the system "
+        a("Generated C kernels and the one C integrator (`src/flexbeam/runtime/csrc/dop853.c`), built by the system "
           "compiler on first use and cached by content hash (`flexbeam.bench.cstart`; "
           + (f"measured {cb['measured']}" if cb.get("measured") else "measured in this run")
           + "; same-run medians).\n")

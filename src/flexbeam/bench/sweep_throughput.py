@@ -7,7 +7,7 @@ The same N runs (scene ``spinup`` with the Sz model, n_b = 4, t_end = 60 s, the 
   the disk cache, the run, the files);
 * ``one-process``: one Python process that builds the model once and calls
   ``flexbeam.simulate(scene, model=<Model>)`` and ``flexbeam.io.write_result`` per point;
-* ``sweep-1`` / ``sweep-2``: ``flexbeam.sweep.run_sweep`` on a local Dask cluster of 1 / 2
+* ``sweep-1`` / ``sweep-2``: ``flexbeam.tools.sweep.run_sweep`` on a local Dask cluster of 1 / 2
   worker processes (each run also writes its record; the distances to a reference are off).
 
 Reported: wall time and runs/s of the whole job (for the sweeps including the start of the
@@ -29,7 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .common import machine_info, write_csv
+from flexbeam.bench.common import machine_info, write_csv
 
 
 def _points(n: int) -> list[float]:
@@ -59,8 +59,7 @@ def _one_process(points, work: Path) -> float:
 
 
 def _sweep(points, work: Path, workers: int) -> tuple[float, float]:
-    from flexbeam import sweep as sw
-
+    from flexbeam.tools import sweep as sw
     spec = sw.SweepSpec(scene="spinup", models=sw.parse_models("Sz"),
                         grid=[sw.parse_grid("fac=" + ",".join(repr(p) for p in points))],
                         base_set={"t_end": 60.0}, reference=None,

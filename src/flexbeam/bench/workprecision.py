@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import math
 
-from .common import ModelSpec, end_error, ends, median, run_sim, timed_repeats
-from .context import Context
+from flexbeam.bench.common import ModelSpec, end_error, ends, median, run_sim, timed_repeats
+from flexbeam.bench.context import Context
 
 
 def _plan(cfg):
@@ -116,7 +116,7 @@ def qs_check(ctx: Context) -> list:
         rf = run_sim(scene, ModelSpec("F", "F", True), cfg.nb_fixed, cfg.na_fixed, rtol=cfg.rtol_tight, backend=cfg.backend)
         rq = run_sim(scene, spec_qs, cfg.nb_fixed, cfg.na_fixed, rtol=cfg.rtol_tight, backend=cfg.backend)
         p = dict(scene.params)
-        from flexbeam.modes import first_bending_frequency
+        from flexbeam.structure.modes import first_bending_frequency
 
         impulse = p["fac"] * scene.beam.J_s * first_bending_frequency(scene.beam)
         out.append(dict(scene=sspec.key, n_b=cfg.nb_fixed, n_a=cfg.na_fixed, rtol=cfg.rtol_tight, torque_impulse=impulse,

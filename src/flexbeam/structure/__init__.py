@@ -3,7 +3,7 @@
 * :mod:`flexbeam.structure.member`: :class:`Member` (sections, lumped bodies, damping, attachment);
 * :mod:`flexbeam.structure.fe`: Hermite / quadratic finite elements of a member;
 * :mod:`flexbeam.structure.integrals`: :func:`member_modes` -> :class:`MemberModes` (the
-  flexbeam.modes.ModalIntegrals of the member, modal damping, frequencies, point_eval).
+  flexbeam.structure.modes.ModalIntegrals of the member, modal damping, frequencies, point_eval).
 
 Not wired into the runtime or the scene files yet (docs/structure.md).
 """

@@ -2,7 +2,7 @@
 
 * bending: Hermite cubic elements, dofs (w, w') at every node; consistent mass ∫ m' NᵀN ds,
   stiffness ∫ EI N''ᵀN'' ds, section rotary inertia ∫ γI N'ᵀN' ds (kept apart: not in the
-  eigenproblem, as the Euler–Bernoulli modes of flexbeam.modes; it is the integral Rφφ);
+  eigenproblem, as the Euler–Bernoulli modes of flexbeam.structure.modes; it is the integral Rφφ);
 * axial: quadratic (3-node) Lagrange elements, mass ∫ m' NᵀN, stiffness ∫ EA N'ᵀN';
 * lumped bodies at nodes: the mass on w and u, the rotary inertia on w' (in the eigenproblem);
 * element integrals by 5-point Gauss–Legendre (exact: properties are linear per element, the

@@ -1,9 +1,9 @@
 """Modes, modal integrals and modal damping of a :class:`~flexbeam.structure.member.Member`.
 
 :func:`member_modes` solves the finite-element eigenproblems (flexbeam.structure.fe) and returns a
-:class:`MemberModes`: the :class:`flexbeam.modes.ModalIntegrals` of the member (same fields, same
-definitions as flexbeam.modes, lumped bodies included), the modal damping matrices, the
-frequencies and ``point_eval(xs)`` (a :class:`flexbeam.modes.PointEval` by FE interpolation).
+:class:`MemberModes`: the :class:`flexbeam.structure.modes.ModalIntegrals` of the member (same fields, same
+definitions as flexbeam.structure.modes, lumped bodies included), the modal damping matrices, the
+frequencies and ``point_eval(xs)`` (a :class:`flexbeam.structure.modes.PointEval` by FE interpolation).
 
 Definitions with lumped bodies (m_j, J_j at x_j, frame coordinate x):
 
@@ -11,13 +11,13 @@ Definitions with lumped bodies (m_j, J_j at x_j, frame coordinate x):
   Mpsipsi, Mphiphi, Mpsiphi, G, Cmean, S0; Mb = total mass;
 * Rphiphi = ∫ γI φ'ᵀφ' ds + Σ J_j φ'ᵀφ'(x_j);
 * the eigenproblem's mass includes the lumped rotary inertias (not the section's γI: the
-  Euler–Bernoulli modes of flexbeam.modes), so the modes are normalised to
+  Euler–Bernoulli modes of flexbeam.structure.modes), so the modes are normalised to
   Mphiphi + Σ J_j φ'ᵀφ'(x_j) = I (= Mphiphi when no body has an inertia) and Mpsipsi = I;
   Kphi = diag(ω_b²), Kpsi = diag(ω_a²);
 * free-free: the elastic modes are M-orthogonal to the rigid modes: Spsi = Sphi = 0 and
   Sxphi + Σ J_j φ'(x_j) = 0 (:attr:`MemberModes.rotary_first_moment` is the second term).
 
-Signs as flexbeam.modes: bending modes positive at the right end (free-free) / tip (clamped-free);
+Signs as flexbeam.structure.modes: bending modes positive at the right end (free-free) / tip (clamped-free);
 axial modes positive at the left end (free-free) / rising from the root (clamped-free).
 """
 
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexbeam.errors import OptionError, ParameterError
-from flexbeam.modes import MAX_MODES, Basis, ModalIntegrals, PointEval
+from flexbeam.structure.modes import MAX_MODES, Basis, ModalIntegrals, PointEval
 from flexbeam.structure import fe
 from flexbeam.structure.member import Member
 
@@ -203,7 +203,7 @@ def _solve(member: Member, mesh: fe.Mesh, na: int, nb: int, refine: bool = True)
                                fe.Operator(member, mesh, "bending") if refine else None)
     lam_a, Va = fe.solve_modes(mats["Ka"], mats["Ma"], na, fa, ra,
                                fe.Operator(member, mesh, "axial") if refine else None)
-    # signs as flexbeam.modes
+    # signs as flexbeam.structure.modes
     ref_b = Vb[-2]  # w at the right end / tip
     ref_a = (4.0 * Va[1] - Va[2]) if clamped else Va[0]  # slope at the root / value at the left end
     for V, ref in ((Vb, ref_b), (Va, ref_a)):

@@ -4,7 +4,7 @@ Coordinates
 -----------
 Everything in a :class:`Member` is given along the member, in the member coordinate
 s ∈ [0, L] measured from the LEFT end (free-free) or from the ROOT (clamped-free).  The modes and
-modal integrals (flexbeam.structure.integrals) use the frame coordinate of flexbeam.modes:
+modal integrals (flexbeam.structure.integrals) use the frame coordinate of flexbeam.structure.modes:
 
 * free-free: x = s − s_c, s_c the centroid of the whole member (sections AND lumped bodies), so the
   frame is at the centroid (x = 0) -- for a uniform member without bodies x ∈ [−L/2, L/2];
@@ -22,11 +22,11 @@ import numbers
 from dataclasses import dataclass
 
 from flexbeam.errors import OptionError, ParameterError
-from flexbeam.modes import Beam
+from flexbeam.structure.modes import Beam
 
 __all__ = ["Section", "LumpedBody", "Damping", "Member", "ATTACHMENTS"]
 
-#: attachments of a member (the names of flexbeam.modes.Basis families)
+#: attachments of a member (the names of flexbeam.structure.modes.Basis families)
 ATTACHMENTS = ("free-free", "clamped-free")
 
 _REL_TOL = 1e-9  # relative (× L) tolerance of positions (section ends, stations)
@@ -254,9 +254,9 @@ class Member:
     @classmethod
     def uniform(cls, beam: Beam, attachment: str = "free-free", root: float = 0.0,
                 bodies=(), damping: Damping | None = None) -> "Member":
-        """Today's uniform :class:`flexbeam.modes.Beam` as one section piece (γI = density × I)."""
+        """Today's uniform :class:`flexbeam.structure.modes.Beam` as one section piece (γI = density × I)."""
         if not isinstance(beam, Beam):
-            raise ParameterError(f"Member.uniform needs a flexbeam.modes.Beam, got {beam!r}")
+            raise ParameterError(f"Member.uniform needs a flexbeam.structure.modes.Beam, got {beam!r}")
         sec = Section(0.0, beam.length, beam.mass / beam.length, beam.EA, beam.EI,
                       rotary=beam.density * beam.inertia)
         return cls(beam.length, (sec,), tuple(bodies), damping or _NO_DAMPING, attachment, root)

@@ -1,0 +1,1 @@
+"""Independent references: the Exudyn ANCF models and the cross-check against them."""

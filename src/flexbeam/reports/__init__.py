@@ -1,0 +1,1 @@
+"""Reports and figures: the scripts that measure and render docs/ from data, plots, animations."""

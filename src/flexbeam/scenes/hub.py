@@ -1,0 +1,222 @@
+"""Hub scenes (issue 13): a rigid hub with beam appendages clamped to it, its prescribed motion
+or its torque (the description; flexbeam.runtime.hub integrates it)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexbeam.errors import OptionError, ParameterError
+from flexbeam.structure.modes import Beam
+
+__all__ = ["Hub", "Appendage", "HubScene", "KaneSpinUp", "ConstantRate", "kane_beam", "kane_scene",
+           "free_beam_only", "uniform_beam_only"]
+
+
+def _real(name: str, value, *, ge: float | None = None, gt: float | None = None, unit: str = "") -> float:
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(float(value))
+    if ok and ge is not None:
+        ok = float(value) >= ge
+    if ok and gt is not None:
+        ok = float(value) > gt
+    if not ok:
+        need = "a finite number" + (f" >= {ge:g}" if ge is not None else "") + (f" > {gt:g}" if gt is not None else "")
+        raise ParameterError(f"{name} = {value!r}{' ' + unit if unit else ''} is not physical: it must be {need}")
+    return float(value)
+
+
+# --------------------------------------------------------------------------------------------
+# prescribed hub angle
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class KaneSpinUp:
+    """Kane, Ryan & Banerjee (1987)'s spin-up: θ(t) = (Ω_s/T_s)(t²/2 + (T_s/2π)²(cos(2πt/T_s) − 1))
+    for t < T_s, then Ω_s (t − T_s/2); θ̇ rises smoothly from 0 to Ω_s, θ̈ = (Ω_s/T_s)(1 − cos 2πt/T_s)."""
+
+    omega_s: float = 6.0  #: final spin rate Ω_s [rad/s]
+    t_s: float = 15.0  #: spin-up time T_s [s]
+
+    def __post_init__(self):
+        object.__setattr__(self, "omega_s", _real("omega_s", self.omega_s, unit="rad/s"))
+        object.__setattr__(self, "t_s", _real("t_s", self.t_s, gt=0.0, unit="s"))
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        """(θ, θ̇, θ̈) at time t."""
+        W, T = self.omega_s, self.t_s
+        if t < T:
+            a = 2.0 * math.pi / T
+            th = (W / T) * (0.5 * t * t + (math.cos(a * t) - 1.0) / (a * a))
+            thd = (W / T) * (t - math.sin(a * t) / a)
+            thdd = (W / T) * (1.0 - math.cos(a * t))
+            return th, thd, thdd
+        return W * (t - 0.5 * T), W, 0.0
+
+    def edges(self):
+        return (self.t_s,)
+
+    def describe(self) -> str:
+        return f"Kane's spin-up to {self.omega_s:g} rad/s in {self.t_s:g} s"
+
+
+@dataclass(frozen=True)
+class ConstantRate:
+    """θ(t) = θ0 + Ω t (a hub turning at a constant rate)."""
+
+    omega: float
+    theta0: float = 0.0
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        return self.theta0 + self.omega * t, self.omega, 0.0
+
+    def edges(self):
+        return ()
+
+    def describe(self) -> str:
+        return f"constant rate {self.omega:g} rad/s"
+
+
+# --------------------------------------------------------------------------------------------
+# scene
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Hub:
+    """The rigid hub: radius r (the appendages' roots), mass and inertia about its centre."""
+
+    radius: float = 0.0  #: r [m]
+    mass: float = 0.0  #: [kg]
+    inertia: float = 0.0  #: about the hub centre [kg m²]
+
+    def __post_init__(self):
+        for name, unit in (("radius", "m"), ("mass", "kg"), ("inertia", "kg m^2")):
+            object.__setattr__(self, name, _real(f"hub.{name}", getattr(self, name), ge=0.0, unit=unit))
+
+
+@dataclass(frozen=True)
+class Appendage:
+    """One beam clamped to the hub at radius r, pointing along the hub axis turned by ``angle``."""
+
+    beam: Beam
+    angle: float = 0.0  #: mount angle α [rad] from the hub's x axis
+    label: str = ""
+
+    def __post_init__(self):
+        if not isinstance(self.beam, Beam):
+            raise OptionError(f"appendage beam must be a flexbeam.structure.modes.Beam, got {type(self.beam).__name__}")
+        object.__setattr__(self, "angle", _real("appendage angle", self.angle, unit="rad"))
+
+
+@dataclass(frozen=True)
+class HubScene:
+    """A hub with appendages, its motion (prescribed angle, or free with a hub torque) and outputs."""
+
+    name: str
+    description: str
+    hub: Hub
+    appendages: tuple
+    t_end: float
+    dt_out: float
+    motion: object = None  #: prescribed angle (KaneSpinUp, ConstantRate, any callable t -> (θ, θ̇, θ̈)); None: free hub
+    torque: object = None  #: free hub: a torque profile on the hub (flexbeam.scenes.profiles), N m
+    params: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not isinstance(self.hub, Hub):
+            raise OptionError(f"hub must be a flexbeam.scenes.hub.Hub, got {type(self.hub).__name__}")
+        apps = tuple(self.appendages)
+        if not apps:
+            raise OptionError("a hub scene needs at least one [[appendage]]")
+        for a in apps:
+            if not isinstance(a, Appendage):
+                raise OptionError(f"appendages must be flexbeam.scenes.hub.Appendage, got {type(a).__name__}")
+        object.__setattr__(self, "appendages", apps)
+        object.__setattr__(self, "t_end", _real("t_end", self.t_end, gt=0.0, unit="s"))
+        dt = _real("dt_out", self.dt_out, gt=0.0, unit="s")
+        if dt > self.t_end:
+            raise ParameterError(f"dt_out = {dt:g} s is longer than t_end = {self.t_end:g} s: choose dt_out <= t_end")
+        object.__setattr__(self, "dt_out", dt)
+        if self.motion is not None and self.torque is not None:
+            raise OptionError("a hub is either prescribed (motion) or free with a torque, not both: drop one")
+        if self.motion is not None and not callable(self.motion):
+            raise OptionError("hub motion must be a prescribed angle: callable t -> (theta, theta_dot, theta_ddot)")
+
+    @property
+    def prescribed(self) -> bool:
+        return self.motion is not None
+
+    window = None  #: no plot window (flexbeam plot shows the whole run)
+
+    def describe(self) -> str:
+        h = self.hub
+        lines = [f"hub scene {self.name!r}: {self.description}".rstrip(": "),
+                 f"  t_end = {self.t_end:g} s, dt_out = {self.dt_out:g} s",
+                 f"  hub: radius {h.radius:g} m, mass {h.mass:g} kg, inertia {h.inertia:g} kg m^2; "
+                 + (f"prescribed: {self.motion.describe()}" if self.prescribed and hasattr(self.motion, "describe")
+                    else "prescribed angle" if self.prescribed else
+                    "free" + (", torque profile on the hub" if self.torque is not None else ", no loads"))]
+        for i, a in enumerate(self.appendages, start=1):
+            b = a.beam
+            lines.append(f"  appendage {i} {a.label!r}: angle {a.angle:g} rad, L = {b.length:g} m, M = {b.mass:g} kg, "
+                         f"EI = {b.EI:g} N m^2, EA = {b.EA:g} N")
+        return "\n".join(lines)
+
+    def to_toml(self) -> str:
+        import tomli_w
+
+        h = self.hub
+        hub = {"radius": h.radius, "mass": h.mass, "inertia": h.inertia}
+        if isinstance(self.motion, KaneSpinUp):
+            hub["motion"] = {"kind": "kane", "omega_s": self.motion.omega_s, "t_s": self.motion.t_s}
+        elif isinstance(self.motion, ConstantRate):
+            hub["motion"] = {"kind": "constant_rate", "omega": self.motion.omega}
+        elif self.motion is not None or self.torque is not None:
+            raise OptionError("this hub scene's motion or torque has no TOML form yet (a Python callable)")
+        doc = {"name": self.name, "description": self.description, "t_end": self.t_end, "dt_out": self.dt_out,
+               "hub": hub, "appendage": [{"angle": a.angle, "label": a.label, **dataclasses.asdict(a.beam)}
+                                         for a in self.appendages]}
+        return tomli_w.dumps(doc)
+
+    def output_times(self) -> np.ndarray:
+        n = int(math.floor(self.t_end / self.dt_out + 1e-9))
+        t = np.arange(n + 1) * self.dt_out
+        return t if abs(t[-1] - self.t_end) < 1e-9 * self.t_end else np.append(t, self.t_end)
+
+
+def free_beam_only(scene, what: str) -> None:
+    """Refuse a hub scene in a tool that knows the free-free beam only, with a clear message."""
+    if isinstance(scene, HubScene):
+        raise OptionError(f"{what} works on the free-free beam only; scene {scene.name!r} is a hub with appendages "
+                          "(docs/hub.md: for the hub, `flexbeam simulate`, `flexbeam plot`, and the Exudyn "
+                          "reference `python -m flexbeam.references.ancf_hub`)")
+
+
+def uniform_beam_only(scene, what: str) -> None:
+    """Refuse a scene with [[section]] / [[mass]] tables (a flexbeam.structure.Member) in a tool that
+    does not know members yet (issues 24, 25), with a clear message: not silently the uniform beam."""
+    if getattr(scene, "member", None) is not None:
+        raise OptionError(f"{what} does not know non-uniform beams or lumped bodies yet; scene {scene.name!r} has "
+                          "[[section]] or [[mass]] tables (docs/ARCHITECTURE.md: `flexbeam simulate`, `flexbeam "
+                          "plot`, `flexbeam animate` and `flexbeam campbell` take them)")
+
+
+def kane_beam() -> Beam:
+    """Kane et al. (1987)'s beam: L = 10 m, ρA = 1.2 kg/m, EA = 2.8e7 N, EI = 1.4e4 N m²."""
+    return Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
+
+
+def kane_scene(omega_s: float = 6.0, t_s: float = 15.0, t_end: float = 20.0, dt_out: float = 0.05,
+               beam: Beam | None = None, radius: float = 0.0) -> HubScene:
+    """Kane's spin-up benchmark: one cantilever on a hub of radius 0 with the prescribed angle
+    :class:`KaneSpinUp`."""
+    beam = beam or kane_beam()
+    return HubScene(
+        name="kane",
+        description=(f"Kane, Ryan & Banerjee (1987): cantilever (L = {beam.length:g} m) clamped to a hub of radius "
+                     f"{radius:g} m, prescribed spin-up to Omega_s = {omega_s:g} rad/s in T_s = {t_s:g} s"),
+        hub=Hub(radius=radius), appendages=(Appendage(beam, 0.0, "beam"),), t_end=t_end, dt_out=dt_out,
+        motion=KaneSpinUp(omega_s, t_s))
+
+
