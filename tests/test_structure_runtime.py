@@ -301,3 +301,88 @@ def test_campbell_takes_the_member_and_the_other_tools_refuse_it(tmp_path):
 
     with pytest.raises(OptionError, match=r"\[\[section\]\] or \[\[mass\]\]"):
         advise(_load(text, tmp_path))
+
+
+# -- lumped bodies on hub appendages ([[mass]] with appendage = label) -----------------------------
+def _cantilever_tip_mass_roots(mu, n):
+    """β_k of a clamped-free Euler–Bernoulli beam with a tip mass μ·(beam mass) (closed form):
+    1 + cos β cosh β + μ β (cos β sinh β − sin β cosh β) = 0."""
+    from scipy.optimize import brentq
+
+    f = lambda b: 1 + math.cos(b) * math.cosh(b) + mu * b * (math.cos(b) * math.sinh(b) - math.sin(b) * math.cosh(b))  # noqa: E731
+    grid = np.linspace(0.05, 3.5 * n + 2, 20000)
+    vals = [f(b) / math.cosh(b) for b in grid]
+    roots = [brentq(f, a, b) for a, b, fa, fb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:]) if fa * fb < 0]
+    return np.array(roots[:n])
+
+
+def test_boom_with_a_tip_mass_has_the_closed_form_frequencies():
+    """A hub appendage with a tip mass (a [[mass]] on it): the prescribed hub at rest has the
+    clamped-free beam-with-tip-mass frequencies (closed form, 1e-6), from the member's FE modes."""
+    from flexbeam.structure import LumpedBody
+
+    m_tip = 6.0  # half the boom's mass
+    app = Appendage(ARM, 0.0, "boom", bodies=(LumpedBody(ARM.length, m_tip),))
+    hub = load_hub_model(Hub(0.0, 0.0, 0.0), effects=EFF_HUB, n_bending=4, appendages=(app,))
+    w = hub.frequencies(spin_rate=0.0, prescribed=True)[:3]
+    beta = _cantilever_tip_mass_roots(m_tip / ARM.mass, 3)
+    expect = beta**2 * math.sqrt(ARM.EI / (ARM.mass / ARM.length * ARM.length**4))
+    np.testing.assert_allclose(w, expect, rtol=1e-6)
+    plain = load_hub_model(Hub(0.0, 0.0, 0.0), effects=EFF_HUB, n_bending=4, appendages=(Appendage(ARM, 0.0),))
+    assert plain.frequencies(spin_rate=0.0, prescribed=True)[0] > 1.2 * w[0]  # the mass matters
+
+
+HUB_SCENE = """
+name = "boom"
+t_end = 2.0
+dt_out = 0.02
+[hub]
+mass = 50.0
+inertia = 20.0
+torque = {kind = "cosine_torque", amplitude = 5.0, T_e = 1.0}
+[[appendage]]
+label = "boom"
+damping = 0.002
+[[appendage]]
+label = "array"
+angle = 3.141592653589793
+[[mass]]
+appendage = "boom"
+x = 10.0
+mass = 3.0
+inertia = 0.5
+"""
+
+
+def test_hub_scene_mass_tables_and_a_run(tmp_path):
+    """[[mass]] on a hub scene goes to the labelled appendage (x from its root); the free hub driven by
+    its torque runs on NumPy and C alike; a prescribed hub scene with the body writes it back to TOML."""
+    sc = _load(HUB_SCENE, tmp_path)
+    boom, array = sc.appendages
+    assert boom.bodies and boom.bodies[0].x == 10.0 and boom.bodies[0].inertia == 0.5 and not array.bodies
+    assert boom.beam.damping == 0.002
+    runs = {}
+    for backend in ("numpy", "c"):
+        runs[backend] = simulate_hub(sc, effects=EFF_HUB, n_bending=3, rtol=1e-10, atol=1e-12, backend=backend)
+        assert runs[backend].ok, runs[backend].message
+    a, b = runs["numpy"], runs["c"]
+    assert np.max(np.abs(a.nu - b.nu)) < 1e-8 * max(1.0, np.abs(a.nu).max())
+    assert np.max(np.abs(a.tips[:, 0, 1])) > 1e-4  # the boom bends
+    pres = _load(HUB_SCENE.replace('torque = {kind = "cosine_torque", amplitude = 5.0, T_e = 1.0}',
+                                   'motion = {kind = "kane", omega_s = 1.0, t_s = 1.0}'), tmp_path)
+    (tmp_path / "again.toml").write_text(pres.to_toml())
+    again = load_scene(tmp_path / "again.toml")
+    assert again.appendages == pres.appendages  # bodies and damping included
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ('appendage = "boom"\nx = 10.0', 'appendage = "bom"\nx = 10.0', ["mass[1].appendage", "'boom'"]),
+    ('appendage = "boom"\nx = 10.0', 'x = 10.0', ["mass[1].appendage is missing", "2 appendages"]),
+    ('x = 10.0\nmass = 3.0', 'x = 12.0\nmass = 3.0', ["mass[1].x", "L = 10"]),
+])
+def test_bad_hub_mass_tables_say_what_and_how(old, new, words, tmp_path):
+    assert old in HUB_SCENE
+    with pytest.raises(SceneError) as e:
+        _load(HUB_SCENE.replace(old, new, 1), tmp_path)
+    for w in words:
+        assert w in str(e.value), str(e.value)

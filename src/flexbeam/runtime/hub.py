@@ -74,15 +74,24 @@ class HubModel:
         self.module = importlib.import_module("flexbeam_generated." + modname)
         self.basis = Basis(family="clamped-free", root=hub.radius)
         self.integrals = []
+        self.member_modes = []  #: per appendage: its flexbeam.structure.MemberModes (lumped bodies) or None
         for k, a in enumerate(self.appendages):
-            I = modal_integrals(a.beam, n_axial, n_bending, basis=self.basis)
+            if a.bodies:  # the clamped member's FE modes, with the bodies (derive: Jphi, Jphiphi)
+                from flexbeam.structure import member_modes
+
+                mm = member_modes(a.member(hub.radius), n_axial, n_bending)
+                I = mm.integrals
+            else:
+                mm, I = None, modal_integrals(a.beam, n_axial, n_bending, basis=self.basis)
+            self.member_modes.append(mm)
             self.integrals.append(_Integrals(I, hub.mass if k == 0 else 0.0, hub.inertia if k == 0 else 0.0))
         nk = n_axial + n_bending
         self.n = 3 + nk * len(self.appendages)
         #: indices of appendage k's local coordinates (x_b, y_b, θ, q, η) in ν
         self.index = [np.r_[0:3, 3 + k * nk: 3 + (k + 1) * nk] for k in range(len(self.appendages))]
-        self.tips = [point_eval(a.beam, (hub.radius + a.beam.length,), n_axial, n_bending, basis=self.basis)
-                     for a in self.appendages]
+        self.tips = [mm.point_eval([hub.radius + a.beam.length]) if mm is not None else
+                     point_eval(a.beam, (hub.radius + a.beam.length,), n_axial, n_bending, basis=self.basis)
+                     for a, mm in zip(self.appendages, self.member_modes)]
 
     def coordinate_names(self) -> list[str]:
         names = ["x_b", "y_b", "theta"]

@@ -1328,7 +1328,9 @@ TOP_KEYS = ("name", "description", "t_end", "dt_out", "window", "beam", "initial
 SECTION_KEYS = ("x0", "x1", "mass_per_length", "EA", "EI", "rotary", "label")
 MASS_KEYS = ("x", "mass", "inertia", "label")
 #: a hub with appendages (issue 13): [hub] and [[appendage]] instead of [beam] and the loads
-HUB_TOP_KEYS = ("name", "description", "t_end", "dt_out", "hub", "appendage")
+HUB_TOP_KEYS = ("name", "description", "t_end", "dt_out", "hub", "appendage", "mass")
+#: [[mass]] on a hub scene: a lumped body on the appendage ``appendage`` (its label), x from the root
+HUB_MASS_KEYS = ("appendage", "x", "mass", "inertia", "label")
 HUB_KEYS = ("radius", "mass", "inertia", "motion", "torque")
 HUB_MOTIONS = {"kane": ("kind", "omega_s", "t_s"), "constant_rate": ("kind", "omega")}
 #: structural damping of a member: Kelvin–Voigt β [s] and modal damping ratios of the bending modes
@@ -1788,10 +1790,59 @@ class _Reader:
                 label = t.get("label", f"appendage {i}")
                 if beam is not None and ang is not None:
                     apps.append(Appendage(beam, ang, str(label)))
+        apps = self.hub_bodies(doc, apps)
         if c:
             return None
         return HubScene(name=name, description=str(description), hub=Hub(**hvals), appendages=tuple(apps),
                         t_end=t_end, dt_out=dt_out, motion=motion, torque=torque, params=params)
+
+    def hub_bodies(self, doc: dict, apps: list) -> list:
+        """The appendages with the lumped bodies of the [[mass]] tables (appendage = its label, x from
+        the root, 0 <= x <= L)."""
+        from flexbeam.structure.member import LumpedBody
+
+        mass_doc = doc.get("mass")
+        if mass_doc is None or self.array(mass_doc, "mass", "of [[mass]] tables") is None:
+            return apps
+        c = self.c
+        labels = [a.label for a in apps]
+        extra: dict[int, list] = {}
+        for i, t in enumerate(mass_doc, start=1):
+            path = f"mass[{i}]"
+            t = self.keys(t, path, HUB_MASS_KEYS, f"[[mass]] {i}")
+            if t is None:
+                continue
+            if "appendage" in t:
+                lab = t["appendage"]
+                if lab not in labels:
+                    c.fail(f"{path}.appendage", lab, "it must be the label of an [[appendage]]: "
+                           + ", ".join(repr(x) for x in labels) + _suggest(str(lab), labels))
+                    continue
+                k = labels.index(lab)
+            elif len(apps) == 1:
+                k = 0
+            else:
+                c.note(f"{path}.appendage", f"{path}.appendage is missing: the scene has {len(apps)} appendages "
+                       f"({', '.join(repr(x) for x in labels)}); say which one carries the body")
+                continue
+            x = self.required(t, "x", path, "where the body sits (m from the appendage's root)")
+            if x is _MISSING:
+                continue
+            x = c.number(f"{path}.x", x, ge=0.0, unit="m")
+            m = c.number(f"{path}.mass", t.get("mass", 0.0), ge=0.0, unit="kg")
+            J = c.number(f"{path}.inertia", t.get("inertia", 0.0), ge=0.0, unit="kg m^2")
+            if None in (x, m, J):
+                continue
+            L = apps[k].beam.length
+            if x > L * (1 + 1e-9):
+                c.fail(f"{path}.x", x, f"the body must sit on the boom: 0 <= x <= L = {L:g} m (from the root)")
+                continue
+            if m == 0.0 and J == 0.0:
+                c.fail(f"{path}.mass", m, "the body has neither mass nor inertia: give mass [kg] and/or inertia "
+                       "[kg m^2] > 0, or remove the table")
+                continue
+            extra.setdefault(k, []).append(LumpedBody(min(x, L), m, J))
+        return [dataclasses.replace(a, bodies=a.bodies + tuple(extra.get(k, ()))) for k, a in enumerate(apps)]
 
     def scene(self, doc: dict, default_name: str, params: Mapping[str, Any]) -> Scene | None:
         c = self.c

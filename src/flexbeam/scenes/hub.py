@@ -102,11 +102,31 @@ class Appendage:
     beam: Beam
     angle: float = 0.0  #: mount angle α [rad] from the hub's x axis
     label: str = ""
+    #: lumped bodies on the boom (flexbeam.structure.LumpedBody, x = s measured from the root): a tip
+    #: mass, a payload; the appendage's modes are then the clamped member's finite-element modes
+    bodies: tuple = ()
 
     def __post_init__(self):
         if not isinstance(self.beam, Beam):
             raise OptionError(f"appendage beam must be a flexbeam.structure.modes.Beam, got {type(self.beam).__name__}")
         object.__setattr__(self, "angle", _real("appendage angle", self.angle, unit="rad"))
+        from flexbeam.structure.member import LumpedBody
+
+        bodies = tuple(self.bodies)
+        for b in bodies:
+            if not isinstance(b, LumpedBody):
+                raise OptionError(f"appendage bodies must be flexbeam.structure.LumpedBody, got {b!r}")
+            if not -1e-9 * self.beam.length <= b.x <= self.beam.length * (1 + 1e-9):
+                raise ParameterError(f"appendage {self.label!r}: a lumped body at x = {b.x:g} m is off the boom: "
+                                     f"x is measured from the root, 0 <= x <= L = {self.beam.length:g} m")
+        object.__setattr__(self, "bodies", bodies)
+
+    def member(self, root: float):
+        """The clamped-free flexbeam.structure.Member of this boom (its bodies and damping) at radius ``root``."""
+        from flexbeam.structure.member import Damping, Member
+
+        return Member.uniform(self.beam, attachment="clamped-free", root=root, bodies=self.bodies,
+                              damping=Damping(beta=self.beam.damping, bending=self.beam.modal_damping))
 
 
 @dataclass(frozen=True)
@@ -175,8 +195,13 @@ class HubScene:
         elif self.motion is not None or self.torque is not None:
             raise OptionError("this hub scene's motion or torque has no TOML form yet (a Python callable)")
         doc = {"name": self.name, "description": self.description, "t_end": self.t_end, "dt_out": self.dt_out,
-               "hub": hub, "appendage": [{"angle": a.angle, "label": a.label, **dataclasses.asdict(a.beam)}
+               "hub": hub, "appendage": [{"angle": a.angle, "label": a.label, **{k: v for k, v in dataclasses.asdict(
+                                             a.beam).items() if v not in ((), 0.0) or k not in ("damping", "modal_damping")}}
                                          for a in self.appendages]}
+        bodies = [{"appendage": a.label, "x": b.x, "mass": b.mass, "inertia": b.inertia}
+                  for a in self.appendages for b in a.bodies]
+        if bodies:
+            doc["mass"] = bodies
         return tomli_w.dumps(doc)
 
     def output_times(self) -> np.ndarray:
