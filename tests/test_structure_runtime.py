@@ -386,3 +386,29 @@ def test_bad_hub_mass_tables_say_what_and_how(old, new, words, tmp_path):
         _load(HUB_SCENE.replace(old, new, 1), tmp_path)
     for w in words:
         assert w in str(e.value), str(e.value)
+
+
+@requires_cc
+def test_member_scene_with_a_wheel_controller_closes_the_loop(tmp_path):
+    """A closed loop on the truss with the bus: a PD on the tangent at the bus drives a wheel (point
+    moment) at the bus; it slews the structure (the frame angle reaches the reference), C = NumPy."""
+    text = SCENE.replace("t_end = 3.0", "t_end = 40.0").replace('[initial]\nbending = [{mode = 1, end_deflection = 0.5}]\n', "") + """
+[[controller]]
+type = "pd"
+reference = {kind = "slew", value = 0.2, t0 = 0.0, t1 = 30.0}
+kp = 1.5e5
+kd = 1.5e6
+sample_rate = 10.0
+actuator = "point_moment"
+actuator_x = 0.0
+sensor = "tangent"
+sensor_x = 0.0
+"""
+    sc = _load(text, tmp_path)
+    kw = dict(n_axial=0, n_bending=3, rtol=1e-9, atol=1e-11)
+    a = flexbeam.simulate(sc, effects=flexbeam.PRESETS["F"] - {"axial"}, backend="numpy", **kw)
+    b = flexbeam.simulate(sc, effects=flexbeam.PRESETS["F"] - {"axial"}, backend="c", **kw)
+    assert a.ok and b.ok and b.backend == "c"
+    assert abs(a.nu[-1, 2] - 0.2) < 0.02  # the slew is done
+    assert np.max(np.abs(a.nu - b.nu)) < 1e-6 * max(1.0, np.abs(a.nu).max())
+    assert "u_point_moment@0" in a.columns() or any(k.startswith("u_point_moment") for k in a.columns())
