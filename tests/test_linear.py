@@ -308,7 +308,7 @@ def test_cli_campbell_csv_and_plot(tmp_path, capsys):
                  "--out", str(out), "--plot", str(png)]) == 0
     assert png.stat().st_size > 10_000
     rows = list(csv.DictReader(io.StringIO(out.read_text())))
-    assert list(rows[0]) == ["spin_rate", "mode", "frequency", "growth_rate"]
+    assert list(rows[0]) == ["spin_rate", "mode", "frequency", "growth_rate", "damping_ratio"]
     assert len(rows) == 33 and {r["mode"] for r in rows} == {"1", "2", "3"}
     mdl = flexbeam.load_model("Sz", n_bending=3)
     for r in rows:
@@ -316,6 +316,8 @@ def test_cli_campbell_csv_and_plot(tmp_path, capsys):
         lam2 = _closed_form(mdl.integrals, [w], foreshortening=False)[0, k - 1]
         assert float(r["frequency"]) == pytest.approx(math.sqrt(max(lam2, 0.0)), rel=1e-9, abs=1e-9)
         assert float(r["growth_rate"]) == pytest.approx(math.sqrt(max(-lam2, 0.0)), rel=1e-9, abs=1e-9)
+        # undamped: 0 on the stable branches, −1 (a real root growing) beyond the critical rate
+        assert float(r["damping_ratio"]) == pytest.approx(0.0 if lam2 >= 0 else -1.0, abs=1e-9)
     # a scene's beam: a stiffer beam (E x 4) doubles the frequencies at rest
     out2 = tmp_path / "s.csv"
     assert main(["campbell", "freespin", "--set", "beam.youngs_modulus=7.2688e8", "--model", "Sz",

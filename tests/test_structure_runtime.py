@@ -296,6 +296,7 @@ def test_campbell_takes_the_member_and_the_other_tools_refuse_it(tmp_path):
     zeta = 0.01 * w / 2
     np.testing.assert_allclose(np.asarray(c["frequency"])[rest], w * np.sqrt(1 - zeta**2), rtol=1e-8)
     np.testing.assert_allclose(np.asarray(c["growth_rate"])[rest], -zeta * w, rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(c["damping_ratio"])[rest], zeta, rtol=1e-6)
     from flexbeam.tools.advisor import advise
     from flexbeam.errors import OptionError
 

@@ -442,11 +442,17 @@ def campbell(model, spin_rates, *, n_axial=None, n_bending=None, beam=None) -> C
     return CampbellDiagram(mdl, rates, F, Gr)
 
 
+def _ratio(frequency: float, growth: float) -> float:
+    mod = math.hypot(frequency, growth)
+    return -growth / mod if mod > 0.0 else 0.0
+
+
 def write_campbell_csv(diagram: CampbellDiagram, path) -> Path:
-    """CSV spin_rate, mode, frequency, growth_rate [rad/s, -, rad/s, 1/s], written atomically."""
+    """CSV spin_rate, mode, frequency, growth_rate, damping_ratio [rad/s, -, rad/s, 1/s, -], written
+    atomically. The damping ratio of a branch λ = g ± iω is ζ = −g/|λ| (0 undamped; negative: unstable)."""
     path = Path(path)
-    lines = ["spin_rate,mode,frequency,growth_rate"]
-    lines += [f"{w:.17g},{k},{fr:.17g},{g:.17g}" for w, k, fr, g in diagram.rows()]
+    lines = ["spin_rate,mode,frequency,growth_rate,damping_ratio"]
+    lines += [f"{w:.17g},{k},{fr:.17g},{g:.17g},{_ratio(fr, g):.17g}" for w, k, fr, g in diagram.rows()]
     fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w") as fh:
