@@ -351,3 +351,34 @@ def test_linear_and_control_do_not_import_sympy():
                        env={**__import__('os').environ, "FLEXBEAM_BACKEND": "numpy"})
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "False"
+
+
+def test_cli_campbell_takes_the_load_adapted_basis_and_says_what_it_leaves_out(tmp_path, capsys):
+    """`flexbeam campbell slew --basis load-adapted`: the branches at rest are the Ritz frequencies of
+    the scene's load-adapted basis (its wheel station), and the note names the scene's controller."""
+    from flexbeam.runtime.options import scene_basis
+    from flexbeam.scenes import builtin_scene
+
+    out = tmp_path / "c.csv"
+    sc = builtin_scene("slew", **{"sensor_x": 0.0})
+    assert main(["campbell", "slew", "--effects", "inertial,centrifugal,coriolis", "--n-bending", "3", "--spin-rates", "0",
+                 "--out", str(out)]) == 0
+    note = capsys.readouterr().err
+    assert "leaves out" in note and "controller" in note
+    rows = list(csv.DictReader(io.StringIO(out.read_text())))
+    eff = ["inertial", "centrifugal", "coriolis"]  # no section rotary inertia: the shapes' own frequencies at rest
+    mdl = flexbeam.load_model(effects=eff, n_bending=3, beam=sc.beam)
+    np.testing.assert_allclose([float(r["frequency"]) for r in rows], mdl.frequencies["bending"], rtol=1e-8)
+    pm = tmp_path / "wheel.toml"
+    pm.write_text('name = "wheel"\nt_end = 10.0\n[[load]]\ntype = "point_moment"\nx = 20.0\n'
+                  'moment = {kind = "constant", value = 10.0}\n')
+    out2 = tmp_path / "w.csv"
+    assert main(["campbell", str(pm), "--basis", "load-adapted", "--effects", "inertial,centrifugal,coriolis", "--n-bending", "3",
+                 "--spin-rates", "0", "--out", str(out2)]) == 0
+    from flexbeam.scenes import load_scene
+
+    la = flexbeam.load_model(effects=eff, n_bending=3, basis=scene_basis(load_scene(pm), "load-adapted"))
+    rows2 = list(csv.DictReader(io.StringIO(out2.read_text())))
+    np.testing.assert_allclose([float(r["frequency"]) for r in rows2], la.frequencies["bending"], rtol=1e-8)
+    assert abs(la.frequencies["bending"][-1] - mdl.frequencies["bending"][-1]) > 1e-3  # a different basis
+    assert "1 load" in capsys.readouterr().err

@@ -29,36 +29,54 @@ def add_parser(sub, count, model_arg=None) -> None:
     c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="scene parameter override")
     c.add_argument("--out", required=True, metavar="FILE.csv", help="output CSV")
     c.add_argument("--plot", metavar="FILE.png", help="also draw the diagram")
+    c.add_argument("--basis", choices=("free-free", "load-adapted"), default="free-free",
+                   help="assumed shapes: the free-free modes (default) or the load-adapted basis of the scene's "
+                        "point moments (as flexbeam simulate --basis)")
 
 
 def cmd_campbell(args, err) -> int:
     from flexbeam.cli.common import _check_out, _note
     from flexbeam.scenes import load_scene
 
-    beam = member = None
+    beam = member = basis = None
+    left_out = []
     if args.scene is not None:
         sc = load_scene(args.scene, args.set)
+        from flexbeam.runtime.options import scene_basis
         from flexbeam.scenes.hub import free_beam_only
 
         free_beam_only(sc, "flexbeam campbell")
         beam, member = sc.beam, sc.member
+        basis = scene_basis(sc, args.basis)
+        # the linearisation is about the steady spin of the free structure: say what of the scene it leaves out
+        for what, items in (("loads", sc.point_forces + sc.generalized + sc.point_moments),
+                            ("controllers", sc.controllers)):
+            if items:
+                left_out.append(f"{len(items)} {what if len(items) > 1 else what[:-1]}")
+        if sc.initial != type(sc.initial)():
+            left_out.append("the initial state")
     elif args.set:
         raise OptionError("--set needs a SCENE")
+    elif args.basis != "free-free":
+        raise OptionError("--basis load-adapted needs a SCENE with point moments (its stations)")
     rates = parse_spin_rates(args.spin_rates)
     out = _check_out(args.out)
     if args.plot is not None and Path(args.plot).suffix.lower() != ".png":
         raise OptionError(f"--plot {args.plot!r} is not allowed: give a file name ending in .png")
     mdl = load_model(args.model if args.effects is None else None,
                      effects=None if args.effects is None else ([] if args.effects == "none" else args.effects),
-                     n_axial=args.n_axial, n_bending=args.n_bending, beam=beam, member=member)
+                     n_axial=args.n_axial, n_bending=args.n_bending, beam=beam, member=member, basis=basis)
     diag = campbell(mdl, rates)
+    if left_out:
+        _note(err, "the diagram is of the free structure about a steady spin; it leaves out the scene's "
+              + ", ".join(left_out) + " (flexbeam.linearize takes loads and controllers as inputs)")
     write_campbell_csv(diag, out)
     msg = f"wrote {out} ({rates.size} spin rates x {mdl.n_bending} bending branches, model {mdl.name})"
     if args.plot:
         ref = None
         if mdl.effects != load_model("F", n_bending=mdl.n_bending, beam=mdl.beam).effects:
-            ref = campbell(load_model("F", n_bending=mdl.n_bending, beam=mdl.beam, member=member), rates)
-        crit = load_model("Sz", n_bending=mdl.n_bending, beam=mdl.beam, member=member).critical_spin_rate
+            ref = campbell(load_model("F", n_bending=mdl.n_bending, beam=mdl.beam, member=member, basis=basis), rates)
+        crit = load_model("Sz", n_bending=mdl.n_bending, beam=mdl.beam, member=member, basis=basis).critical_spin_rate
         Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
         plot_campbell(diag, args.plot, reference=ref, critical_rate=crit)
         msg += f" and {args.plot}"
