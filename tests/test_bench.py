@@ -176,7 +176,11 @@ def test_end_to_end_sections(bench_out):
     """The fixed-cost section and the matched-accuracy baselines are measured and reported."""
     out, results = bench_out
     fx = results["fixed"]
-    assert fx["cli_cpu_s"] > fx["base_cpu_s"] > 0 and fx["hand_cpu_s"] > fx["hand_imports_cpu_s"] > 0
+    # measured, and in the order the work implies; not compared to each other to the noise: in tiny
+    # mode the hand-written script's integration is a few ms, below the spread of one process's start-up
+    # CPU on a shared machine (a CI run measured it 0.012 s under its own imports)
+    assert fx["cli_cpu_s"] > fx["base_cpu_s"] > 0 and fx["hand_imports_cpu_s"] > 0
+    assert fx["hand_cpu_s"] > 0.8 * fx["hand_imports_cpu_s"]
     assert math.isclose(fx["ratio_e2e"], fx["hand_beyond_imports_s"] / fx["cli_beyond_start_s"])
     assert len(fx["inproc"]) >= 2 and all(r["total_s"] >= r["integration_s"] for r in fx["inproc"])
     t2 = results["baselines"]["target_freespin"]
