@@ -188,12 +188,9 @@ class Model:
     def damping_ratios(self) -> dict:
         """Damping ratio of each of the model's shapes, D_kk / (2 ω_k) (the modal ratio of mode k for
         the free-free or clamped modes; zeros when undamped)."""
-        fr = self.frequencies
-        out = {}
-        for fam, D in (("bending", self.integrals.Dphi), ("axial", self.integrals.Dpsi)):
-            w = np.asarray(fr[fam], float)
-            out[fam] = np.diag(D) / (2.0 * w) if w.size else np.zeros(0)
-        return out
+        from flexbeam.structure.integrals import ModalDamping
+
+        return ModalDamping(self.integrals.Dpsi, self.integrals.Dphi).zeta(self.frequencies)
 
     def energy(self, nu, nud):
         """Total mechanical energy T + U [J]."""
@@ -298,15 +295,6 @@ class Model:
         return "\n".join(lines)
 
 
-def member_integrals(member, n_axial: int, n_bending: int, effects=None):
-    """(MemberModes, ModalIntegrals) of a free-free member for the generated free-beam models (the
-    lumped bodies' rotary inertia in Jphi, Jphiphi: derive.virtual_work.integrate_lumped_rotary)."""
-    from flexbeam.structure import member_modes
-
-    mm = member_modes(member, n_axial, n_bending)
-    return mm, mm.integrals
-
-
 def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam | None = None,
                basis: Basis | None = None, member=None) -> Model:
     """Build a model.
@@ -355,7 +343,10 @@ def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam
             raise OptionError("the load-adapted basis is not available for a non-uniform member or one with "
                               "lumped bodies yet: its finite-element modes are the basis (issue 21; "
                               "docs/ARCHITECTURE.md)")
-        mm, integrals = member_integrals(member, n_axial, n_bending, eff)
+        from flexbeam.structure import member_modes
+
+        mm = member_modes(member, n_axial, n_bending)  # the bodies' rotary inertia: Jphi, Jphiphi
+        integrals = mm.integrals
     else:
         integrals = modal_integrals(beam, n_axial, n_bending, basis=basis)
     module = importlib.import_module("flexbeam_generated." + _gen.MODULES[eff])

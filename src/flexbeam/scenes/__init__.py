@@ -1133,15 +1133,12 @@ def _make_beam(values: Mapping[str, Any], checks: "_Checks") -> Beam | None:
         kw["damping"] = checks.number("beam.damping", values["damping"], ge=0.0, unit="s")
     if "modal_damping" in values:
         z = values["modal_damping"]
-        zs = z if isinstance(z, list) else None
-        if zs is None:
-            checks.number("beam.modal_damping", None if _is_real(z) else z)  # the "must be" message
-            if _is_real(z):
-                checks.fail("beam.modal_damping", z, "it must be an array of damping ratios, one per "
-                            "bending mode (e.g. [0.005, 0.01])")
+        if not isinstance(z, list):
+            checks.fail("beam.modal_damping", z, "it must be an array of damping ratios, one per "
+                        "bending mode (e.g. [0.005, 0.01])")
             kw["modal_damping"] = None
         else:
-            vals = [checks.number(f"beam.modal_damping[{i}]", v, ge=0.0) for i, v in enumerate(zs, 1)]
+            vals = [checks.number(f"beam.modal_damping[{i}]", v, ge=0.0) for i, v in enumerate(z, 1)]
             for i, v in enumerate(vals, 1):
                 if v is not None and not v < 1.0:
                     checks.fail(f"beam.modal_damping[{i}]", v, "a damping ratio must be < 1 (critical "
