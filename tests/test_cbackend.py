@@ -221,11 +221,11 @@ def test_hub_run_on_c_kernels_equals_numpy(model, kw):
     """A hub scene (Kane's spin-up) with the appendage kernel in C (generated eom_hub_*.c, csrc/hub.c)
     and SciPy's solver equals the NumPy kernels' run: same solver, same steps, kernels equal to round-off."""
     from flexbeam.scenes.hub import kane_scene
-    from flexbeam.runtime.hub import simulate_hub
+    from flexbeam.runtime.simulate import simulate
 
     sc = kane_scene(t_end=4.0)
-    a = simulate_hub(sc, model, n_bending=3, rtol=1e-10, atol=1e-10, backend="numpy", **kw)
-    b = simulate_hub(sc, model, n_bending=3, rtol=1e-10, atol=1e-10, backend="c", **kw)
+    a = simulate(sc, model, n_bending=3, rtol=1e-10, atol=1e-10, backend="numpy", **kw)
+    b = simulate(sc, model, n_bending=3, rtol=1e-10, atol=1e-10, backend="c", **kw)
     assert a.backend == "numpy" and b.backend == "c" and a.status == b.status == "success"
     assert np.array_equal(a.t, b.t)
     assert np.max(np.abs(a.nu - b.nu)) <= 1e-8 * (1.0 + np.max(np.abs(a.nu)))

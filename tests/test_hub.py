@@ -12,7 +12,8 @@ import pytest
 
 import flexbeam_generated as gen
 from flexbeam.scenes.hub import Appendage, ConstantRate, Hub, HubScene, KaneSpinUp, kane_beam, kane_scene
-from flexbeam.runtime.hub import load_hub_model, simulate_hub
+from flexbeam.runtime.hub import load_hub_model
+from flexbeam.runtime.simulate import simulate
 from flexbeam.structure.modes import Beam, bending_frequencies, cantilever_roots
 
 import handwritten_hub as hwh
@@ -170,9 +171,9 @@ def test_kane_zero_order_diverges_first_order_bounded(omega_s):
     """Issue 13: every Ω_s of 4, 6, 10 rad/s exceeds ω₁ = 3.80 rad/s: the zero-order model diverges
     after the spin-up passes ω₁, the first-order one stays bounded (|tip_v| well below 1 m)."""
     sc = kane_scene(omega_s, t_end=20.0, dt_out=0.1)
-    rZ = simulate_hub(sc, "Sz", n_bending=4)
+    rZ = simulate(sc, "Sz", n_bending=4)
     assert rZ.status == "diverged"
-    rF = simulate_hub(sc, {"inertial", "centrifugal", "coriolis", "foreshortening", "rotary"}, n_bending=4)
+    rF = simulate(sc, {"inertial", "centrifugal", "coriolis", "foreshortening", "rotary"}, n_bending=4)
     assert rF.ok
     assert np.abs(rF.columns()["tip_v"]).max() < 1.0
 
@@ -203,7 +204,7 @@ def test_hub_data_reproduces():
     """The committed data are what the code gives now (F at Ω_s = 6 with the report's settings)."""
     hr, data = _hub_data()
     c = next(c for c in data["curves"] if c["omega_s"] == 6.0)
-    r = simulate_hub(kane_scene(6.0, t_end=20.0, dt_out=0.05), "F", n_axial=hr.N_AXIAL, n_bending=hr.N_BENDING)
+    r = simulate(kane_scene(6.0, t_end=20.0, dt_out=0.05), "F", n_axial=hr.N_AXIAL, n_bending=hr.N_BENDING)
     v = r.columns()["tip_v"]
     assert np.abs(v - np.asarray(c["F"]["tip_v"])).max() < 1e-5
 
@@ -282,7 +283,7 @@ def test_symmetric_pair_spun_up_moves_like_the_free_free_beam():
     eff = {"inertial", "centrifugal", "coriolis", "foreshortening"}
     pair = HubScene("pair", "", Hub(), (Appendage(half, 0.0), Appendage(half, np.pi)), t_end=20.0, dt_out=0.5,
                     torque=torque)
-    rh = simulate_hub(pair, effects=eff, n_bending=4, rtol=1e-7)
+    rh = simulate(pair, effects=eff, n_bending=4, rtol=1e-7)
     beam = Scene(name="beam", description="", beam=whole, t_end=20.0, dt_out=0.5,
                  point_moments=(PointMoment(0.0, torque, "hub"),))
     rb = flexbeam.simulate(beam, effects=eff, n_bending=8, rtol=1e-7, basis="load-adapted", backend="numpy")

@@ -17,7 +17,8 @@ import pytest
 import flexbeam
 from flexbeam.errors import SceneError
 from flexbeam.scenes.hub import Appendage, Hub, HubScene
-from flexbeam.runtime.hub import load_hub_model, simulate_hub
+from flexbeam.runtime.hub import load_hub_model
+from flexbeam.runtime.simulate import simulate
 from flexbeam.structure.modes import Beam
 from flexbeam.scenes.profiles import CosineTorque
 from flexbeam.scenes import Scene, PointMoment, load_scene, scene_to_document
@@ -127,7 +128,7 @@ def test_bus_torque_and_centre_moment_move_the_tips_alike(damping):
     arm = ARM if damping is None else Beam(**_fields(ARM), damping=damping)
     hs = HubScene("bus", "", Hub(0.0, M_BUS, J_BUS), (Appendage(arm, 0.0), Appendage(arm, math.pi)),
                   t_end=8.0, dt_out=0.05, torque=prof)
-    h = simulate_hub(hs, effects=EFF_HUB, n_bending=N_ARM, rtol=1e-10, atol=1e-12)
+    h = simulate(hs, effects=EFF_HUB, n_bending=N_ARM, rtol=1e-10, atol=1e-12)
     whole = WHOLE if damping is None else Beam(**_fields(WHOLE), damping=damping)
     sc = Scene(name="beam", description="", beam=whole, t_end=8.0, dt_out=0.05,
                point_moments=(PointMoment(0.0, prof),), member=truss(damping))
@@ -364,7 +365,7 @@ def test_hub_scene_mass_tables_and_a_run(tmp_path):
     assert boom.beam.damping == 0.002
     runs = {}
     for backend in ("numpy", "c"):
-        runs[backend] = simulate_hub(sc, effects=EFF_HUB, n_bending=3, rtol=1e-10, atol=1e-12, backend=backend)
+        runs[backend] = simulate(sc, effects=EFF_HUB, n_bending=3, rtol=1e-10, atol=1e-12, backend=backend)
         assert runs[backend].ok, runs[backend].message
     a, b = runs["numpy"], runs["c"]
     assert np.max(np.abs(a.nu - b.nu)) < 1e-8 * max(1.0, np.abs(a.nu).max())
@@ -413,3 +414,156 @@ sensor_x = 0.0
     assert abs(a.nu[-1, 2] - 0.2) < 0.02  # the slew is done
     assert np.max(np.abs(a.nu - b.nu)) < 1e-6 * max(1.0, np.abs(a.nu).max())
     assert "u_point_moment@0" in a.columns() or any(k.startswith("u_point_moment") for k in a.columns())
+
+
+# -- one runtime: a free bus with two arrays carrying loads and a controller ------------------------
+def _loaded_pair(damping=None, t_end=3.0):
+    """The same structure twice: a free bus with two arrays (hub description) and the free-free beam of
+    twice the length with the bus as a central body (member description); a dead transverse force at
+    the tip of one array; a PD controller on the bus angle commanding a torque on the bus."""
+    from flexbeam.scenes import AttitudeController, PointForce
+    from flexbeam.scenes.profiles import Slew
+
+    force = Slew(2.0, 0.0, 1.0)  # N: 0 -> 2 N over the first second, then held
+    arm = ARM if damping is None else Beam(**_fields(ARM), damping=damping)
+    ref = Slew(0.05, 0.0, 2.0)  # rad
+    ct_hub = AttitudeController(ref, kp=400.0, kd=300.0, sample_rate=20.0, sensor="frame", actuator="torque",
+                                derivative="rate", label="bus")
+    hs = HubScene("bus", "", Hub(0.0, M_BUS, J_BUS), (Appendage(arm, 0.0, "a"), Appendage(arm, math.pi, "b")),
+                  t_end=t_end, dt_out=0.05, point_forces=(PointForce(ARM.length, "inertial", ZERO_P, force, "tip",
+                                                                      member=0),),
+                  controllers=(ct_hub,))
+    whole = WHOLE if damping is None else Beam(**_fields(WHOLE), damping=damping)
+    ct_beam = AttitudeController(ref, kp=400.0, kd=300.0, sample_rate=20.0, sensor="tangent", sensor_x=0.0,
+                                 actuator="point_moment", actuator_x=0.0, derivative="rate", label="bus")
+    sc = Scene(name="beam", description="", beam=whole, t_end=t_end, dt_out=0.05,
+               point_forces=(PointForce(10.0, "inertial", ZERO_P, force, "tip"),), controllers=(ct_beam,),
+               member=truss(damping))
+    return hs, sc
+
+
+from flexbeam.scenes.profiles import Constant as _Constant  # noqa: E402
+
+ZERO_P = _Constant(0.0)
+
+
+@pytest.mark.parametrize("damping", [None, pytest.param(0.01, marks=pytest.mark.slow)])
+def test_bus_with_loaded_arrays_and_a_controller_matches_the_member_description(damping):
+    """Loads at (array, x) and a closed loop on a hub scene run through the one simulate: the tips move
+    as in the free-free member description of the same structure (0.1 % of the peak deflection),
+    with the same held commands; undamped and damped."""
+    hs, sc = _loaded_pair(damping)
+    h = simulate(hs, effects=EFF_HUB, n_bending=N_ARM, rtol=1e-8, atol=1e-11)
+    f = flexbeam.simulate(sc, effects=EFF_FREE, n_bending=N_FREE, rtol=1e-8, atol=1e-11)
+    assert h.ok and f.ok, (h.message, f.message)
+    tips = _tips_inertial(h)
+    defl = np.max(np.abs(h.tips[:, :, 1]))
+    assert defl > 1e-3, defl  # the arms bend
+    err = max(np.max(np.abs(tips[:, 0] - f.points["r"])), np.max(np.abs(tips[:, 1] - f.points["l"])))
+    assert err < 1e-3 * defl, (err, defl)
+    uh, uf = h.columns()["u_torque"], f.columns()["u_point_moment@0"]
+    assert np.max(np.abs(uh)) > 1.0  # the controller acts
+    assert np.max(np.abs(uh - uf)) < 1e-3 * np.max(np.abs(uh))
+    print(f"tip error {err:.3g} m = {err / defl:.2e} of the peak deflection {defl:.3g} m")
+
+
+def test_hub_balances_close_under_a_torque_and_damping():
+    """On a free hub with an asymmetric pair (a tip mass on one array: the hub centre moves) and damping,
+    driven by a hub torque τ(t): the angular momentum about the origin is ∫τ dt and the energy plus the
+    dissipated work is ∫τ θ̇ dt (the torque's work), to the integration tolerance."""
+    from scipy.integrate import cumulative_simpson
+
+    arm = Beam(**_fields(ARM), damping=0.02)
+    prof = CosineTorque(15.0, 3.0)
+    hs = HubScene("bus", "", Hub(0.0, M_BUS, J_BUS),
+                  (Appendage(arm, 0.0, "a", bodies=(LumpedBody(10.0, 3.0, 0.5),)), Appendage(arm, 2.0, "b")),
+                  t_end=5.0, dt_out=0.01, torque=prof)
+    r = simulate(hs, effects=flexbeam.PRESETS["F"] - {"axial"}, n_bending=4, rtol=1e-10, atol=1e-12)
+    assert r.ok, r.message
+    c = r.columns()
+    tau = np.array([prof(t) for t in r.t])
+    H_expected = cumulative_simpson(tau, x=r.t, initial=0.0)
+    scale = np.max(np.abs(H_expected))
+    assert np.max(np.abs(c["angmom"] - H_expected)) < 1e-6 * scale
+    W = cumulative_simpson(tau * c["theta_dot"], x=r.t, initial=0.0)
+    assert c["dissipated"][-1] > 1e-6 * np.max(np.abs(W))  # the damping dissipates
+    assert np.max(np.abs(c["energy"] + c["dissipated"] - W)) < 1e-6 * np.max(np.abs(W))
+    assert np.max(np.hypot(c["xc"], c["yc"])) > 1e-4  # the hub centre moves (about it, H is not ∫τ dt)
+
+
+@requires_cc
+def test_hub_with_loads_and_a_controller_runs_the_same_on_c_kernels():
+    hs, _ = _loaded_pair(0.01, t_end=2.0)
+    a = simulate(hs, effects=EFF_HUB, n_bending=3, rtol=1e-10, atol=1e-12, backend="numpy")
+    b = simulate(hs, effects=EFF_HUB, n_bending=3, rtol=1e-10, atol=1e-12, backend="c")
+    assert a.ok and b.ok and a.backend == "numpy" and b.backend == "c"
+    assert np.max(np.abs(a.nu - b.nu)) <= 1e-8 * (1.0 + np.max(np.abs(a.nu)))
+
+
+HUB_LOADS = """
+name = "bus2"
+t_end = 1.0
+dt_out = 0.05
+[hub]
+mass = 50.0
+inertia = 20.0
+[[appendage]]
+label = "a"
+[[appendage]]
+label = "b"
+angle = 3.141592653589793
+[[load]]
+type = "point_force"
+appendage = "a"
+x = "tip"
+frame = "body"
+fy = {kind = "constant", value = 1.0}
+[[load]]
+type = "point_moment"
+appendage = "b"
+x = 5.0
+moment = {kind = "constant", value = 0.5}
+[[load]]
+type = "torque"
+profile = {kind = "constant", value = 2.0}
+[[controller]]
+reference = {kind = "constant", value = 0.0}
+kp = 100.0
+kd = 50.0
+sample_rate = 10.0
+"""
+
+
+def test_hub_scene_file_with_loads_and_a_controller_round_trips(tmp_path):
+    from flexbeam.scenes.hub import HubScene
+
+    p = tmp_path / "bus.toml"
+    p.write_text(HUB_LOADS)
+    sc = load_scene(p)
+    assert isinstance(sc, HubScene)
+    assert [(f.member, f.x, f.frame) for f in sc.point_forces] == [(0, ARM.length, "body")]
+    assert [(m.member, m.x) for m in sc.point_moments] == [(1, 5.0)]
+    assert [g.dof for g in sc.generalized] == ["theta"] and len(sc.controllers) == 1
+    (tmp_path / "again.toml").write_text(sc.to_toml())
+    again = load_scene(tmp_path / "again.toml")
+    assert again.point_forces == sc.point_forces and again.point_moments == sc.point_moments
+    assert again.generalized == sc.generalized and again.controllers == sc.controllers
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (('appendage = "a"\nx = "tip"', 'x = "tip"'), "appendage is missing"),
+    (('x = 5.0', 'x = 11.0'), "on the boom"),
+    (('type = "torque"', 'type = "couple"\nmoment = {kind = "constant", value = 1.0}'), "no meaning on a hub"),
+    (('kp = 100.0', 'kp = 100.0\nsensor = "tangent"\nsensor_x = 1.0'), "hub angle"),
+    (('appendage = "b"', 'appendage = "c"'), "label of an [[appendage]]"),
+])
+def test_hub_load_and_controller_mistakes_are_named(tmp_path, edit, needle):
+    text = HUB_LOADS.replace(*edit)
+    assert text != HUB_LOADS
+    if "couple" in edit[1]:
+        text = text.replace('profile = {kind = "constant", value = 2.0}\n', "")
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    with pytest.raises((SceneError, flexbeam.OptionError)) as e:
+        load_scene(p)
+    assert needle in str(e.value), str(e.value)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from flexbeam.scenes.hub import kane_scene
-from flexbeam.runtime.hub import simulate_hub
+from flexbeam.runtime.simulate import simulate
 from flexbeam.io import atomic_write_text
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -38,7 +38,7 @@ CONVERGED = 10
 def _run(omega_s, model, **kw):
     sc = kane_scene(omega_s, t_end=20.0, dt_out=0.05)
     c0 = time.process_time()
-    r = simulate_hub(sc, model, **kw)
+    r = simulate(sc, model, **kw)
     cpu = time.process_time() - c0
     c = r.columns()
     return r, c, cpu

@@ -204,7 +204,7 @@ class Actuation:
         self.model = model
         self.n = model.n
         self.u = np.zeros(len(self.names))
-        L = model.beam.length
+        L = model.beam.length if model.beam is not None else math.nan  # a hub: no couple, no stations
         self.L = L
         self.has_couple = "couple" in self.names
         self.P = model.points([-0.5 * L, 0.5 * L]) if self.has_couple else None
@@ -362,6 +362,10 @@ class ClosedLoop:
             if sp.actuator not in ACTUATORS:
                 raise OptionError(f"controller {sp.label or i + 1!r}: actuator {sp.actuator!r} is unknown: choose "
                                   "one of " + ", ".join(map(repr, ACTUATORS)))
+            if model.beam is None:  # a hub: the scene checked that sensor and actuator are the hub's
+                pd = PDController(sp)
+                digitals.append(_Digital(pd, sp.sample_rate, sp.label or f"controller[{i + 1}]", sp))
+                continue
             half = 0.5 * model.beam.length
             if sp.actuator_x is not None and not isinstance(sp.actuator_x, str) \
                     and abs(float(sp.actuator_x)) > half * (1 + 1e-9):
@@ -378,6 +382,9 @@ class ClosedLoop:
 
     # measurements ------------------------------------------------------------------------------
     def _shape(self, x):
+        if self.model.beam is None:
+            raise OptionError("Measurement.tangent/deflection at a station are not available on a hub scene yet: "
+                              "the hub angle is m.theta, the modal coordinates m.eta (docs/ARCHITECTURE.md)")
         if isinstance(x, str):
             from flexbeam.scenes import _NAMED_X
 
@@ -396,8 +403,11 @@ class ClosedLoop:
 
     def measure(self, t, y) -> Measurement:
         nr, ie = self.nr, self.ie
+        bi = getattr(self.model, "bending_index", None)  # a hub: every appendage's η, in order
+        eta, etad = (np.array(y[ie:nr]), np.array(y[nr + ie:2 * nr])) if bi is None else (
+            np.array(y[bi]), np.array(y[nr + bi]))
         return Measurement(float(t), float(y[2]), float(y[nr + 2]), float(y[0]), float(y[1]), float(y[nr]),
-                           float(y[nr + 1]), np.array(y[ie:nr]), np.array(y[nr + ie:2 * nr]), self._shape)
+                           float(y[nr + 1]), eta, etad, self._shape)
 
     def _call(self, i, t, meas):
         d = self.digitals[i]
@@ -407,6 +417,10 @@ class ClosedLoop:
                               "{actuator: command}, e.g. {'torque': 12.0} (actuators: " + ", ".join(ACTUATORS) + ")")
         norm = {}
         for k, v in out.items():
+            if self.model.beam is None and k != "torque":  # a hub scene
+                raise OptionError(f"controller {d.label!r} returned actuator {k!r}: on a hub scene the actuator is the "
+                                  "hub torque ('torque'); couples and point moments at stations of an appendage are "
+                                  "not available yet (docs/ARCHITECTURE.md)")
             if k == "point_moment" or (isinstance(k, tuple) and k and k[0] == "point_moment"
                                        and not _is_point_moment(k)):
                 raise OptionError(f"controller {d.label!r}: actuator {k!r}: " + _POINT_MOMENT)

@@ -1,4 +1,4 @@
-"""A rigid hub with cantilevered appendages (issue 13): the generated hub models, assembled.
+"""A rigid hub with cantilevered appendages: the generated hub models, assembled (one model of the runtime).
 
 Each appendage k is one beam clamped at its root x = r (the hub radius) to the hub, mounted at the
 angle α_k. Its equations are the generated model of the clamped description (derive.beam.HUB,
@@ -11,14 +11,16 @@ deformation rows are each appendage's own.
 Coordinates: ν = (x_b, y_b, θ, q⁽¹⁾, η⁽¹⁾, q⁽²⁾, η⁽²⁾, …) — the hub centre [m], the hub angle [rad],
 then each appendage's axial and bending modal coordinates (clamped-free modes, mass-normalised).
 
-Hub motion:
-- ``prescribed``: the hub centre is fixed and θ(t), θ̇(t), θ̈(t) are given (rheonomic: θ is not an
-  unknown). Only the deformation rows are integrated, M_dd z̈ = f_d − M_dθ θ̈; the torque the drive
-  must supply is the θ row's residual (column ``torque``).
-- ``free``: the hub and its appendages float; a torque profile on the hub drives them.
-
-The runtime uses NumPy and SciPy's solve_ivp (the compiled backend's DOP853 driver is generated for
-the free beam only). It never imports SymPy.
+:class:`HubModel` has the interface the runtime integrates (flexbeam.runtime.simulate: ``rhs``,
+``residual_jacobians``, the load projections at stations ``(appendage, x)``, energies, angular
+momentum), so a hub scene runs through the same ``simulate`` and returns the same ``Result`` as a
+free beam: loads at stations of the appendages, hub torques, controllers, progress, partial results.
+Hub motion (flexbeam.scenes.hub.HubScene):
+- ``prescribed``: the hub centre is fixed and θ(t), θ̇(t), θ̈(t) are given (rheonomic: the runtime
+  solves the deformation rows M_dd z̈ = f_d − M_dθ θ̈; the torque the drive must supply is the θ row's
+  residual, column ``torque``).
+- ``free``: the hub and its appendages float; torques and loads drive them.
+The runtime never imports SymPy.
 """
 
 from __future__ import annotations
@@ -26,22 +28,24 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
-import numbers
-import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 import flexbeam_generated as _gen
 
-from flexbeam.errors import OptionError, ParameterError, SolverError
-from flexbeam.runtime.model import EFFECTS, resolve_effects
-from flexbeam.structure.modes import Basis, Beam, modal_integrals, point_eval
+from flexbeam.errors import OptionError
+from flexbeam.runtime.model import EFFECTS, critical_spin_rate, resolve_effects
+from flexbeam.structure.modes import Basis, modal_integrals, point_eval
 
-__all__ = ["HubModel", "HubResult", "load_hub_model", "simulate_hub", "HUB_METHODS"]
+__all__ = ["HubModel", "HubPoints", "load_hub_model", "HUB_METHODS"]
+
+#: the methods a hub run takes (SciPy's solvers; the compiled DOP853 integrator is the free beam's)
+HUB_METHODS = ("DOP853", "RK45", "Radau", "BDF", "LSODA")
 
 from flexbeam.scenes.hub import (Appendage, ConstantRate, Hub, HubScene, KaneSpinUp,  # noqa: F401 (re-exported)
-                                 _real, free_beam_only, kane_beam, kane_scene, uniform_beam_only)
+                                 free_beam_only, kane_beam, kane_scene, uniform_beam_only)
 
 DESCRIPTION = "hub"
 
@@ -58,8 +62,25 @@ class _Integrals:
         self.Mh, self.Jh = float(Mh), float(Jh)
 
 
+@dataclass(frozen=True)
+class HubPoints:
+    """Stations on the appendages: ``entries[j] = (k, PointEval of one point)`` (x from the hub centre in
+    appendage k's frame: the root at r)."""
+
+    entries: tuple
+    stations: tuple  #: (k, x from the root) as given
+
+    @property
+    def n(self) -> int:
+        return len(self.entries)
+
+
 class HubModel:
     """The assembled equations M(ν) ν̈ = f(ν, ν̇) + F of a hub with appendages for one effect set."""
+
+    description = "hub"
+    member = None  #: the appendages are the members (their lumped bodies: member_modes)
+    beam = None  #: no single beam (each appendage has its own: appendages[k].beam)
 
     def __init__(self, effects, name: str, hub: Hub, appendages, n_axial: int, n_bending: int):
         self.effects = frozenset(effects)
@@ -122,18 +143,144 @@ class HubModel:
             f[ix] += fk
         return M, f
 
-    def energy(self, nu, nud) -> float:
-        T = U = 0.0
+    # -- the interface the runtime integrates (as flexbeam.runtime.model.Model) ---------------------
+    def _assemble(self, fn, *vecs, angle=(True,), square=True):
+        out = np.zeros((self.n, self.n)) if square else np.zeros(self.n)
         for k, I in enumerate(self.integrals):
-            nuk, nudk = self._local(k, nu, True), self._local(k, nud, False)
-            T += float(self.module.kinetic_energy(nuk, nudk, I))
-            U += float(self.module.potential_energy(nuk, I))
-        return T + U
+            loc = [self._local(k, v, a) for v, a in zip(vecs, angle + (False,) * (len(vecs) - len(angle)))]
+            ix = self.index[k]
+            if square:
+                out[np.ix_(ix, ix)] += fn(*loc, I)
+            else:
+                out[ix] += fn(*loc, I)
+        return out
+
+    def mass_matrix(self, nu):
+        return self._assemble(self.module.mass_matrix, nu)
+
+    def stiffness(self, nud):
+        return self._assemble(self.module.stiffness, nud, angle=(False,))
+
+    def residual_jacobians(self, nu, nud, nudd):
+        """(∂R/∂ν, ∂R/∂ν̇) of R = M ν̈ + K ν − Q, assembled (the angle enters each appendage as θ + α_k)."""
+        Jp, Jv = np.zeros((self.n, self.n)), np.zeros((self.n, self.n))
+        for k, I in enumerate(self.integrals):
+            a, b = self.module.residual_jacobians(self._local(k, nu, True), self._local(k, nud, False),
+                                                  self._local(k, nudd, False), I)
+            ix = np.ix_(self.index[k], self.index[k])
+            Jp[ix] += a
+            Jv[ix] += b
+        return Jp, Jv
+
+    def kinetic_energy(self, nu, nud) -> float:
+        return float(sum(self.module.kinetic_energy(self._local(k, nu, True), self._local(k, nud, False), I)
+                         for k, I in enumerate(self.integrals)))
+
+    def potential_energy(self, nu) -> float:
+        return float(sum(self.module.potential_energy(self._local(k, nu, True), I) for k, I in enumerate(self.integrals)))
+
+    def energy(self, nu, nud) -> float:
+        return self.kinetic_energy(nu, nud) + self.potential_energy(nu)
+
+    @property
+    def is_damped(self) -> bool:
+        return any(np.any(I.Dphi) or np.any(I.Dpsi) for I in self.integrals)
+
+    def dissipation(self, nud) -> float:
+        """Power dissipated by the appendages' structural damping ν̇ᵀ D ν̇ [W] (generated)."""
+        return float(sum(self.module.dissipation(self._local(k, nud, False), I) for k, I in enumerate(self.integrals)))
+
+    @property
+    def is_lagrangian(self) -> bool:
+        return len({"inertial", "centrifugal", "coriolis"} & self.effects) in (0, 3)
 
     def angular_momentum(self, nu, nud) -> float:
-        """About the hub centre: row θ of M times ν̇ [kg m²/s] (the hub centre at rest)."""
-        M, _ = self.rhs(nu, nud)
-        return float(M[2] @ np.asarray(nud, float))
+        """About the inertial origin [kg m²/s]: row θ of M times ν̇ (about the moving hub centre) plus
+        r_b × p (p: the linear momentum, rows x_b, y_b); conserved without external loads."""
+        nud = np.asarray(nud, float)
+        M = self.mass_matrix(nu)
+        p = M[:2] @ nud
+        return float(M[2] @ nud + nu[0] * p[1] - nu[1] * p[0])
+
+    def dof_index(self, dof: str) -> int:
+        names = self.coordinate_names()
+        nm = {"x": "x_b", "y": "y_b"}.get(dof, dof)
+        if nm not in names:
+            raise OptionError(f"generalized load on {dof!r}: the hub model has the coordinates {', '.join(names)}")
+        return names.index(nm)
+
+    @property
+    def bending_index(self) -> np.ndarray:
+        """Indices in ν of every appendage's bending coordinates (in order)."""
+        na, nb = self.n_axial, self.n_bending
+        return np.concatenate([self.index[k][3 + na:3 + na + nb] for k in range(len(self.appendages))])
+
+    def points(self, stations) -> HubPoints:
+        """Mode values at stations ``(k, x)``: appendage k, x [m] from its root (0 <= x <= L_k)."""
+        entries = []
+        for st in stations:
+            try:
+                k, x = st
+                k = int(k)
+                x = float(x)
+            except (TypeError, ValueError):
+                raise OptionError(f"a station on a hub model is (appendage index, x from its root), got {st!r}") from None
+            if not 0 <= k < len(self.appendages):
+                raise OptionError(f"station {st!r}: the hub has appendages 0 to {len(self.appendages) - 1}")
+            r = self.hub.radius
+            mm = self.member_modes[k]
+            P = mm.point_eval([r + x]) if mm is not None else point_eval(
+                self.appendages[k].beam, (r + x,), self.n_axial, self.n_bending, basis=self.basis)
+            entries.append((k, P))
+        return HubPoints(tuple(entries), tuple(tuple(s) for s in stations))
+
+    def point_positions(self, nu, HP: HubPoints) -> np.ndarray:
+        """Inertial positions (n, 2) [m] of the stations."""
+        out = np.zeros((HP.n, 2))
+        for j, (k, P) in enumerate(HP.entries):
+            out[j] = self.module.point_positions(self._local(k, nu, True), P)[0]
+        return out
+
+    def load_projection(self, nu, HP: HubPoints, fb, fi):
+        """Generalized forces of point forces at the stations (fb: components in each appendage's mount frame)."""
+        g = np.zeros(self.n)
+        fb, fi = np.asarray(fb, float), np.asarray(fi, float)
+        for j, (k, P) in enumerate(HP.entries):
+            g[self.index[k]] += self.module.load_projection(self._local(k, nu, True), P, fb[j:j + 1], fi[j:j + 1])
+        return g
+
+    def load_jacobian(self, nu, HP: HubPoints, fb, fi):
+        J = np.zeros((self.n, self.n))
+        fb, fi = np.asarray(fb, float), np.asarray(fi, float)
+        for j, (k, P) in enumerate(HP.entries):
+            ix = self.index[k]
+            J[np.ix_(ix, ix)] += self.module.load_jacobian(self._local(k, nu, True), P, fb[j:j + 1], fi[j:j + 1])
+        return J
+
+    def load_projection_moment(self, nu, HP: HubPoints, m):
+        g = np.zeros(self.n)
+        m = np.asarray(m, float)
+        for j, (k, P) in enumerate(HP.entries):
+            g[self.index[k]] += self.module.load_projection_moment(self._local(k, nu, True), P, m[j:j + 1])
+        return g
+
+    def tip_matrix(self) -> np.ndarray:
+        """(n_appendages, n): the tip deflection of each appendage from ν (its bending rows)."""
+        T = np.zeros((len(self.appendages), self.n))
+        na, nb = self.n_axial, self.n_bending
+        for k, P in enumerate(self.tips):
+            T[k, self.index[k][3 + na:3 + na + nb]] = P.phi[0]
+        return T
+
+    def effective_stiffness(self, theta_dot: float) -> np.ndarray:
+        nud = np.zeros(self.n)
+        nud[2] = theta_dot
+        return self.stiffness(nud)[3:, 3:]
+
+    @cached_property
+    def critical_spin_rate(self) -> float:
+        """Spin rate θ̇ at which K(θ̇) of the deformation dofs stops being positive definite (inf if never)."""
+        return critical_spin_rate(self)
 
     def tip(self, k, nu):
         """Tip of appendage k in its mount frame: (axial, transverse) displacement [m] from (r + L, 0)."""
@@ -192,94 +339,32 @@ def load_hub_model(scene_or_hub, model="F", *, effects=None, n_axial=None, n_ben
 
 
 # --------------------------------------------------------------------------------------------
-# simulation
+# what flexbeam.runtime.simulate asks of a hub run
 # --------------------------------------------------------------------------------------------
-@dataclass
-class HubResult:
-    """Trajectory of a hub run (the same bookkeeping as flexbeam.runtime.simulate.Result)."""
-
-    scene: HubScene
-    model: HubModel
-    method: str
-    rtol: float
-    atol: float
-    t: np.ndarray
-    nu: np.ndarray
-    nud: np.ndarray
-    tips: np.ndarray  #: (n_t, n_appendages, 2) tip (u, v) in each appendage's mount frame [m]
-    torque: np.ndarray  #: the hub torque (prescribed: what the drive supplies; free: the applied one) [N m]
-    energy: np.ndarray
-    status: str = "success"
-    message: str = ""
-    nfev: int = 0
-    njev: int = 0
-    nlu: int = 0
-    nsteps: int = 0
-    cpu_time: float = 0.0
-    wall_time: float = 0.0
-    warnings: list = field(default_factory=list)
-    backend: str = "numpy"
-    method_reason: str = ""
-
-    @property
-    def ok(self) -> bool:
-        return self.status == "success"
-
-    def columns(self) -> dict:
-        """t, theta, theta_dot, tip_u, tip_v (first appendage; tip_u_k, tip_v_k for the others), torque,
-        energy, then the modal coordinates."""
-        cols = {"t": self.t, "theta": self.nu[:, 2], "theta_dot": self.nud[:, 2]}
-        for k in range(self.tips.shape[1]):
-            sfx = "" if k == 0 else f"_{k + 1}"
-            cols["tip_u" + sfx] = self.tips[:, k, 0]
-            cols["tip_v" + sfx] = self.tips[:, k, 1]
-        cols["torque"] = self.torque
-        cols["energy"] = self.energy
-        if not self.scene.prescribed:
-            cols["xc"], cols["yc"] = self.nu[:, 0], self.nu[:, 1]
-        for i, nm in enumerate(self.model.coordinate_names()[3:]):
-            cols[nm] = self.nu[:, 3 + i]
-        return cols
-
-    def meta(self) -> dict:
-        from flexbeam.runtime.result import run_record
-
-        sc, m = self.scene, self.model
-        return {
-            **run_record(self), "scene": sc.name, "params": dict(sc.params),
-            "configuration": "hub", "model": m.name,
-            "effects": [e for e in EFFECTS if e in m.effects], "n_axial": m.n_axial, "n_bending": m.n_bending,
-            "appendages": len(m.appendages), "hub": dataclasses.asdict(sc.hub),
-            "motion": sc.motion.describe() if hasattr(sc.motion, "describe") else ("free" if sc.motion is None else "prescribed"),
-            "basis": m.basis.describe(), "axial": "dynamic" if m.n_axial else "none",
-            "output_foreshortening": False,
-        }
-
-
-HUB_METHODS = ("DOP853", "RK45", "Radau", "BDF", "LSODA")
-
-
-def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, effects=None, method=None,
-                 rtol=None, atol=None, progress=None, max_deflection: float | None = None, **ignored) -> HubResult:
-    """Integrate a hub scene; never raises on divergence (status 'diverged', partial result kept).
-
-    max_deflection: stop when a tip deflection |v| exceeds it [m] (default: the appendage length,
-    beyond which the small-deformation models mean nothing)."""
-    from scipy.integrate import solve_ivp
-
-    backend = ignored.pop("backend", None) or "numpy"
+def prepare_hub_run(scene, model, n_axial, n_bending, effects, basis, axial, backend, method):
+    """(model, axial, backend, method, reason) of a hub scene's run, with the options checked."""
+    if basis not in (None, "clamped-free"):
+        raise OptionError(f"basis {basis!r}: the appendages of a hub scene use their clamped-free modes (the "
+                          "load-adapted basis is built for the free-free beam; docs/ARCHITECTURE.md)")
+    if isinstance(model, HubModel):
+        if n_axial is not None or n_bending is not None or effects is not None:
+            raise OptionError("model is already built (a HubModel): pass n_axial, n_bending and effects to "
+                              "load_hub_model instead")
+        if model.hub != scene.hub or model.appendages != scene.appendages:
+            raise OptionError("the hub model was built for another hub or other appendages than the scene's: "
+                              "build it with load_hub_model(scene, ...)")
+        mdl = model
+    else:
+        mdl = load_hub_model(scene, model, effects=effects, n_axial=n_axial, n_bending=n_bending)
+    if axial not in ("auto", "dynamic"):
+        raise OptionError(f"axial = {axial!r} is not available on hub scenes yet: the reduced and quasi-static axial "
+                          "dofs need the generated stretch and reduced system of the clamped description, which "
+                          "`make derive` does not write for hubs yet (docs/ARCHITECTURE.md); use axial='dynamic'")
     if backend not in ("auto", "numpy", "c"):
-        raise OptionError(f"backend {backend!r} is not available for hub scenes: choose 'numpy' or 'c' (the C "
-                          "kernels of the appendages with SciPy's solvers)")
-    unsupported = {k: v for k, v in ignored.items() if v not in (None, False, "auto", "dynamic", "numpy", True)}
-    if unsupported:
-        raise OptionError(f"option(s) {', '.join(sorted(unsupported))} are not available for hub scenes yet "
-                          "(the hub runtime is NumPy + SciPy only, dynamic axial dofs)")
-    if not isinstance(scene, HubScene):
-        raise OptionError(f"simulate_hub needs a flexbeam.scenes.hub.HubScene, got {type(scene).__name__}")
-    m = model if isinstance(model, HubModel) else load_hub_model(scene, model, effects=effects, n_axial=n_axial,
-                                                                  n_bending=n_bending)
-    if method is None and m.n_axial:
+        raise OptionError(f"backend {backend!r} is not available for hub scenes: choose 'numpy' or 'c' (the C kernels "
+                          "of the appendages with SciPy's solvers)")
+    backend = "c" if backend == "c" else "numpy"  # 'auto' stays on NumPy: the C integrator is the free beam's
+    if method is None and mdl.n_axial:
         method, reason = "Radau", ("default with axial dofs: the clamped-free axial modes make the system stiff "
                                    "(Radau against DOP853 on kane: docs/hub.md)")
     elif method is None:
@@ -287,110 +372,53 @@ def simulate_hub(scene: HubScene, model="F", *, n_axial=None, n_bending=None, ef
     else:
         reason = "chosen by the user"
     if method not in HUB_METHODS:
-        raise OptionError(f"method {method!r} is unknown: choose one of {', '.join(HUB_METHODS)}")
-    rtol = 1e-8 if rtol is None else _real("rtol", rtol, gt=0.0)
-    atol = rtol if atol is None else _real("atol", atol, gt=0.0)
-    limit = max_deflection if max_deflection is not None else max(a.beam.length for a in m.appendages)
-    n, d = m.n, slice(3, m.n)
-    nd = n - 3
-    kernel = None
-    if backend == "c":  # asked for explicitly ('auto' stays on NumPy for hub scenes)
-        from flexbeam.runtime import cbackend
-        try:
-            lib = cbackend.library(m.module.__name__)
-        except cbackend.fast.NotCompilable as exc:
-            raise OptionError(f"backend 'c' is not available for this hub run: {exc}") from None
-        kernel = cbackend.hub_rhs(lib, m.integrals, m.n_axial, m.n_bending)
-    counters = {"nfev": 0}
-    prescribed = scene.prescribed
+        raise OptionError(f"method {method!r} is not available for hub scenes: choose one of {', '.join(HUB_METHODS)}")
+    if backend == "c":
+        reason += "; the appendages' C kernels with SciPy's solver"
+    return mdl, "dynamic", backend, method, reason
 
-    def full_state(t, y):
-        nu, nud = np.zeros(n), np.zeros(n)
-        if prescribed:
-            th, thd, thdd = scene.motion(t)
-            nu[2], nud[2] = th, thd
-            nu[d], nud[d] = y[:nd], y[nd:]
-            return nu, nud, thdd
-        nu[:], nud[:] = y[:n], y[n:]
-        return nu, nud, None
 
-    def applied_torque(t):
-        return float(scene.torque(t)) if scene.torque is not None else 0.0
+def c_kernel(mdl: HubModel):
+    """The appendages' C kernel (flexbeam.runtime.cbackend.hub_rhs) for HubModel.rhs."""
+    from flexbeam.runtime import cbackend
 
-    def deriv(t, y):
-        counters["nfev"] += 1
-        if progress is not None and counters["nfev"] % 500 == 0:
-            progress(t, scene.t_end)
-        nu, nud, thdd = full_state(t, y)
-        M, f = m.rhs(nu, nud, kernel)
-        if prescribed:
-            acc = np.linalg.solve(M[d, d], f[d] - M[d, 2] * thdd)
-            return np.concatenate([y[nd:], acc])
-        f[2] += applied_torque(t)
-        acc = np.linalg.solve(M, f)
-        return np.concatenate([y[n:], acc])
-
-    def diverged(t, y):
-        nu, _, _ = full_state(t, y)
-        return limit - max(abs(m.tip(k, nu)[1]) for k in range(len(m.appendages)))
-
-    diverged.terminal = True
-    t_out = scene.output_times()
-    y0 = np.zeros(2 * (nd if prescribed else n))
-    if scene.motion is not None:
-        breaks = tuple(getattr(scene.motion, "edges", lambda: ())())
-    else:
-        breaks = tuple(scene.torque.breakpoints) if scene.torque is not None else ()
-    edges = [0.0] + sorted({float(e) for e in breaks if 0.0 < e < scene.t_end}) + [scene.t_end]
-    c0, w0 = time.process_time(), time.perf_counter()
-    ts, ys, status, message = [], [], "success", ""
-    nsteps = njev = nlu = 0
-    y = y0
     try:
-        for a, b in zip(edges[:-1], edges[1:]):
-            sel = t_out[(t_out >= a) & (t_out <= b)]
-            if ts and len(sel) and sel[0] <= ts[-1][-1]:
-                sel = sel[1:]
-            sol = solve_ivp(deriv, (a, b), y, method=method, rtol=rtol, atol=atol, events=diverged,
-                            dense_output=True)
-            nsteps += max(len(sol.t) - 1, 0)
-            njev += getattr(sol, "njev", 0) or 0
-            nlu += getattr(sol, "nlu", 0) or 0
-            sel = sel[sel <= sol.t[-1]]
-            if len(sel):
-                ts.append(sel)
-                ys.append(sol.sol(sel).T)
-            if sol.status == 1:
-                status, message = "diverged", (f"tip deflection exceeded {limit:g} m at t = {sol.t[-1]:.6g} s: "
-                                               f"model {m.name} diverges (the zero-order models do above the first "
-                                               "bending frequency)")
-                break
-            if sol.status != 0:
-                status, message = "failed", f"integrator: {sol.message}"
-                break
-            y = sol.y[:, -1]
-            if progress is not None:
-                progress(b, scene.t_end)
-    except np.linalg.LinAlgError as exc:
-        status, message = "failed", f"singular mass matrix ({exc}): check the hub and appendage data"
-    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-    T = np.concatenate(ts) if ts else np.zeros(0)
-    Y = np.concatenate(ys) if ys else np.zeros((0, len(y0)))
-    NU, NUD, TIPS, TQ, EN = (np.zeros((len(T), n)), np.zeros((len(T), n)), np.zeros((len(T), len(m.appendages), 2)),
-                             np.zeros(len(T)), np.zeros(len(T)))
-    for i, (t, yy) in enumerate(zip(T, Y)):
-        nu, nud, thdd = full_state(t, yy)
-        NU[i], NUD[i] = nu, nud
-        for k in range(len(m.appendages)):
-            TIPS[i, k] = m.tip(k, nu)
-        if prescribed:  # the drive torque: residual of the θ row, M[θ]·ν̈ − f_θ
-            M, f = m.rhs(nu, nud)
-            acc = np.zeros(n)
+        lib = cbackend.library(mdl.module.__name__)
+    except cbackend.fast.NotCompilable as exc:
+        raise OptionError(f"backend 'c' is not available for this hub run: {exc}") from None
+    return cbackend.hub_rhs(lib, mdl.integrals, mdl.n_axial, mdl.n_bending)
+
+
+def hub_outputs(scene, mdl: HubModel, loads, t, nus, nuds, loop) -> dict:
+    """Per sample: the tips (n_t, n_appendages, 2) in each mount frame, the hub torque (prescribed: what the
+    drive supplies, the θ row's residual; free: the applied torque, the controller's included), energy and
+    angular momentum."""
+    nt, na = len(t), len(mdl.appendages)
+    tips, torque, energy, H = np.zeros((nt, na, 2)), np.zeros(nt), np.zeros(nt), np.zeros(nt)
+    for i in range(nt):
+        nu, nud = nus[i], nuds[i]
+        for k in range(na):
+            tips[i, k] = mdl.tip(k, nu)
+        if loop is not None:
+            loop.hold_at(float(t[i]))
+        F = loads(float(t[i]), nu)
+        if scene.prescribed:
+            _, _, thdd = scene.motion(float(t[i]))
+            M, f = mdl.rhs(nu, nud)
+            if F is not None:
+                f = f + F
+            acc = np.zeros(mdl.n)
             acc[2] = thdd
-            acc[d] = np.linalg.solve(M[d, d], f[d] - M[d, 2] * thdd)
-            TQ[i] = M[2] @ acc - f[2]
+            acc[3:] = np.linalg.solve(M[3:, 3:], f[3:] - M[3:, 2] * thdd)
+            torque[i] = M[2] @ acc - f[2]
         else:
-            TQ[i] = applied_torque(t)
-        EN[i] = m.energy(nu, nud)
-    return HubResult(scene, m, method, rtol, atol, T, NU, NUD, TIPS, TQ, EN, status, message,
-                     counters["nfev"], njev, nlu, nsteps, cpu, wall, [], "c" if kernel is not None else "numpy", reason)
+            tq = scene.torque(float(t[i])) if scene.torque is not None else 0.0
+            tq += sum(g.profile(float(t[i])) for g in scene.generalized if g.dof == "theta")
+            if loop is not None and "torque" in loop.act.names:
+                tq += loop.act.u[loop.act.names.index("torque")]
+            torque[i] = tq
+        energy[i] = mdl.energy(nu, nud)
+        H[i] = mdl.angular_momentum(nu, nud)
+    if loop is not None:
+        loop.restore()
+    return {"tips": tips, "torque": torque, "energy": energy, "angmom": H}

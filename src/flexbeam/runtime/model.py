@@ -245,17 +245,8 @@ class Model:
     @cached_property
     def critical_spin_rate(self) -> float:
         """Spin rate θ̇ at which the effective stiffness K(θ̇) of the deformation dofs stops being
-        positive definite (inf if never). K(θ̇) = K0 + θ̇² K2 by the structure of the derived terms
-        (checked here numerically on the generated code), so the critical θ̇² is 1/max eig(−K0⁻¹K2)."""
-        if self.n == 3:
-            return math.inf
-        K0 = self.effective_stiffness(0.0)
-        K2 = self.effective_stiffness(1.0) - K0
-        if not np.allclose(self.effective_stiffness(2.0), K0 + 4.0 * K2, rtol=1e-10, atol=1e-12 * np.abs(K0).max()):
-            raise RuntimeError("generated stiffness is not affine in theta_dot^2")
-        mu = np.linalg.eigvals(np.linalg.solve(K0, -K2)).real
-        top = float(mu.max())
-        return math.sqrt(1.0 / top) if top > 0 else math.inf
+        positive definite (inf if never): :func:`critical_spin_rate`."""
+        return critical_spin_rate(self)
 
     def __repr__(self) -> str:
         """One line (the modal arrays are in :meth:`describe` and :attr:`integrals`)."""
@@ -293,6 +284,21 @@ class Model:
             lines.append(f"  basis: {self.basis.describe()}")
         lines.append(f"  generated code: {self.module.__name__}")
         return "\n".join(lines)
+
+
+def critical_spin_rate(model) -> float:
+    """The θ̇ at which ``model.effective_stiffness(θ̇)`` stops being positive definite (inf if never).
+    K(θ̇) = K0 + θ̇² K2 by the structure of the derived terms (checked here numerically on the generated
+    code), so the critical θ̇² is 1/max eig(−K0⁻¹K2). Any model of the runtime (free beam, hub)."""
+    if model.n == 3:
+        return math.inf
+    K0 = model.effective_stiffness(0.0)
+    K2 = model.effective_stiffness(1.0) - K0
+    if not np.allclose(model.effective_stiffness(2.0), K0 + 4.0 * K2, rtol=1e-10, atol=1e-12 * np.abs(K0).max()):
+        raise RuntimeError("generated stiffness is not affine in theta_dot^2")
+    mu = np.linalg.eigvals(np.linalg.solve(K0, -K2)).real
+    top = float(mu.max())
+    return math.sqrt(1.0 / top) if top > 0 else math.inf
 
 
 def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam | None = None,

@@ -55,13 +55,46 @@ class Result:
     #: dissipated(t) = E(0) + the loads' work. From the dissipated power ν̇ᵀDν̇ at the output samples
     #: by the cumulative Simpson rule (its error falls as (ω dt_out)⁴; docs/structure.md)
     dissipated: np.ndarray | None = None
+    #: a hub scene's run: (n_t, n_appendages, 2) tip (u, v) in each appendage's mount frame [m] (None otherwise)
+    tips: np.ndarray | None = None
+    #: a hub scene's run: the hub torque [N m] (prescribed: what the drive supplies; free: the applied one)
+    torque: np.ndarray | None = None
 
     @property
     def ok(self) -> bool:
         return self.status == "success"
 
+    @property
+    def is_hub(self) -> bool:
+        return getattr(self.model, "description", "free") == "hub"
+
+    def _hub_columns(self) -> dict:
+        """t, theta, theta_dot, tip_u, tip_v (first appendage; tip_u_k, tip_v_k for the others), torque,
+        energy, dissipated, angmom, xc, yc (a free hub), the modal coordinates, the held commands."""
+        cols = {"t": self.t, "theta": self.nu[:, 2], "theta_dot": self.nud[:, 2]}
+        for k in range(self.tips.shape[1]):
+            sfx = "" if k == 0 else f"_{k + 1}"
+            cols["tip_u" + sfx] = self.tips[:, k, 0]
+            cols["tip_v" + sfx] = self.tips[:, k, 1]
+        cols["torque"] = self.torque
+        cols["energy"] = self.energy
+        if self.dissipated is not None:
+            cols["dissipated"] = self.dissipated
+        cols["angmom"] = self.angular_momentum
+        if not self.scene.prescribed:
+            cols["xc"], cols["yc"] = self.nu[:, 0], self.nu[:, 1]
+        for i, nm in enumerate(self.model.coordinate_names()[3:]):
+            cols[nm] = self.nu[:, 3 + i]
+        if self.control is not None:
+            for nm, v in self.control.held(self.t).items():
+                cols["u_" + nm] = v
+        return cols
+
     def columns(self) -> dict:
-        """Output columns: SPEC §6 first (t, xl, yl, xm, ym, xr, yr, xc, yc, theta), then extras."""
+        """Output columns: SPEC §6 first (t, xl, yl, xm, ym, xr, yr, xc, yc, theta), then extras
+        (a hub scene: :meth:`_hub_columns`)."""
+        if self.is_hub:
+            return self._hub_columns()
         cols = {"t": self.t}
         for name in ("l", "m", "r"):
             cols["x" + name] = self.points[name][:, 0]
@@ -85,6 +118,20 @@ class Result:
 
     def meta(self) -> dict:
         sc = self.scene
+        if self.is_hub:
+            import dataclasses
+
+            m = self.model
+            return {
+                **run_record(self), "scene": sc.name, "params": dict(sc.params), "configuration": "hub",
+                "model": m.name, "effects": [e for e in EFFECTS if e in m.effects], "n_axial": m.n_axial,
+                "n_bending": m.n_bending, "appendages": len(m.appendages), "hub": dataclasses.asdict(sc.hub),
+                "motion": sc.motion.describe() if hasattr(sc.motion, "describe") else (
+                    "free" if sc.motion is None else "prescribed"),
+                "basis": m.basis.describe(), "axial": self.axial, "output_foreshortening": False,
+                **({"controllers": list(self.control.controllers), "control_samples": int(len(self.control.t))}
+                   if self.control is not None else {}),
+            }
         return {
             **run_record(self),
             "scene": getattr(sc, "name", str(sc)),
@@ -124,7 +171,7 @@ def dissipated_work(model, t, nud) -> np.ndarray | None:
 
 def run_record(res) -> dict:
     """The bookkeeping every run's meta file starts with (flexbeam.runtime.simulate.Result,
-    flexbeam.runtime.hub.HubResult): status and message, method and its reason, backend, tolerances,
+    hub runs included): status and message, method and its reason, backend, tolerances,
     counters, CPU and wall time, the time reached, the warnings."""
     return {
         "status": res.status, "message": res.message,

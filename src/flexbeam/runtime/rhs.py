@@ -19,6 +19,11 @@ from flexbeam.structure.modes import Basis
 
 
 
+def _station(load):
+    """Where a point load acts, as the model takes it: x (the free beam), (member, x) on a hub."""
+    return load.x if getattr(load, "member", None) is None else (load.member, load.x)
+
+
 class _Loads:
     """The scene's loads, prepared once: point sets, profiles, generalized-load indices."""
 
@@ -26,15 +31,17 @@ class _Loads:
         pf = list(scene.point_forces)
         self.model = model
         self.n = model.n
-        self.P = model.points([p.x for p in pf]) if pf else None
+        self.P = model.points([_station(p) for p in pf]) if pf else None
         self.body = [i for i, p in enumerate(pf) if p.frame == "body"]
         self.inertial = [i for i, p in enumerate(pf) if p.frame != "body"]
         self.forces = pf
         self.np = len(pf)
         self.gen = [(model.dof_index(g.dof), g.profile) for g in scene.generalized]
+        if getattr(scene, "torque", None) is not None:  # a free hub's torque ([hub] torque)
+            self.gen.append((2, scene.torque))
         pm = list(getattr(scene, "point_moments", ()))
         self.moments = [p.moment for p in pm]
-        self.Pm = model.points([p.x for p in pm]) if pm else None
+        self.Pm = model.points([_station(p) for p in pm]) if pm else None
         self.act = None  # held controller commands (flexbeam.runtime.control.Actuation), closed loop only
 
     def evaluate(self, t):
@@ -74,11 +81,16 @@ class _Loads:
 
 
 def initial_state(scene, model: Model) -> np.ndarray:
-    """y0 = (ν0, ν̇0) from the scene's initial conditions (modal amplitudes from end values)."""
+    """y0 = (ν0, ν̇0) from the scene's initial conditions (modal amplitudes from end values; a hub
+    scene starts at rest and undeformed, a prescribed hub at its motion's θ(0), θ̇(0))."""
     ic = scene.initial
     n = model.n
     nu = np.zeros(n)
     nud = np.zeros(n)
+    if getattr(model, "description", "free") == "hub":
+        if scene.motion is not None:
+            nu[2], nud[2], _ = scene.motion(0.0)
+        return np.concatenate([nu, nud])
     nu[:3] = ic.x, ic.y, ic.theta
     nud[:3] = ic.vx, ic.vy, ic.omega
     tip = model.points([0.5 * model.beam.length])
@@ -100,25 +112,40 @@ def initial_state(scene, model: Model) -> np.ndarray:
 
 
 class _RHS:
-    """f(t, y) and its Jacobian, with counters."""
+    """f(t, y) and its Jacobian, with counters.
 
-    def __init__(self, model: Model, loads: _Loads):
+    prescribed: a rheonomic motion t -> (θ, θ̇, θ̈) of a hub whose centre is fixed: x_b, y_b, θ and
+    their rates are taken from it (not from y), ν̈ of those rows is (0, 0, θ̈) and the deformation rows
+    solve M_dd ν̈_d = f_d − M_dθ θ̈. kernel: the model's rhs evaluated by another kernel (a hub's C one)."""
+
+    def __init__(self, model: Model, loads: _Loads, prescribed=None, kernel=None):
         self.model, self.loads = model, loads
         self.n = model.n
         self.nfev = 0
         self.njev = 0
         self.t_hi = math.inf
+        self.prescribed = prescribed
+        self.kernel = kernel
 
     def _accelerations(self, t, y):
         """(nu, nud, M, nudd, t_loads): the loads use the left limit at the end of a segment."""
         n = self.n
         nu, nud = y[:n], y[n:]
-        M, f = self.model.rhs(nu, nud)
+        if self.prescribed is not None:
+            th, thd, thdd = self.prescribed(t)
+            nu, nud = nu.copy(), nud.copy()
+            nu[:3], nud[:3] = (0.0, 0.0, th), (0.0, 0.0, thd)
+        M, f = self.model.rhs(nu, nud) if self.kernel is None else self.model.rhs(nu, nud, self.kernel)
         tl = min(t, self.t_hi)
         F = self.loads(tl, nu)
         if F is not None:
             f = f + F
-        return nu, nud, M, np.linalg.solve(M, f), tl
+        if self.prescribed is None:
+            return nu, nud, M, np.linalg.solve(M, f), tl
+        nudd = np.zeros(n)
+        nudd[2] = thdd
+        nudd[3:] = np.linalg.solve(M[3:, 3:], f[3:] - M[3:, 2] * thdd)
+        return nu, nud, M, nudd, tl
 
     def __call__(self, t, y):
         self.nfev += 1
@@ -134,6 +161,12 @@ class _RHS:
         if JL is not None:
             Jp = Jp - JL
         J = np.zeros((2 * n, 2 * n))
+        if self.prescribed is not None:  # the hub's rows follow t only
+            d = slice(3, n)
+            J[3:n, n + 3:] = np.eye(n - 3)
+            J[n + 3:, d] = -np.linalg.solve(M[d, d], Jp[d, d])
+            J[n + 3:, n + 3:] = -np.linalg.solve(M[d, d], Jv[d, d])
+            return J
         J[:n, n:] = np.eye(n)
         J[n:, :n] = -np.linalg.solve(M, Jp)
         J[n:, n:] = -np.linalg.solve(M, Jv)

@@ -99,22 +99,24 @@ def simulate(
         scene = load_scene(scene)
     from flexbeam.scenes.hub import HubScene
 
-    if isinstance(scene, HubScene):  # a hub with appendages (issue 13): its own NumPy runtime
-        from flexbeam.runtime.hub import simulate_hub
+    hub = isinstance(scene, HubScene)
+    if hub:  # a hub with appendages: the assembled hub model (flexbeam.runtime.hub), the same run
+        from flexbeam.runtime.hub import prepare_hub_run
 
-        if controller is not None or basis not in (None, "clamped-free"):
-            raise OptionError("hub scenes take no controller and no basis option yet (the appendages use "
-                              "clamped-free modes)")
-        return simulate_hub(scene, model, n_axial=n_axial, n_bending=n_bending, effects=effects, method=method,
-                            rtol=rtol, atol=atol, progress=progress, backend=backend, axial=axial,
-                            stop_on_invalid=stop_on_invalid, output_foreshortening=output_foreshortening)
-    if isinstance(model, Model):
+        if output_foreshortening:
+            raise OptionError("output_foreshortening is for the free beam's models without foreshortening; a hub "
+                              "model's points are those of its own effects (choose a model with foreshortening)")
+        mdl, axial, backend, method, reason = prepare_hub_run(scene, model, n_axial, n_bending, effects, basis,
+                                                              axial, backend, method)
+        model_warnings = []
+    elif isinstance(model, Model):
         if n_axial is not None or n_bending is not None or effects is not None:
             raise OptionError("model is already built (a Model): pass n_axial, n_bending and effects to load_model instead")
         if basis is not None and scene_basis(scene, basis) != model.basis:
             raise OptionError("model is already built (a Model) with another basis: pass basis to load_model "
                               "instead (flexbeam.runtime.simulate.scene_basis(scene, 'load-adapted') gives the scene's)")
         mdl = model
+        model_warnings = []
     else:
         bas = scene_basis(scene, basis)
         with warnings.catch_warnings(record=True) as caught:
@@ -122,12 +124,11 @@ def simulate(
             mdl = load_model(model, effects=effects, n_axial=n_axial, n_bending=4 if n_bending is None else n_bending, beam=scene.beam,
                              basis=bas, member=getattr(scene, "member", None))
         model_warnings = [str(w.message) for w in caught if issubclass(w.category, ModelWarning)]
-    if mdl.beam != scene.beam:
+    if not hub and mdl.beam != scene.beam:
         raise OptionError("the model was built for another beam than the scene's: build it with beam=scene.beam")
-    if mdl.member != getattr(scene, "member", None):
+    if not hub and mdl.member != getattr(scene, "member", None):
         raise OptionError("the model was built for another structure than the scene's ([[section]], [[mass]]): "
                           "build it with member=scene.member")
-    model_warnings = [] if isinstance(model, Model) else model_warnings
     if axial not in AXIAL_OPTIONS:
         raise OptionError(
             f"axial = {axial!r}: choose 'dynamic' (axial dofs integrated from the scene's initial state), "
@@ -143,8 +144,10 @@ def simulate(
             ok, why, _ = axial_reduction_check(mdl, scene, controller)
             axial = "reduced" if ok else "dynamic"
             axial_note = f"; axial='auto': {'reduced' if ok else 'integrated'} axial dofs, {why}"
-    backend_used = None
-    if method is None:  # the default depends on the backend (chosen once: it compiles the loads)
+    backend_used = backend if hub else None
+    if hub:
+        pass
+    elif method is None:  # the default depends on the backend (chosen once: it compiles the loads)
         backend_used = _choose_backend(backend, scene, mdl, axial)
         method, reason = default_method(mdl, axial, scene, compiled=backend_used in COMPILED)
     else:
@@ -200,6 +203,12 @@ def simulate(
                    "sample instants with the held commands (zero-order hold) as constant loads")
     run = _Run(run_scene, mdl, loads, ts, t_final, method, rtol, atol, max_step, progress, stop_on_invalid, qs)
     run.reduced = axial == "reduced"
+    if hub:
+        run.prescribed = scene.motion
+        if backend_used == "c":
+            from flexbeam.runtime.hub import c_kernel
+
+            run.kernel = c_kernel(mdl)
     for w in model_warnings:
         run.warn(0.0, w)
     if loop is not None:
@@ -208,6 +217,8 @@ def simulate(
             run.status, run.message = "failed", bad
     if backend_used is None:
         backend_used = _choose_backend(backend, run_scene, mdl, axial)
+    if hub:
+        backend_used = "numpy" if backend_used == "numpy" else "c-kernels"
     compile_time = 0.0
     if backend_used == "c":  # build (or load from the cache) the model's library, outside the timing
         from flexbeam.runtime import cbackend
@@ -261,6 +272,18 @@ def simulate(
     tt, Y = ts[:k], run.Y[:k]
     n = mdl.n
     nus, nuds = Y[:, :n], Y[:, n:]
+    if hub:
+        from flexbeam.runtime.hub import hub_outputs
+
+        out = hub_outputs(scene, mdl, loads, tt, nus, nuds, loop)
+        return Result(
+            scene=scene, model=mdl, method=method, method_reason=reason,
+            dissipated=dissipated_work(mdl, tt, nuds), rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points={},
+            energy=out["energy"], angular_momentum=out["angmom"], status=run.status, message=run.message,
+            nfev=run.nfev, njev=run.njev, nlu=run.nlu, nsteps=run.nsteps, cpu_time=cpu, wall_time=wall,
+            warnings=sorted(run.warnings), backend="c" if backend_used == "c-kernels" else "numpy",
+            control=loop.record() if loop is not None else None, axial="dynamic" if mdl.n_axial else "none",
+            tips=out["tips"], torque=out["torque"])
     names = [nm for nm, _ in scene.points]
     P_out = mdl.points([x for _, x in scene.points])
     if backend_used == "numba":  # the outputs of all samples in one compiled call
@@ -402,9 +425,16 @@ class _Run:
         self.warnings = []
         self.reported = set()
         self.t_reached = 0.0
-        L = mdl.beam.length
-        self.tip = mdl.points([-0.5 * L, 0.0, 0.5 * L])
-        self.L = L
+        self.prescribed = None  # a hub's prescribed motion t -> (θ, θ̇, θ̈) (flexbeam.scenes.hub)
+        self.kernel = None  # a hub's appendage kernel (the C one), None: the generated NumPy code
+        if getattr(mdl, "description", "free") == "hub":
+            self.tip, self.L = None, max(a.beam.length for a in mdl.appendages)
+            self.tip_rows = mdl.tip_matrix()  # the tip deflections from ν
+        else:
+            L = mdl.beam.length
+            self.tip = mdl.points([-0.5 * L, 0.0, 0.5 * L])
+            self.L = L
+            self.tip_rows = None
         bps = [b for b in scene.breakpoints() if 0 < b < t_final]
         self.edges = [0.0] + bps + [t_final]
         self.loop = None
@@ -447,7 +477,7 @@ class _Run:
 
     def deflection_check(self, t, y):
         """False when the run must stop (diverged, or invalid with stop_on_invalid)."""
-        defl = np.abs(self.tip.phi @ y[self.ie:self.nr])
+        defl = np.abs(self.tip.phi @ y[self.ie:self.nr]) if self.tip_rows is None else np.abs(self.tip_rows @ y[:self.nr])
         dmax = float(defl.max()) if defl.size else 0.0
         if dmax > DIVERGED_DEFLECTION * self.L:
             self.diverged(t, dmax)
@@ -546,7 +576,7 @@ class _Run:
         elif self.reduced:
             rhs = _ReducedRHS(mdl, self.loads, self.qs)
         else:
-            rhs = _QSRHS(mdl, self.loads, self.qs) if self.qs else _RHS(mdl, self.loads)
+            rhs = _QSRHS(mdl, self.loads, self.qs) if self.qs else _RHS(mdl, self.loads, self.prescribed, self.kernel)
         self.first_samples(y0)
         ts, y = self.ts, y0
         try:

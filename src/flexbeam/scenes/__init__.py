@@ -104,7 +104,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, NamedTuple
 
-from flexbeam.errors import ParameterError, SceneError
+from flexbeam.errors import OptionError, ParameterError, SceneError
 from flexbeam.structure.modes import MAX_MODES, Beam, first_bending_frequency
 from flexbeam.scenes.profiles import (
     ZERO,
@@ -405,6 +405,9 @@ class PointForce:
     fx: Profile = ZERO
     fy: Profile = ZERO
     label: str = ""
+    #: the member it acts on: None on a free beam (x from the mid-span); on a hub scene the index of
+    #: the appendage (x from its root, ``frame="body"`` components in the appendage's mount frame)
+    member: int | None = None
 
     def __post_init__(self) -> None:
         c = _Checks()
@@ -435,6 +438,7 @@ class PointMoment:
     x: float  #: or 'left' / 'middle' / 'right', resolved by the Scene from its beam
     moment: Profile
     label: str = ""
+    member: int | None = None  #: as PointForce.member (a hub scene: the appendage; x from its root)
 
     def __post_init__(self) -> None:
         c = _Checks()
@@ -706,6 +710,9 @@ class Scene:
             if not isinstance(pf, PointForce):
                 c.fail(f"point_forces[{i}]", pf, "it must be a PointForce")
                 continue
+            if pf.member is not None:
+                c.fail(f"point_forces[{i}].member", pf.member, "a free beam has one member: leave member None "
+                       "(a member index is for the appendages of a hub scene)")
             x = c.position(f"point_forces[{i}].x", pf.x, beam)
             pfs.append(pf if x is None or x == pf.x else dataclasses.replace(pf, x=x))
         object.__setattr__(self, "point_forces", tuple(pfs))
@@ -719,6 +726,9 @@ class Scene:
             if not isinstance(pm, PointMoment):
                 c.fail(f"point_moments[{i}]", pm, "it must be a PointMoment")
                 continue
+            if pm.member is not None:
+                c.fail(f"point_moments[{i}].member", pm.member, "a free beam has one member: leave member None "
+                       "(a member index is for the appendages of a hub scene)")
             x = c.position(f"point_moments[{i}].x", pm.x, beam)
             pms.append(pm if x is None or x == pm.x else dataclasses.replace(pm, x=x))
         object.__setattr__(self, "point_moments", tuple(pms))
@@ -1325,7 +1335,14 @@ TOP_KEYS = ("name", "description", "t_end", "dt_out", "window", "beam", "initial
 SECTION_KEYS = ("x0", "x1", "mass_per_length", "EA", "EI", "rotary", "label")
 MASS_KEYS = ("x", "mass", "inertia", "label")
 #: a hub with appendages (issue 13): [hub] and [[appendage]] instead of [beam] and the loads
-HUB_TOP_KEYS = ("name", "description", "t_end", "dt_out", "hub", "appendage", "mass")
+HUB_TOP_KEYS = ("name", "description", "t_end", "dt_out", "hub", "appendage", "mass", "load", "controller")
+#: [[load]] on a hub scene: at (appendage, x from its root), or on the hub's coordinates
+HUB_LOAD_TYPES = {
+    "point_force": ("type", "appendage", "x", "frame", "fx", "fy", "label"),
+    "point_moment": ("type", "appendage", "x", "moment", "label"),
+    "torque": ("type", "profile", "label"),
+    "generalized": ("type", "dof", "profile", "label"),
+}
 #: [[mass]] on a hub scene: a lumped body on the appendage ``appendage`` (its label), x from the root
 HUB_MASS_KEYS = ("appendage", "x", "mass", "inertia", "label")
 HUB_KEYS = ("radius", "mass", "inertia", "motion", "torque")
@@ -1788,10 +1805,99 @@ class _Reader:
                 if beam is not None and ang is not None:
                     apps.append(Appendage(beam, ang, str(label)))
         apps = self.hub_bodies(doc, apps)
+        forces, moments, gen = self.hub_loads(doc, apps)
+        ctrls, _ = self.controllers(doc, None)
         if c:
             return None
-        return HubScene(name=name, description=str(description), hub=Hub(**hvals), appendages=tuple(apps),
-                        t_end=t_end, dt_out=dt_out, motion=motion, torque=torque, params=params)
+        try:
+            return HubScene(name=name, description=str(description), hub=Hub(**hvals), appendages=tuple(apps),
+                            t_end=t_end, dt_out=dt_out, motion=motion, torque=torque, params=params,
+                            point_forces=forces, point_moments=moments, generalized=gen, controllers=ctrls)
+        except (OptionError, ParameterError) as exc:
+            c.note("controller" if "controller" in str(exc) else "load" if "load" in doc else "hub", str(exc))
+            return None
+
+    def _appendage_of(self, t: dict, path: str, apps: list, what: str) -> int | None:
+        """The index of the appendage a [[mass]] / [[load]] table names (``appendage = label``; optional
+        with one appendage), or None (reported)."""
+        labels = [a.label for a in apps]
+        if "appendage" in t:
+            lab = t["appendage"]
+            if lab not in labels:
+                self.c.fail(f"{path}.appendage", lab, "it must be the label of an [[appendage]]: "
+                            + ", ".join(repr(x) for x in labels) + _suggest(str(lab), labels))
+                return None
+            return labels.index(lab)
+        if len(apps) == 1:
+            return 0
+        self.c.note(f"{path}.appendage", f"{path}.appendage is missing: the scene has {len(apps)} appendages "
+                    f"({', '.join(repr(x) for x in labels)}); say which one carries the {what}")
+        return None
+
+    def hub_loads(self, doc: dict, apps: list):
+        """The [[load]] tables of a hub scene: point forces and moments at (appendage, x from the root;
+        x may be 'root' or 'tip'), torques and generalized loads on the hub (x, y, theta)."""
+        entries = self.array(doc.get("load", []), "load", "of [[load]] tables") or []
+        c = self.c
+        forces, moments, gen = [], [], []
+        for i, e in enumerate(entries, start=1):
+            path = f"load[{i}]"
+            if not isinstance(e, dict):
+                c.fail(path, e, "each load must be a table ([[load]])")
+                continue
+            typ = self.required(e, "type", path, "each [[load]] needs a type; on a hub scene one of "
+                                + ", ".join(map(repr, HUB_LOAD_TYPES)))
+            if typ is _MISSING:
+                continue
+            if typ == "couple":
+                c.fail(f"{path}.type", typ, "a couple (end thrusters of a free beam) has no meaning on a hub scene: "
+                       "use a 'torque' on the hub or 'point_force' loads at stations of an appendage")
+                continue
+            if c.choice(f"{path}.type", typ, HUB_LOAD_TYPES) is None:
+                continue
+            self.keys(e, path, HUB_LOAD_TYPES[typ], f"{path} (a {typ!r} load on a hub scene)")
+            label = str(e.get("label", f"{path} ({typ})"))
+            if typ in ("torque", "generalized"):
+                dof = "theta" if typ == "torque" else self.required(e, "dof", path, "a generalized load on a hub "
+                                                                    "needs dof ('x', 'y' or 'theta')")
+                prof = self.required(e, "profile", path, f"a {typ} needs a profile")
+                prof = None if prof is _MISSING else self.profile(prof, f"{path}.profile")
+                if dof is _MISSING or prof is None:
+                    continue
+                if dof not in ("x", "y", "theta"):
+                    c.fail(f"{path}.dof", dof, "on a hub scene a generalized load acts on 'x', 'y' (the hub centre, "
+                           "N) or 'theta' (N m)" + _suggest(str(dof), ("x", "y", "theta")))
+                    continue
+                gen.append(GeneralizedLoad(dof, prof, label))
+                continue
+            k = self._appendage_of(e, path, apps, "load")
+            x = self.required(e, "x", path, f"a {typ} on an appendage needs x (m from its root, or 'root', 'tip')")
+            if k is None or x is _MISSING:
+                continue
+            L = apps[k].beam.length
+            x = {"root": 0.0, "tip": L}.get(x, x) if isinstance(x, str) else x
+            x = c.number(f"{path}.x", x, ge=0.0, unit="m")
+            if x is None:
+                continue
+            if x > L * (1 + 1e-9):
+                c.fail(f"{path}.x", x, f"the load must act on the boom: 0 <= x <= L = {L:g} m (from the root)")
+                continue
+            if typ == "point_force":
+                if "fx" not in e and "fy" not in e:
+                    c.note(f"{path}.fy", f"{path}.fx and {path}.fy are missing: a point_force needs fx and/or fy")
+                    continue
+                fx = self.profile(e["fx"], f"{path}.fx") if "fx" in e else ZERO
+                fy = self.profile(e["fy"], f"{path}.fy") if "fy" in e else ZERO
+                pf = self.build(lambda: PointForce(x, e.get("frame", "inertial"), fx or ZERO, fy or ZERO, label,
+                                                   member=k), path)
+                if pf is not None and fx is not None and fy is not None:
+                    forces.append(pf)
+            else:
+                m = self.required(e, "moment", path, "a point_moment needs a moment profile (N m)")
+                m = None if m is _MISSING else self.profile(m, f"{path}.moment")
+                if m is not None:
+                    moments.append(PointMoment(x, m, label, member=k))
+        return tuple(forces), tuple(moments), tuple(gen)
 
     def hub_bodies(self, doc: dict, apps: list) -> list:
         """The appendages with the lumped bodies of the [[mass]] tables (appendage = its label, x from
@@ -1802,25 +1908,14 @@ class _Reader:
         if mass_doc is None or self.array(mass_doc, "mass", "of [[mass]] tables") is None:
             return apps
         c = self.c
-        labels = [a.label for a in apps]
         extra: dict[int, list] = {}
         for i, t in enumerate(mass_doc, start=1):
             path = f"mass[{i}]"
             t = self.keys(t, path, HUB_MASS_KEYS, f"[[mass]] {i}")
             if t is None:
                 continue
-            if "appendage" in t:
-                lab = t["appendage"]
-                if lab not in labels:
-                    c.fail(f"{path}.appendage", lab, "it must be the label of an [[appendage]]: "
-                           + ", ".join(repr(x) for x in labels) + _suggest(str(lab), labels))
-                    continue
-                k = labels.index(lab)
-            elif len(apps) == 1:
-                k = 0
-            else:
-                c.note(f"{path}.appendage", f"{path}.appendage is missing: the scene has {len(apps)} appendages "
-                       f"({', '.join(repr(x) for x in labels)}); say which one carries the body")
+            k = self._appendage_of(t, path, apps, "body")
+            if k is None:
                 continue
             x = self.required(t, "x", path, "where the body sits (m from the appendage's root)")
             if x is _MISSING:

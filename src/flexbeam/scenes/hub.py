@@ -142,6 +142,15 @@ class HubScene:
     motion: object = None  #: prescribed angle (KaneSpinUp, ConstantRate, any callable t -> (θ, θ̇, θ̈)); None: free hub
     torque: object = None  #: free hub: a torque profile on the hub (flexbeam.scenes.profiles), N m
     params: dict = field(default_factory=dict)
+    #: loads at (appendage, x): flexbeam.scenes.PointForce / PointMoment with ``member`` = the
+    #: appendage's index and x from its root; ``frame="body"`` components in the appendage's mount frame
+    point_forces: tuple = ()
+    point_moments: tuple = ()
+    #: generalized loads on the hub's coordinates ('x', 'y' [N] on the hub centre, 'theta' [N m])
+    generalized: tuple = ()
+    #: closed loop ([[controller]] tables: flexbeam.scenes.AttitudeController; on a hub the sensor is the
+    #: hub angle ('frame') and the actuator the hub torque ('torque'))
+    controllers: tuple = ()
 
     def __post_init__(self):
         if not isinstance(self.hub, Hub):
@@ -162,6 +171,81 @@ class HubScene:
             raise OptionError("a hub is either prescribed (motion) or free with a torque, not both: drop one")
         if self.motion is not None and not callable(self.motion):
             raise OptionError("hub motion must be a prescribed angle: callable t -> (theta, theta_dot, theta_ddot)")
+        self._check_loads(apps)
+
+    def _check_loads(self, apps) -> None:
+        from flexbeam.scenes import AttitudeController, GeneralizedLoad, PointForce, PointMoment
+
+        for key, cls in (("point_forces", PointForce), ("point_moments", PointMoment)):
+            items = tuple(getattr(self, key))
+            for i, p in enumerate(items, start=1):
+                if not isinstance(p, cls):
+                    raise OptionError(f"{key}[{i}] must be a flexbeam.scenes.{cls.__name__}, got {p!r}")
+                k = p.member
+                if isinstance(k, bool) or not isinstance(k, int) or not 0 <= k < len(apps):
+                    raise OptionError(f"{key}[{i}] ({p.label or cls.__name__}): member = {k!r} must be the index of an "
+                                      f"appendage, 0 to {len(apps) - 1} (in a scene file: appendage = its label)")
+                L = apps[k].beam.length
+                if isinstance(p.x, str) or not -1e-9 * L <= float(p.x) <= L * (1 + 1e-9):
+                    raise ParameterError(f"{key}[{i}] ({p.label or cls.__name__}): x = {p.x!r} is off appendage "
+                                         f"{apps[k].label!r}: x is measured from its root, 0 <= x <= L = {L:g} m")
+            object.__setattr__(self, key, items)
+        gls = tuple(self.generalized)
+        for i, g in enumerate(gls, start=1):
+            if not isinstance(g, GeneralizedLoad):
+                raise OptionError(f"generalized[{i}] must be a flexbeam.scenes.GeneralizedLoad, got {g!r}")
+            if g.dof not in ("x", "y", "theta"):
+                raise OptionError(f"generalized[{i}] ({g.label or 'generalized load'}): dof {g.dof!r} on a hub scene: "
+                                  "choose 'x', 'y' (a force on the hub centre, N) or 'theta' (a hub torque, N m)")
+        object.__setattr__(self, "generalized", gls)
+        cts = tuple(self.controllers)
+        for i, ct in enumerate(cts, start=1):
+            if not isinstance(ct, AttitudeController):
+                raise OptionError(f"controllers[{i}] must be a flexbeam.scenes.AttitudeController, got {ct!r}")
+            if ct.sensor != "frame" or ct.actuator != "torque":
+                raise OptionError(f"controller {ct.label or i!r}: on a hub scene the sensor is the hub angle "
+                                  f"(sensor = 'frame') and the actuator the hub torque (actuator = 'torque'); got "
+                                  f"sensor {ct.sensor!r}, actuator {ct.actuator!r} (sensors and actuators at stations "
+                                  "of an appendage are not available yet: docs/ARCHITECTURE.md)")
+        object.__setattr__(self, "controllers", cts)
+        if (gls or cts) and self.prescribed:
+            raise OptionError("a prescribed hub (hub.motion) takes no hub torque, generalized load or controller: its "
+                              "angle is given; drop hub.motion to fly it free")
+
+    # the parts of the runtime's scene interface a hub scene has ---------------------------------
+    member = None  #: the appendages are the members (flexbeam.runtime.hub.HubModel)
+    points = ()  #: the outputs are each appendage's tip (columns tip_u, tip_v)
+
+    @property
+    def initial(self):
+        """At rest, undeformed (a prescribed hub starts at its motion's θ(0), θ̇(0))."""
+        from flexbeam.scenes import Initial
+
+        return Initial()
+
+    def profiles(self) -> tuple:
+        out = [self.torque] if self.torque is not None else []
+        for p in self.point_forces:
+            out.extend(p.profiles)
+        for p in self.point_moments:
+            out.extend(p.profiles)
+        for g in self.generalized:
+            out.extend(g.profiles)
+        return tuple(out)
+
+    def breakpoints(self) -> tuple:
+        """Times inside (0, t_end) where a load or the prescribed motion jumps or has a kink."""
+        bps = set(getattr(self.motion, "edges", lambda: ())()) if self.motion is not None else set()
+        for p in self.profiles():
+            bps.update(getattr(p, "breakpoints", ()))
+        return tuple(sorted(float(b) for b in bps if 0.0 < b < self.t_end))
+
+    def appendage_index(self, label: str) -> int:
+        labels = [a.label for a in self.appendages]
+        if label not in labels:
+            raise OptionError(f"appendage {label!r} is not in scene {self.name!r}: its appendages are "
+                              + ", ".join(map(repr, labels)))
+        return labels.index(label)
 
     @property
     def prescribed(self) -> bool:
@@ -184,7 +268,6 @@ class HubScene:
         return "\n".join(lines)
 
     def to_toml(self) -> str:
-        import tomli_w
 
         h = self.hub
         hub = {"radius": h.radius, "mass": h.mass, "inertia": h.inertia}
@@ -192,8 +275,10 @@ class HubScene:
             hub["motion"] = {"kind": "kane", "omega_s": self.motion.omega_s, "t_s": self.motion.t_s}
         elif isinstance(self.motion, ConstantRate):
             hub["motion"] = {"kind": "constant_rate", "omega": self.motion.omega}
-        elif self.motion is not None or self.torque is not None:
-            raise OptionError("this hub scene's motion or torque has no TOML form yet (a Python callable)")
+        elif self.motion is not None:
+            raise OptionError("this hub scene's motion has no TOML form yet (a Python callable)")
+        if self.torque is not None:
+            hub["torque"] = self.torque.to_dict()
         doc = {"name": self.name, "description": self.description, "t_end": self.t_end, "dt_out": self.dt_out,
                "hub": hub, "appendage": [{"angle": a.angle, "label": a.label, **{k: v for k, v in dataclasses.asdict(
                                              a.beam).items() if v not in ((), 0.0) or k not in ("damping", "modal_damping")}}
@@ -202,7 +287,24 @@ class HubScene:
                   for a in self.appendages for b in a.bodies]
         if bodies:
             doc["mass"] = bodies
-        return tomli_w.dumps(doc)
+        loads = []
+        for p in self.point_forces:
+            e = {"type": "point_force", "appendage": self.appendages[p.member].label, "x": p.x, "frame": p.frame}
+            e |= {k: getattr(p, k).to_dict() for k in ("fx", "fy") if not getattr(p, k).is_zero}
+            loads.append(e | ({"label": p.label} if p.label else {}))
+        for p in self.point_moments:
+            loads.append({"type": "point_moment", "appendage": self.appendages[p.member].label, "x": p.x,
+                          "moment": p.moment.to_dict()} | ({"label": p.label} if p.label else {}))
+        for g in self.generalized:
+            loads.append({"type": "generalized", "dof": g.dof, "profile": g.profile.to_dict()}
+                         | ({"label": g.label} if g.label else {}))
+        if loads:
+            doc["load"] = loads
+        if self.controllers:
+            doc["controller"] = [ct.to_dict() for ct in self.controllers]
+        from flexbeam.scenes import dumps_toml
+
+        return dumps_toml(doc)
 
     def output_times(self) -> np.ndarray:
         n = int(math.floor(self.t_end / self.dt_out + 1e-9))
