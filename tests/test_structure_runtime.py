@@ -567,3 +567,37 @@ def test_hub_load_and_controller_mistakes_are_named(tmp_path, edit, needle):
     with pytest.raises((SceneError, flexbeam.OptionError)) as e:
         load_scene(p)
     assert needle in str(e.value), str(e.value)
+
+
+def test_animate_draws_the_hub_and_both_arrays_where_the_run_put_them(tmp_path):
+    """`flexbeam animate` of a free bus with two arrays rebuilds the hub model from the meta file's scene:
+    the drawn tip of each array (the last point of its line) is where the run's own tip columns put it
+    (mount-frame tip_u, tip_v turned by the hub angle, from the hub centre xc, yc)."""
+    from flexbeam.io import write_result
+    from flexbeam.reports.animate import build_animation
+
+    p = tmp_path / "bus.toml"
+    p.write_text(HUB_LOADS)
+    res = simulate(load_scene(p), "Sz", n_bending=3)
+    assert res.ok
+    write_result(res, tmp_path / "run.csv")
+    fig, info = build_animation([tmp_path / "run.csv"], fps=10.0)
+    c = res.columns()
+    L = ARM.length
+    for k_frame in (0, len(info["times"]) - 1):
+        t = float(info["times"][k_frame])
+        i = int(np.argmin(np.abs(res.t - t)))
+        assert abs(res.t[i] - t) < 1e-9
+        info["update"](k_frame)
+        xy = np.column_stack(info["lines"][0].get_data())
+        segs = np.split(xy, np.flatnonzero(np.isnan(xy[:, 0])))
+        segs = [s[~np.isnan(s[:, 0])] for s in segs if np.any(~np.isnan(s[:, 0]))]
+        assert len(segs) == 2  # one line per array, each from the hub centre
+        for k, (sfx, alpha) in enumerate((("", 0.0), ("_2", math.pi))):
+            th = c["theta"][i] + alpha
+            u, v = c["tip_u" + sfx][i], c["tip_v" + sfx][i]
+            tip = np.array([c["xc"][i] + math.cos(th) * (L + u) - math.sin(th) * v,
+                            c["yc"][i] + math.sin(th) * (L + u) + math.cos(th) * v])
+            assert np.max(np.abs(segs[k][-1] - tip)) < 1e-9, (segs[k][-1], tip)
+            assert np.max(np.abs(segs[k][0] - [c["xc"][i], c["yc"][i]])) < 1e-12
+    assert np.max(np.abs(c["tip_v"])) > 1e-5  # the arrays bend: the test sees the deformation

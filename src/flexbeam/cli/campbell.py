@@ -43,9 +43,10 @@ def cmd_campbell(args, err) -> int:
     if args.scene is not None:
         sc = load_scene(args.scene, args.set)
         from flexbeam.runtime.options import scene_basis
-        from flexbeam.scenes.hub import free_beam_only
+        from flexbeam.scenes.hub import HubScene
 
-        free_beam_only(sc, "flexbeam campbell")
+        if isinstance(sc, HubScene):
+            return _hub_campbell(args, sc, err)
         beam, member = sc.beam, sc.member
         basis = scene_basis(sc, args.basis)
         # the linearisation is about the steady spin of the free structure: say what of the scene it leaves out
@@ -85,4 +86,36 @@ def cmd_campbell(args, err) -> int:
     if unstable > 0:
         i, k = np.unravel_index(np.argmax(diag.growth_rate), diag.growth_rate.shape)
         _note(err, f"unstable: mode {k + 1} grows at {unstable:.4g} 1/s at {diag.spin_rates[i]:g} rad/s")
+    return 0
+
+
+def _hub_campbell(args, sc, err) -> int:
+    """The Campbell diagram of a hub scene's appendages with the spin held at each rate (prescribed)."""
+    from flexbeam.cli.common import _check_out, _note
+    from flexbeam.runtime.hub import load_hub_model
+
+    if args.basis != "free-free":
+        raise OptionError("--basis load-adapted is for the free-free beam: a hub's appendages use their clamped-free "
+                          "modes (or their finite-element modes with lumped bodies)")
+    rates = parse_spin_rates(args.spin_rates)
+    out = _check_out(args.out)
+    if args.plot is not None and Path(args.plot).suffix.lower() != ".png":
+        raise OptionError(f"--plot {args.plot!r} is not allowed: give a file name ending in .png")
+    mdl = load_hub_model(sc, args.model if args.effects is None else None,
+                         effects=None if args.effects is None else ([] if args.effects == "none" else args.effects),
+                         n_axial=args.n_axial, n_bending=args.n_bending)
+    diag = campbell(mdl, rates)
+    left_out = ["the hub's own motion (each rate is held by the drive: the rotating appendages)"]
+    for what, items in (("loads", sc.point_forces + sc.generalized + sc.point_moments), ("controllers", sc.controllers)):
+        if items:
+            left_out.append(f"{len(items)} {what if len(items) > 1 else what[:-1]}")
+    _note(err, "the diagram is of the appendages about a steady spin; it leaves out " + ", ".join(left_out))
+    write_campbell_csv(diag, out)
+    nb = diag.frequency.shape[1]
+    msg = f"wrote {out} ({rates.size} spin rates x {nb} bending branches of {len(mdl.appendages)} appendage(s), model {mdl.name})"
+    if args.plot:
+        Path(args.plot).parent.mkdir(parents=True, exist_ok=True)
+        plot_campbell(diag, args.plot)
+        msg += f" and {args.plot}"
+    _note(err, msg)
     return 0

@@ -69,8 +69,61 @@ def _beam_from_meta(meta: dict):
     return Beam(**kw)
 
 
+class _HubDrawing:
+    """A hub run drawn as the hub's spokes and each appendage (NaN rows break the line between them)."""
+
+    def __init__(self, model, n_points: int):
+        self.model = model
+        r = model.hub.radius
+        self.stations = [(k, x) for k, a in enumerate(model.appendages) for x in np.linspace(0.0, a.beam.length, n_points)]
+        self.n_points = n_points
+        self.points = model.points(self.stations)
+        import types
+
+        self.beam = types.SimpleNamespace(length=2.0 * (r + max(a.beam.length for a in model.appendages)))
+
+    def point_positions(self, nu, points=None) -> np.ndarray:
+        xy = self.model.point_positions(nu, self.points)
+        out = []
+        for k in range(len(self.model.appendages)):
+            out.append(np.asarray(nu[:2], float)[None])  # the hub centre, then the spoke to the root
+            out.append(xy[k * self.n_points:(k + 1) * self.n_points])
+            out.append(np.full((1, 2), np.nan))
+        return np.concatenate(out)
+
+
+def _hub_run(data: RunData, meta: dict, where: str, n_points: int, label):
+    import warnings
+
+    from flexbeam.runtime.hub import load_hub_model
+    from flexbeam.runtime.model import ModelWarning
+    from flexbeam.scenes import scene_from_toml
+
+    text = meta.get("scene_toml")
+    if not isinstance(text, str):
+        raise OptionError(f"{where}: a hub run whose scene has no TOML form (a Python motion) cannot be redrawn: "
+                          "its metadata lacks scene_toml")
+    scene = scene_from_toml(text, where)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ModelWarning)
+        model = load_hub_model(scene, effects=frozenset(meta["effects"]), n_axial=int(meta["n_axial"]) or None,
+                               n_bending=int(meta["n_bending"]))
+    names = model.coordinate_names()
+    missing = [c for c in names[2:] if c not in data]
+    if missing:
+        raise OptionError(f"{where}: the columns {', '.join(missing)} are missing (the animation draws the hub and "
+                          "its appendages from the generalized coordinates)")
+    if len(data["t"]) == 0:
+        raise OptionError(f"{where} has no rows")
+    cols = [data["xc"] if "xc" in data else np.zeros(len(data["t"])),
+            data["yc"] if "yc" in data else np.zeros(len(data["t"]))] + [data[c] for c in names[2:]]
+    drawing = _HubDrawing(model, n_points)
+    return RunShape(label or data.label, drawing, None, np.asarray(data["t"]), np.column_stack(cols))
+
+
 def load_run(path: str | os.PathLike, n_points: int = 41, label: str | None = None) -> RunShape:
-    """Read a result CSV and its sidecar and rebuild the model that wrote it."""
+    """Read a result CSV and its sidecar and rebuild the model that wrote it (a hub run: the hub and
+    every appendage, from the scene recorded in the metadata)."""
     import warnings
 
     from flexbeam.runtime.model import ModelWarning, load_model
@@ -82,6 +135,8 @@ def load_run(path: str | os.PathLike, n_points: int = 41, label: str | None = No
     if not meta:
         raise OptionError(f"{where} has no metadata ({Path(path).with_suffix('').name}.meta.json "
                           "next to it): the animation needs the model and the modes from it")
+    if meta.get("configuration") == "hub":
+        return _hub_run(data, meta, where, n_points, label)
     try:
         effects = frozenset(meta["effects"])
         n_axial, n_bending = int(meta["n_axial"]), int(meta["n_bending"])
@@ -167,7 +222,7 @@ def build_animation(csvs: Sequence[str | os.PathLike], *, speed: float = 1.0, fp
     if follow is None:
         probe = np.linspace(t0, t1, min(n_frames, 200))
         pts = np.concatenate([s.shape(t, exaggerate) for s in shapes for t in probe])
-        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        lo, hi = np.nanmin(pts, axis=0), np.nanmax(pts, axis=0)
         span = float(max(hi[0] - lo[0], hi[1] - lo[1], 0.2 * L))
         mid = 0.5 * (lo + hi)
         half = 0.55 * span

@@ -129,6 +129,7 @@ class Result:
                 "motion": sc.motion.describe() if hasattr(sc.motion, "describe") else (
                     "free" if sc.motion is None else "prescribed"),
                 "basis": m.basis.describe(), "axial": self.axial, "output_foreshortening": False,
+                "scene_toml": _hub_toml(sc),
                 **({"controllers": list(self.control.controllers), "control_samples": int(len(self.control.t))}
                    if self.control is not None else {}),
             }
@@ -151,6 +152,15 @@ class Result:
             **({"controllers": list(self.control.controllers), "control_samples": int(len(self.control.t))}
                if self.control is not None else {}),
         }
+
+
+def _hub_toml(scene) -> str | None:
+    """The hub scene as TOML (what `flexbeam animate` rebuilds the structure from); None when it has
+    no TOML form (a Python callable as its motion)."""
+    try:
+        return scene.to_toml()
+    except OptionError:
+        return None
 
 
 def dissipated_work(model, t, nud) -> np.ndarray | None:

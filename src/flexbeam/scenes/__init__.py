@@ -2025,6 +2025,17 @@ def _unflatten(flat: Mapping[str, Any]) -> dict:
     return doc
 
 
+def scene_from_toml(text: str, source: str = "<toml text>"):
+    """A scene (a Scene or a hub scene) from TOML text, validated as a scene file is."""
+    import tomllib
+
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{source}: not valid TOML: {exc}") from None
+    return _scene_from_document(doc, source, {})
+
+
 def _scene_from_document(doc: dict, source_path: str, overrides: Mapping[str, Any]) -> Scene:
     source = f"scene file {source_path!r}"
     applied: dict[str, str] = {}

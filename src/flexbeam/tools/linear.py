@@ -210,8 +210,12 @@ def relative_equilibrium(model: Model, spin_rate: float) -> tuple[np.ndarray, np
 
 
 # -- linearisation -----------------------------------------------------------------------------
+def _is_hub(model) -> bool:
+    return getattr(model, "description", "free") == "hub"
+
+
 def _as_model(model, n_axial, n_bending, beam) -> Model:
-    if isinstance(model, Model):
+    if isinstance(model, Model) or _is_hub(model):
         if n_axial is not None or n_bending is not None or beam is not None:
             raise OptionError("linearize: n_axial, n_bending and beam apply to a model name; "
                               "a Model already has them (use flexbeam.load_model to build another)")
@@ -234,17 +238,33 @@ def _as_list(specs, station_kinds, what: str) -> list:
         raise OptionError(f"{what} = {specs!r} is not allowed: give a list like ['torque', ('force_y', 5.0)]") from None
 
 
-def linearize(model="Sz", spin_rate: float = 0.0, inputs=("torque",), outputs=("theta_dot", ("deflection", "right")),
-              *, n_axial=None, n_bending=None, beam=None) -> LinearModel:
+_DEFAULT_IN, _DEFAULT_OUT = ("torque",), ("theta_dot", ("deflection", "right"))
+
+
+def linearize(model="Sz", spin_rate: float = 0.0, inputs=_DEFAULT_IN, outputs=_DEFAULT_OUT,
+              *, n_axial=None, n_bending=None, beam=None, prescribed=None) -> LinearModel:
     """Linearise a generated model about the steady spin at `spin_rate` Ω [rad/s].
 
     model: a :class:`flexbeam.Model` or a preset name / effect set (then n_axial, n_bending, beam
-    as in :func:`flexbeam.load_model`); inputs, outputs: see the module docstring.  Returns a
-    :class:`LinearModel` whose A, B come from the generated ``residual_jacobians`` and load
+    as in :func:`flexbeam.load_model`), or a hub model (flexbeam.runtime.hub.HubModel: every
+    appendage's modes, the hub's rows; ``prescribed`` True (default: the drive holds the spin) or False
+    (a free hub, at rest), flexbeam.tools.linear_hub); inputs, outputs: see the module docstring.
+    Returns a :class:`LinearModel` whose A, B come from the generated ``residual_jacobians`` and load
     projection (no finite differences) and C from the mode shapes at the stations.
     """
     mdl = _as_model(model, n_axial, n_bending, beam)
     w = _check_spin_rate(spin_rate)
+    if _is_hub(mdl):
+        from flexbeam.tools.linear_hub import linearize_hub
+
+        pres = True if prescribed is None else bool(prescribed)
+        if inputs is _DEFAULT_IN:
+            inputs = [] if pres else ["torque"]
+        if outputs is _DEFAULT_OUT:
+            outputs = ["tip"] + ([] if pres else ["theta_dot"])
+        return linearize_hub(mdl, w, inputs, outputs, prescribed=pres)
+    if prescribed is not None:
+        raise OptionError("prescribed applies to hub models (a free beam's spin is free)")
     inputs = _as_list(inputs, ("force_x", "force_y", "generalized", "point_moment"), "inputs")
     outputs = _as_list(outputs, ("deflection", "axial"), "outputs")
     nu0, nud0 = relative_equilibrium(mdl, w)
@@ -406,7 +426,15 @@ def campbell(model, spin_rates, *, n_axial=None, n_bending=None, beam=None) -> C
     nb = mdl.n_bending
     if nb == 0:
         raise OptionError(f"model {mdl.name} has no bending modes: a Campbell diagram needs n_bending >= 1")
-    w0 = mdl.frequencies["bending"]
+    hub = _is_hub(mdl)
+    if hub:  # every appendage's bending modes (the spin held by the drive), in the order of ν
+        ie = np.asarray(mdl.bending_index) - 3
+        nb = len(ie)
+        w0 = np.sort(np.abs(np.linalg.eigvals(linearize(mdl, 0.0, inputs=[], outputs=[]).A).imag))
+        w0 = w0[w0 > 1e-9 * max(w0.max(), 1.0)]  # the lowest sets the path's step
+    else:
+        w0 = mdl.frequencies["bending"]
+        ie = np.arange(mdl.n_axial, mdl.n_axial + nb)
     order = np.argsort(rates, kind="stable")
     # a fine path from 0 through the sorted rates, so that branches are followed by continuity
     step = w0[0] / 50.0
@@ -418,10 +446,11 @@ def campbell(model, spin_rates, *, n_axial=None, n_bending=None, beam=None) -> C
             path.append(float(w))
     lam0, V0 = _candidates(linearize(mdl, 0.0, inputs=[], outputs=[]))
     # at rest: the branch of bending mode k is the eigenvector dominated by eta_k
-    ie = np.arange(mdl.n_axial, mdl.n_axial + nb)
     S = np.abs(V0[ie])                                 # (nb, ncand)
     _, cols = linear_sum_assignment(-S)
     prev = V0[:, cols]
+    if hub:
+        w0 = np.abs(lam0[cols])  # the branches' frequencies at rest
     freq = {}
     for w in path:
         lin = linearize(mdl, w, inputs=[], outputs=[])
@@ -476,7 +505,7 @@ def plot_campbell(diagram: CampbellDiagram, path, *, reference: CampbellDiagram 
 
     path = Path(path)
     m = diagram.model
-    w1 = float(m.frequencies["bending"][0])
+    w1 = float(diagram.frequency[0, 0]) if _is_hub(m) else float(m.frequencies["bending"][0])
     fig, (ax, ag) = plt.subplots(2, 1, figsize=(7, 7), sharex=True, gridspec_kw={"height_ratios": [3, 1.4]})
     W = diagram.spin_rates
     for k in range(diagram.frequency.shape[1]):

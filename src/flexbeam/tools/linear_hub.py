@@ -1,0 +1,143 @@
+"""Linearisation of a hub with appendages (flexbeam.runtime.hub.HubModel) about its steady spin.
+
+Two hub motions, as in a hub scene:
+
+- ``prescribed=True`` (the drive holds θ̇ = Ω; the hub centre fixed): the states are the appendages'
+  deformation coordinates and their rates, x = (δq⁽¹⁾, η⁽¹⁾, …, δq̇⁽¹⁾, η̇⁽¹⁾, …). The equilibrium is
+  η = 0 with each appendage's axial dofs at their centrifugal stretch (the q rows of the generated
+  equations vanish: one Newton step, they are linear in q). This is the rotating cantilever of the
+  Southwell and Kane literature.
+- ``prescribed=False`` (a free hub): the hub's velocities ẋ_b, ẏ_b, θ̇ are states too (the positions
+  x_b, y_b, θ are cyclic and left out, θ kept as an integrator state when the output ``"theta"`` is
+  asked for). In inertial coordinates of the hub centre the rows depend on θ once the structure spins,
+  so the linearisation about a spin is time-periodic, not a state-space model: a free hub is
+  linearised at rest (Ω = 0) only.
+
+Inputs (free hub): ``"torque"`` (a torque on the hub [N m]). Outputs: ``("tip", k)`` (the transverse
+tip deflection of appendage k [m] in its mount frame; ``"tip"`` alone is appendage 0), ``"theta"``,
+``"theta_dot"`` (free hub), and the modal coordinates by name (``"eta1_2"``: appendage 2's first
+bending mode; with one appendage ``"eta1"``) with ``_dot`` for their rates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from flexbeam.errors import OptionError, SolverError
+
+__all__ = ["linearize_hub", "hub_equilibrium"]
+
+
+def hub_equilibrium(mdl, spin_rate: float):
+    """(ν0, ν̇0) of the steady spin at θ̇ = Ω: η = 0, every appendage's axial dofs at their stretch."""
+    n = mdl.n
+    nu, nud = np.zeros(n), np.zeros(n)
+    nud[2] = spin_rate
+    na = mdl.n_axial
+    ia = np.concatenate([mdl.index[k][3:3 + na] for k in range(len(mdl.appendages))]) if na else np.zeros(0, int)
+    if na:
+        for _ in range(4):
+            _, f = mdl.rhs(nu, nud)
+            Jp, _ = mdl.residual_jacobians(nu, nud, np.zeros(n))
+            K = Jp[np.ix_(ia, ia)]
+            if np.linalg.cond(K) > 1e12:
+                raise OptionError(f"spin_rate = {spin_rate:g} rad/s: the appendages' axial stiffness is singular there "
+                                  "(an axial frequency equals the spin rate): choose another rate")
+            dq = np.linalg.solve(K, f[ia])
+            nu[ia] += dq
+            if np.abs(dq).max() <= 1e-14 * max(1.0, np.abs(nu[ia]).max()):
+                break
+    return nu, nud
+
+
+def linearize_hub(mdl, spin_rate: float, inputs, outputs, prescribed: bool = True):
+    """A flexbeam.tools.linear.LinearModel of the hub model ``mdl`` about its steady spin (module docstring)."""
+    from flexbeam.tools.linear import LinearModel
+
+    w = float(spin_rate)
+    if not prescribed and w != 0.0:
+        raise OptionError(f"spin_rate = {w:g} rad/s on a free hub: in the inertial coordinates of the hub centre the "
+                          "linearised equations about a spin are time-periodic (the rows depend on θ), not a "
+                          "state-space model; linearise the free hub at rest (spin_rate = 0) or the spinning one with "
+                          "its spin held (prescribed=True)")
+    n = mdl.n
+    names = mdl.coordinate_names()
+    nu0, nud0 = hub_equilibrium(mdl, w)
+    d = np.arange(3, n)
+    M, f = mdl.rhs(nu0, nud0)
+    nudd0 = np.zeros(n)
+    if prescribed:
+        nudd0[d] = np.linalg.solve(M[np.ix_(d, d)], f[d])
+    else:
+        nudd0 = np.linalg.solve(M, f)
+    scale = max(1.0, w * w)
+    if np.abs(nudd0).max() > 1e-8 * scale:
+        raise SolverError(f"hub model {mdl.name} at spin_rate = {w:g} rad/s: the straight spin is not a relative "
+                          f"equilibrium of the generated equations (residual acceleration {np.abs(nudd0).max():.3g})")
+    Jp, Jv = mdl.residual_jacobians(nu0, nud0, nudd0)
+    r = d if prescribed else np.arange(n)  # rows and velocity states
+    if not prescribed:
+        sc = max(1.0, np.abs(Jp).max())
+        if np.abs(Jp[:, :3]).max() > 1e-9 * sc:
+            raise SolverError("the free hub's rows depend on x_b, y_b or θ at rest: the cyclic reduction does not apply")
+    Mr = M[np.ix_(r, r)]
+    Kp = np.linalg.solve(Mr, Jp[np.ix_(r, d)])
+    Kv = np.linalg.solve(Mr, Jv[np.ix_(r, r)])
+
+    ins = [] if inputs is None else ([inputs] if isinstance(inputs, str) else list(inputs))
+    G = []
+    for spec in ins:
+        if spec != "torque" or prescribed:
+            raise OptionError(f"input {spec!r} on a hub model: the input is 'torque' on a free hub (prescribed=False); "
+                              "a prescribed hub's motion is given, and point loads on appendages are not linearised yet")
+        g = np.zeros(n)
+        g[2] = 1.0
+        G.append(g)
+    outs = [] if outputs is None else ([outputs] if isinstance(outputs, str) else list(outputs))
+    with_theta = "theta" in outs
+    if with_theta and prescribed:
+        raise OptionError("output 'theta' on a prescribed hub: its angle is given, not a state")
+    npos = len(d) + (1 if with_theta else 0)
+    o = 1 if with_theta else 0
+    nx = npos + len(r)
+    A = np.zeros((nx, nx))
+    if with_theta:
+        A[0, npos + 2] = 1.0
+    vel_of = {int(i): npos + k for k, i in enumerate(r)}
+    for k, i in enumerate(d):
+        A[o + k, vel_of[int(i)]] = 1.0
+    A[npos:, o:npos] = -Kp
+    A[npos:, npos:] = -Kv
+    B = np.zeros((nx, len(G)))
+    if G:
+        B[npos:] = np.linalg.solve(Mr, np.array(G).T[r])
+    states = (["theta"] if with_theta else []) + [names[i] for i in d] + [names[i] + "_dot" for i in r]
+    T = mdl.tip_matrix()
+    C = np.zeros((len(outs), nx))
+    out_names = []
+    for row, spec in enumerate(outs):
+        if spec == "tip" or (isinstance(spec, tuple) and len(spec) == 2 and spec[0] == "tip"):
+            k = 0 if spec == "tip" else spec[1]
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(mdl.appendages):
+                raise OptionError(f"output {spec!r}: the hub has appendages 0 to {len(mdl.appendages) - 1}")
+            C[row, o:npos] = T[k, d]
+            out_names.append(f"tip@{int(k)}")
+        elif spec == "theta":
+            C[row, 0] = 1.0
+            out_names.append("theta")
+        elif spec == "theta_dot" and not prescribed:
+            C[row, vel_of[2]] = 1.0
+            out_names.append("theta_dot")
+        elif isinstance(spec, str) and spec in names[3:]:
+            C[row, o + names.index(spec) - 3] = 1.0
+            out_names.append(spec)
+        elif isinstance(spec, str) and spec.endswith("_dot") and spec[:-4] in names[3:]:
+            C[row, vel_of[names.index(spec[:-4])]] = 1.0
+            out_names.append(spec)
+        else:
+            raise OptionError(f"unknown output {spec!r} on a hub model: outputs are ('tip', k), 'theta' and 'theta_dot' "
+                              f"(free hub), and the coordinates {', '.join(names[3:])} (with '_dot' for rates)")
+    if len(set(out_names)) != len(out_names):
+        raise OptionError(f"an output is given twice: {out_names}")
+    D = np.zeros((len(outs), len(G)))
+    return LinearModel(A, B, C, D, tuple(states), tuple(ins), tuple(out_names), w, mdl, nu0, nud0)

@@ -1,0 +1,123 @@
+"""Linearisation and Campbell diagrams of hub models (issue 24 §1): against closed forms, an
+independent Ritz solution, the member description of the same structure, and the CLI."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import flexbeam
+from flexbeam.errors import OptionError
+from flexbeam.runtime.hub import load_hub_model
+from flexbeam.scenes.hub import Appendage, Hub, kane_beam
+from flexbeam.structure import Damping, LumpedBody, Member
+from flexbeam.structure.modes import Beam, cantilever_roots
+from flexbeam.tools.linear import campbell, linearize
+
+EFF = {"inertial", "centrifugal", "coriolis", "foreshortening"}  # F without axial dofs and rotary inertia
+
+
+def _freq(lin):
+    lam = np.linalg.eigvals(lin.A)
+    return np.sort(np.abs(lam.imag[lam.imag > 1e-9]))
+
+
+def test_southwell_coefficient_from_the_linearised_prescribed_hub():
+    """Mode 1 of a cantilever on a hub of radius 0 spun at a small Ω: ω² = ω₀² + (K − 1)Ω², K = 1.1933."""
+    m = load_hub_model(Hub(), EFF, n_bending=8, appendages=(Appendage(kane_beam()),))
+    small = 0.05
+    w0 = _freq(linearize(m, 0.0))[0]
+    ws = _freq(linearize(m, small))[0]
+    K = (ws**2 - w0**2) / small**2 + 1.0
+    assert abs(K - 1.1933) < 2e-3, K
+    # and at rest mode 1 is the clamped-free closed form (β₁L)² √(EI/ρA L⁴)
+    b = kane_beam()
+    w_cf = cantilever_roots(1)[0] ** 2 * math.sqrt(b.EI / (b.mass / b.length * b.length**4))
+    assert abs(w0 / w_cf - 1) < 1e-9
+
+
+def test_damped_cantilever_eigenvalues_are_the_closed_form():
+    """At rest, a Kelvin–Voigt cantilever (β) has λ_k = −ζ_k ω_k ± i ω_k √(1 − ζ_k²), ζ_k = β ω_k / 2,
+    with ω_k the clamped-free closed form: the linearised hub model to 1e-9."""
+    b = kane_beam()
+    beta = 0.004
+    damped = Beam(length=b.length, mass=b.mass, area=b.area, inertia=b.inertia, youngs_modulus=b.youngs_modulus,
+                  damping=beta)
+    m = load_hub_model(Hub(), EFF, n_bending=5, appendages=(Appendage(damped),))
+    lam = np.linalg.eigvals(linearize(m, 0.0).A)
+    lam = lam[lam.imag > 0]
+    lam = lam[np.argsort(lam.imag)]
+    w = cantilever_roots(5) ** 2 * math.sqrt(b.EI / (b.mass / b.length * b.length**4))
+    z = beta * w / 2
+    expect = -z * w + 1j * w * np.sqrt(1 - z * z)
+    assert np.max(np.abs(lam - expect) / w) < 1e-9, (lam, expect)
+    assert np.all(z[1:] > 0.01)  # the test sees the damping
+
+
+def test_free_bus_with_two_damped_arms_linearised_equals_the_member_description():
+    """A free bus (50 kg, 20 kg m²) with two damped arms at 0 and π, linearised at rest, has the damped
+    eigenvalues of the 20 m free-free beam with the bus as a central body, linearised by the free-beam
+    path (finite-element modes of the member, another generated model): the first three within 1e-6."""
+    beta = 0.002
+    b = kane_beam()
+    arm = Beam(length=b.length, mass=b.mass, area=b.area, inertia=b.inertia, youngs_modulus=b.youngs_modulus,
+               damping=beta)
+    hub = load_hub_model(Hub(0.0, 50.0, 20.0), EFF, n_bending=8,
+                         appendages=(Appendage(arm, 0.0), Appendage(arm, math.pi)))
+    lh = np.linalg.eigvals(linearize(hub, 0.0, prescribed=False).A)
+    whole = Beam(length=20.0, mass=24.0, area=b.area, inertia=b.inertia, youngs_modulus=b.youngs_modulus,
+                 damping=beta)
+    mem = Member.uniform(whole, bodies=(LumpedBody(10.0, 50.0, 20.0),), damping=Damping(beta=beta))
+    free = flexbeam.load_model(effects=EFF | {"relief"}, n_bending=12, beam=whole, member=mem)
+    lf = np.linalg.eigvals(linearize(free, 0.0, inputs=[], outputs=[]).A)
+
+    def elastic(lam):
+        lam = lam[lam.imag > 1e-6]
+        return lam[np.argsort(np.abs(lam))][:3]
+
+    a, c = elastic(lh), elastic(lf)
+    assert np.max(np.abs(a - c) / np.abs(c)) < 1e-6, (a, c)
+    assert np.min(-a.real / np.abs(a)) > 1e-3  # damped
+
+
+def test_hub_linearisation_refuses_what_it_cannot_do():
+    m = load_hub_model(Hub(0.0, 50.0, 20.0), EFF, n_bending=3, appendages=(Appendage(kane_beam()),))
+    with pytest.raises(OptionError, match="time-periodic"):
+        linearize(m, 1.0, prescribed=False)
+    with pytest.raises(OptionError, match="input 'torque'"):
+        linearize(m, 1.0, inputs=["torque"])
+    with pytest.raises(OptionError, match="appendages 0 to 0"):
+        linearize(m, 1.0, outputs=[("tip", 3)])
+    lin = linearize(m, 0.0, prescribed=False, inputs=["torque"], outputs=["theta", "theta_dot", ("tip", 0)])
+    assert lin.states[0] == "theta" and lin.B.shape == (lin.A.shape[0], 1)
+    # B: a torque's instantaneous angular acceleration (M⁻¹)_θθ, more than the rigid 1/J about the
+    # centroid (the boom lags) and less than 1/J_hub (the boom's inertia is felt at once, in part)
+    acc = lin.C[1] @ lin.B[:, 0]
+    assert abs(acc - np.linalg.inv(m.mass_matrix(np.zeros(m.n)))[2, 2]) < 1e-12 * acc
+    b = kane_beam()
+    m_tot = 50.0 + b.mass
+    J_c = 20.0 + b.mass * b.length**2 / 3 - (b.mass * b.length / 2) ** 2 / m_tot  # rigid, about the centroid
+    assert 1.0 / J_c < acc < 1.0 / 20.0
+
+
+def test_campbell_of_a_hub_scene_from_the_cli(tmp_path):
+    """`flexbeam campbell kane`: mode 1 of the CSV is the linearised hub model's at each rate, stiffening
+    with the spin (F), and the command says what of the scene the diagram leaves out."""
+    out = tmp_path / "c.csv"
+    p = subprocess.run([sys.executable, "-m", "flexbeam.cli", "campbell", "kane", "--model", "F", "--n-axial", "0",
+                        "--n-bending", "4", "--spin-rates", "0:6:4", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert "leaves out the hub's own motion" in p.stderr
+    rows = np.genfromtxt(out, delimiter=",", names=True)
+    m1 = rows[rows["mode"] == 1]
+    mdl = load_hub_model(Hub(), flexbeam.PRESETS["F"], n_axial=0, n_bending=4, appendages=(Appendage(kane_beam()),))
+    expect = [_freq(linearize(mdl, w))[0] for w in m1["spin_rate"]]
+    np.testing.assert_allclose(m1["frequency"], expect, rtol=1e-9)
+    assert np.all(np.diff(m1["frequency"]) > 0)
+    d = campbell(mdl, [0.0, 6.0])
+    assert d.frequency.shape == (2, 4)
