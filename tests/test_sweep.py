@@ -428,3 +428,81 @@ def test_parquet_beside_the_csv(client, tmp_path):
     for i, row in enumerate(rows):
         for c in ("fac", "model", "status", "cpu_s", "nfev", "ref_distance", "csv"):
             assert table[c][i] == row[c], c
+
+
+# ============================================================================================
+# every structure: hub scenes and members (issue 24 §3)
+# ============================================================================================
+BUS = """
+name = "bus"
+t_end = 1.5
+dt_out = 0.05
+[hub]
+mass = 50.0
+inertia = 20.0
+torque = {kind = "constant", value = 5.0}
+[[appendage]]
+label = "a"
+[[appendage]]
+label = "b"
+angle = 3.141592653589793
+[[mass]]
+appendage = "a"
+x = 10.0
+mass = 1.0
+"""
+
+TRUSS = """
+name = "truss"
+t_end = 1.5
+dt_out = 0.05
+[beam]
+length = 20.0
+mass = 24.0
+area = 4e-4
+inertia = 2e-7
+youngs_modulus = 7e10
+[[mass]]
+x = 0.0
+mass = 50.0
+inertia = 20.0
+[[load]]
+type = "point_moment"
+x = 0.0
+moment = {kind = "constant", value = 5.0}
+"""
+
+
+@pytest.mark.parametrize("text, grid", [
+    (BUS, ["hub.mass=50,100", "appendage[1].damping=0,0.01", "mass[1].mass=1,3"]),
+    (TRUSS, ["mass[1].mass=50,100", "beam.damping=0,0.01"]),
+])
+def test_sweep_on_a_hub_and_on_a_member_equals_the_runs_one_by_one(client, tmp_path, text, grid):
+    """Grid keys of the bus, the appendages, the lumped bodies and the damping: every row's metrics are
+    those of flexbeam.simulate on the same scene (built with the same --set), and they vary with the grid."""
+    from flexbeam.scenes import load_scene
+
+    p = tmp_path / "scene.toml"
+    p.write_text(text)
+    spec = sw.SweepSpec(scene=str(p), models=sw.parse_models("Sz", []), grid=[sw.parse_grid(g) for g in grid],
+                        backend="numpy")
+    out = tmp_path / "out"
+    summary = sw.run_sweep(spec, out, client=client)
+    _, rows = sw.read_results(out)
+    assert len(rows) == 2 ** len(grid) and all(r["status"] == "success" for r in rows), rows
+    peaks = []
+    for r in rows[:3]:
+        values = {a.key: r[a.key] for a in spec.grid}
+        sc = load_scene(str(p), values)
+        res = flexbeam.simulate(sc, "Sz", backend="numpy")
+        if hasattr(sc, "appendages"):
+            peak = float(np.max(np.abs(res.tips[:, :, 1])))
+        else:
+            m = res.model
+            tip = m.points([-10.0, 10.0]).phi
+            peak = float(np.max(np.abs(res.nu[:, 3 + m.n_axial:] @ tip.T)))
+        assert abs(r["peak_deflection"] - peak) <= 1e-9 * peak, (r, peak)
+        assert abs(r["final_theta"] - res.nu[-1, 2]) <= 1e-9 * abs(res.nu[-1, 2])
+        peaks.append(peak)
+    assert len({round(v, 12) for v in peaks}) > 1  # the grid changes the structure
+    assert summary.ran == len(rows)

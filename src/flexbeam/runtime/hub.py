@@ -395,10 +395,16 @@ def hub_outputs(scene, mdl: HubModel, loads, t, nus, nuds, loop) -> dict:
     angular momentum."""
     nt, na = len(t), len(mdl.appendages)
     tips, torque, energy, H = np.zeros((nt, na, 2)), np.zeros(nt), np.zeros(nt), np.zeros(nt)
+    names = scene.point_names
+    P = mdl.points([(k, a.beam.length) for k, a in enumerate(mdl.appendages)])
+    points = {nm: np.zeros((nt, 2)) for nm in names}
     for i in range(nt):
         nu, nud = nus[i], nuds[i]
         for k in range(na):
             tips[i, k] = mdl.tip(k, nu)
+        xy = mdl.point_positions(nu, P)
+        for k, nm in enumerate(names):
+            points[nm][i] = xy[k]
         if loop is not None:
             loop.hold_at(float(t[i]))
         F = loads(float(t[i]), nu)
@@ -421,4 +427,4 @@ def hub_outputs(scene, mdl: HubModel, loads, t, nus, nuds, loop) -> dict:
         H[i] = mdl.angular_momentum(nu, nud)
     if loop is not None:
         loop.restore()
-    return {"tips": tips, "torque": torque, "energy": energy, "angmom": H}
+    return {"tips": tips, "torque": torque, "energy": energy, "angmom": H, "points": points}

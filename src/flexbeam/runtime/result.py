@@ -69,13 +69,15 @@ class Result:
         return getattr(self.model, "description", "free") == "hub"
 
     def _hub_columns(self) -> dict:
-        """t, theta, theta_dot, tip_u, tip_v (first appendage; tip_u_k, tip_v_k for the others), torque,
-        energy, dissipated, angmom, xc, yc (a free hub), the modal coordinates, the held commands."""
+        """t, theta, theta_dot, tip_u, tip_v (first appendage; tip_u_k, tip_v_k for the others), xtip, ytip
+        (inertial; xtip_k, ytip_k), torque, energy, dissipated, angmom, xc, yc (a free hub), the modal coordinates, the held commands."""
         cols = {"t": self.t, "theta": self.nu[:, 2], "theta_dot": self.nud[:, 2]}
         for k in range(self.tips.shape[1]):
             sfx = "" if k == 0 else f"_{k + 1}"
             cols["tip_u" + sfx] = self.tips[:, k, 0]
             cols["tip_v" + sfx] = self.tips[:, k, 1]
+        for nm, xy in self.points.items():  # the tips' inertial positions
+            cols["x" + nm], cols["y" + nm] = xy[:, 0], xy[:, 1]
         cols["torque"] = self.torque
         cols["energy"] = self.energy
         if self.dissipated is not None:

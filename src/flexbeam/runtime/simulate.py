@@ -278,7 +278,7 @@ def simulate(
         out = hub_outputs(scene, mdl, loads, tt, nus, nuds, loop)
         return Result(
             scene=scene, model=mdl, method=method, method_reason=reason,
-            dissipated=dissipated_work(mdl, tt, nuds), rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points={},
+            dissipated=dissipated_work(mdl, tt, nuds), rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points=out["points"],
             energy=out["energy"], angular_momentum=out["angmom"], status=run.status, message=run.message,
             nfev=run.nfev, njev=run.njev, nlu=run.nlu, nsteps=run.nsteps, cpu_time=cpu, wall_time=wall,
             warnings=sorted(run.warnings), backend="c" if backend_used == "c-kernels" else "numpy",

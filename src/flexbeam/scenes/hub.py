@@ -214,7 +214,12 @@ class HubScene:
 
     # the parts of the runtime's scene interface a hub scene has ---------------------------------
     member = None  #: the appendages are the members (flexbeam.runtime.hub.HubModel)
-    points = ()  #: the outputs are each appendage's tip (columns tip_u, tip_v)
+    points = ()  #: the outputs are each appendage's tip (columns tip_u, tip_v; xtip, ytip: point_names)
+
+    @property
+    def point_names(self) -> tuple:
+        """The tracked points: each appendage's tip, 'tip', 'tip_2', … (inertial columns xtip, ytip, …)."""
+        return tuple("tip" if k == 0 else f"tip_{k + 1}" for k in range(len(self.appendages)))
 
     @property
     def initial(self):

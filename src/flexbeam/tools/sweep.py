@@ -582,12 +582,7 @@ def _scene_for(spec: SweepSpec, values: Mapping[str, Any], texts: Mapping[str, s
     overrides = dict(spec.base_set)
     overrides.update(values)
     try:
-        sc = load_scene(spec.scene, overrides)
-        from flexbeam.scenes.hub import free_beam_only, uniform_beam_only
-
-        free_beam_only(sc, "flexbeam sweep")
-        uniform_beam_only(sc, "flexbeam sweep")
-        return sc
+        return load_scene(spec.scene, overrides)
     except SceneError as exc:
         msg = str(exc)
         path = getattr(exc, "path", None)
@@ -634,7 +629,6 @@ def _gen_hash(effects: frozenset) -> str:
 def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
     """Validate a sweep and expand it into runs; raises OptionError (naming the grid key or the
     option) before anything runs."""
-    from flexbeam.runtime.model import load_model
     from flexbeam.runtime.simulate import METHODS
 
     out = Path(out)
@@ -682,15 +676,14 @@ def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
     # models and mode counts (load_model validates the counts; cheap)
     built: dict = {}
 
-    def check_model(m: ModelChoice, na: int, nb: int, beam) -> None:
-        key = (m.effects, na, nb, beam)
+    def check_model(m: ModelChoice, na: int, nb: int, scene) -> None:
+        key = (m.effects, na, nb) + _structure_key(scene)
         if key in built:
             return
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                load_model(effects=m.effects, n_axial=na if m.has_axial else None,
-                           n_bending=nb, beam=beam)
+                _build_model(scene, m.effects, na if m.has_axial else None, nb)
             except FlexbeamError as exc:
                 raise OptionError(f"model {m.label} with n_axial={na}, n_bending={nb}: {exc}") from None
         built[key] = True
@@ -706,7 +699,7 @@ def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
 
     def task_for(scene, toml, m: ModelChoice, na, nb, rtol, axial=spec.axial) -> RunTask:
         na = (na if na is not None else 2) if m.has_axial else 0
-        check_model(m, na, nb, scene.beam)
+        check_model(m, na, nb, scene)
         axial = axial if m.has_axial else "dynamic"  # no axial dofs: one run id whatever the option
         rid = _run_id(m.label, toml, m.effects, na, nb, rtol, spec.atol, spec.method,
                       spec.backend, axial, gen_hash[m.effects])
@@ -747,7 +740,45 @@ def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
 # ============================================================================================
 # the worker side
 # ============================================================================================
-_MODELS: dict = {}  # per worker process: (effects, n_axial, n_bending, beam) -> Model
+_MODELS: dict = {}  # per worker process: (effects, n_axial, n_bending, structure) -> model
+
+
+def _is_hub(scene) -> bool:
+    return hasattr(scene, "appendages")
+
+
+def _structure_key(scene) -> tuple:
+    """What a model depends on besides its effects and mode counts: the beam (and member), or the hub
+    and its appendages."""
+    if _is_hub(scene):
+        return ("hub", scene.hub, scene.appendages)
+    return (scene.beam, getattr(scene, "member", None))
+
+
+def _build_model(scene, effects, n_axial, n_bending):
+    """The model of a run: flexbeam.load_model (a free beam or member) or load_hub_model (a hub scene)."""
+    if _is_hub(scene):
+        from flexbeam.runtime.hub import load_hub_model
+
+        return load_hub_model(scene, effects=effects, n_axial=n_axial, n_bending=n_bending)
+    from flexbeam.runtime.model import load_model
+
+    return load_model(effects=effects, n_axial=n_axial, n_bending=n_bending, beam=scene.beam,
+                      member=getattr(scene, "member", None))
+
+
+def _run_metrics(scene, model, res):
+    """(peak deflection samples (n_t, n_ends), tracked points {name: (n_t, 2)}) of a run: the beam's two
+    ends, or each appendage's tip (transverse deflection in its mount frame; inertial positions)."""
+    import numpy as np
+
+    if _is_hub(scene):
+        defl = np.abs(res.tips[:, :, 1]) if len(res.t) else np.zeros((0, len(model.appendages)))
+        return defl, res.points
+    tip = model.points([-0.5 * scene.beam.length, 0.5 * scene.beam.length]).phi
+    eta = res.nu[:, 3 + model.n_axial:]
+    defl = np.abs(eta @ tip.T) if eta.size and len(res.t) else np.zeros((0, 2))
+    return defl, res.points
 
 
 def _tracked(t, points: Mapping[str, np.ndarray], theta) -> dict:
@@ -767,7 +798,6 @@ def run_task(task: RunTask) -> dict:
     import warnings as _w
 
     from flexbeam.io import write_result
-    from flexbeam.runtime.model import load_model
     from flexbeam.runtime.simulate import simulate
 
     t0 = time.perf_counter()
@@ -777,23 +807,20 @@ def run_task(task: RunTask) -> dict:
                            "rtol": task.rtol, "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
         scene = task.scene
-        key = (task.effects, task.n_axial, task.n_bending, scene.beam)
+        key = (task.effects, task.n_axial, task.n_bending) + _structure_key(scene)
         model = _MODELS.get(key)
         rec["model_reused"] = model is not None
         if model is None:
             with _w.catch_warnings():
                 _w.simplefilter("ignore")
-                model = load_model(effects=task.effects,
-                                   n_axial=task.n_axial if "axial" in task.effects else None,
-                                   n_bending=task.n_bending, beam=scene.beam)
+                model = _build_model(scene, task.effects, task.n_axial if "axial" in task.effects else None,
+                                     task.n_bending)
             _MODELS[key] = model
         res = simulate(scene, model, method=task.method, rtol=task.rtol, atol=task.atol,
                        backend=task.backend, axial=task.axial)
         written = write_result(res, task.csv)
         csv_dir = Path(task.csv).parent.parent
-        tip = model.points([-0.5 * scene.beam.length, 0.5 * scene.beam.length]).phi
-        eta = res.nu[:, 3 + model.n_axial:]
-        defl = np.abs(eta @ tip.T) if eta.size and len(res.t) else np.zeros((0, 2))
+        defl, tracked = _run_metrics(scene, model, res)
         finite = np.isfinite(defl).all(axis=1) if defl.size else np.zeros(0, bool)
         rec.update(
             status=res.status, message=res.message, cpu_s=float(res.cpu_time),
@@ -805,7 +832,7 @@ def run_task(task: RunTask) -> dict:
             final_theta=float(res.nu[-1, 2]) if len(res.t) else None,
             csv=os.path.relpath(written.csv, csv_dir),
             warnings=[m for _, m in res.warnings][:5])
-        rec["_tracked"] = _tracked(res.t, res.points, res.nu[:, 2])
+        rec["_tracked"] = _tracked(res.t, tracked, res.nu[:, 2])
     except Exception as exc:  # recorded, the sweep goes on
         rec.update(status="error", message=f"{type(exc).__name__}: {exc}", csv=None)
     rec["wall_s"] = time.perf_counter() - t0
