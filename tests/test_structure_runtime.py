@@ -417,7 +417,7 @@ sensor_x = 0.0
 
 
 # -- one runtime: a free bus with two arrays carrying loads and a controller ------------------------
-def _loaded_pair(damping=None, t_end=3.0):
+def _loaded_pair(damping=None, t_end=3.0, station=None):
     """The same structure twice: a free bus with two arrays (hub description) and the free-free beam of
     twice the length with the bus as a central body (member description); a dead transverse force at
     the tip of one array; a PD controller on the bus angle commanding a torque on the bus."""
@@ -427,15 +427,22 @@ def _loaded_pair(damping=None, t_end=3.0):
     force = Slew(2.0, 0.0, 1.0)  # N: 0 -> 2 N over the first second, then held
     arm = ARM if damping is None else Beam(**_fields(ARM), damping=damping)
     ref = Slew(0.05, 0.0, 2.0)  # rad
-    ct_hub = AttitudeController(ref, kp=400.0, kd=300.0, sample_rate=20.0, sensor="frame", actuator="torque",
-                                derivative="rate", label="bus")
+    if station is None:  # the bus angle and a wheel on the bus
+        ct_hub = AttitudeController(ref, kp=400.0, kd=300.0, sample_rate=20.0, sensor="frame", actuator="torque",
+                                    derivative="rate", label="bus")
+        ct_beam = AttitudeController(ref, kp=400.0, kd=300.0, sample_rate=20.0, sensor="tangent", sensor_x=0.0,
+                                     actuator="point_moment", actuator_x=0.0, derivative="rate", label="bus")
+    else:  # a star tracker and a wheel at x = station on array a
+        ct_hub = AttitudeController(ref, kp=40.0, kd=30.0, sample_rate=20.0, sensor="tangent", sensor_x=station,
+                                    sensor_appendage="a", actuator="point_moment", actuator_x=station,
+                                    actuator_appendage="a", derivative="rate", label="array")
+        ct_beam = AttitudeController(ref, kp=40.0, kd=30.0, sample_rate=20.0, sensor="tangent", sensor_x=station,
+                                     actuator="point_moment", actuator_x=station, derivative="rate", label="array")
     hs = HubScene("bus", "", Hub(0.0, M_BUS, J_BUS), (Appendage(arm, 0.0, "a"), Appendage(arm, math.pi, "b")),
                   t_end=t_end, dt_out=0.05, point_forces=(PointForce(ARM.length, "inertial", ZERO_P, force, "tip",
                                                                       member=0),),
                   controllers=(ct_hub,))
     whole = WHOLE if damping is None else Beam(**_fields(WHOLE), damping=damping)
-    ct_beam = AttitudeController(ref, kp=400.0, kd=300.0, sample_rate=20.0, sensor="tangent", sensor_x=0.0,
-                                 actuator="point_moment", actuator_x=0.0, derivative="rate", label="bus")
     sc = Scene(name="beam", description="", beam=whole, t_end=t_end, dt_out=0.05,
                point_forces=(PointForce(10.0, "inertial", ZERO_P, force, "tip"),), controllers=(ct_beam,),
                member=truss(damping))
@@ -538,12 +545,28 @@ def test_hub_scene_file_with_loads_and_a_controller_round_trips(tmp_path):
     from flexbeam.scenes.hub import HubScene
 
     p = tmp_path / "bus.toml"
-    p.write_text(HUB_LOADS)
+    p.write_text(HUB_LOADS + """
+[[controller]]
+reference = {kind = "constant", value = 0.0}
+kp = 10.0
+kd = 5.0
+sample_rate = 10.0
+sensor = "tangent"
+sensor_x = 4.0
+sensor_appendage = "b"
+actuator = "point_moment"
+actuator_x = 6.0
+actuator_appendage = "a"
+""")
     sc = load_scene(p)
     assert isinstance(sc, HubScene)
     assert [(f.member, f.x, f.frame) for f in sc.point_forces] == [(0, ARM.length, "body")]
     assert [(m.member, m.x) for m in sc.point_moments] == [(1, 5.0)]
-    assert [g.dof for g in sc.generalized] == ["theta"] and len(sc.controllers) == 1
+    assert [g.dof for g in sc.generalized] == ["theta"] and len(sc.controllers) == 2
+    ct = sc.controllers[1]
+    assert (ct.sensor_appendage, ct.sensor_x, ct.actuator_appendage, ct.actuator_x) == ("b", 4.0, "a", 6.0)
+    res = simulate(sc, "Sz", n_bending=2)  # the station controller runs
+    assert res.ok and "u_point_moment@6" in res.columns()
     (tmp_path / "again.toml").write_text(sc.to_toml())
     again = load_scene(tmp_path / "again.toml")
     assert again.point_forces == sc.point_forces and again.point_moments == sc.point_moments
@@ -554,13 +577,17 @@ def test_hub_scene_file_with_loads_and_a_controller_round_trips(tmp_path):
     (('appendage = "a"\nx = "tip"', 'x = "tip"'), "appendage is missing"),
     (('x = 5.0', 'x = 11.0'), "on the boom"),
     (('type = "torque"', 'type = "couple"\nmoment = {kind = "constant", value = 1.0}'), "no meaning on a hub"),
-    (('kp = 100.0', 'kp = 100.0\nsensor = "tangent"\nsensor_x = 1.0'), "hub angle"),
+    (('kp = 100.0', 'kp = 100.0\nsensor = "tangent"\nsensor_x = 1.0'), "sensor_appendage is missing"),
+    (('kp = 100.0', 'kp = 100.0\nsensor = "tangent"\nsensor_x = 11.0\nsensor_appendage = "a"'), "off appendage"),
+    (('kp = 100.0', 'kp = 100.0\nactuator = "couple"'), "no meaning on a hub"),
+    (('kp = 100.0', 'kp = 100.0\nactuator = "point_moment"\nactuator_x = 2.0\nactuator_appendage = "z"'),
+     "not the label"),
     (('appendage = "b"', 'appendage = "c"'), "label of an [[appendage]]"),
 ])
 def test_hub_load_and_controller_mistakes_are_named(tmp_path, edit, needle):
     text = HUB_LOADS.replace(*edit)
     assert text != HUB_LOADS
-    if "couple" in edit[1]:
+    if edit[0] == 'type = "torque"':
         text = text.replace('profile = {kind = "constant", value = 2.0}\n', "")
     p = tmp_path / "bad.toml"
     p.write_text(text)
@@ -601,3 +628,49 @@ def test_animate_draws_the_hub_and_both_arrays_where_the_run_put_them(tmp_path):
             assert np.max(np.abs(segs[k][-1] - tip)) < 1e-9, (segs[k][-1], tip)
             assert np.max(np.abs(segs[k][0] - [c["xc"][i], c["yc"][i]])) < 1e-12
     assert np.max(np.abs(c["tip_v"])) > 1e-5  # the arrays bend: the test sees the deformation
+
+
+@pytest.mark.slow
+def test_a_star_tracker_and_a_wheel_on_an_array_match_the_member_description():
+    """Sensor and actuator at a station of an appendage (the tangent angle and a point moment at x = 6 m of
+    array a): the hub run equals the member description with both at x = +6 m, the tips within 0.1 % of
+    the peak, the commands within 0.5 % (a tracker away from the wheel's station feeds the two
+    descriptions' different truncation of the high modes back: measured 4.6e-4 and 1.2e-3)."""
+    hs, sc = _loaded_pair(None, station=6.0)
+    h = simulate(hs, effects=EFF_HUB, n_bending=N_ARM, rtol=1e-8, atol=1e-11)
+    f = flexbeam.simulate(sc, effects=EFF_FREE, n_bending=N_FREE, rtol=1e-8, atol=1e-11)
+    assert h.ok and f.ok, (h.message, f.message)
+    tips = _tips_inertial(h)
+    defl = np.max(np.abs(h.tips[:, :, 1]))
+    err = max(np.max(np.abs(tips[:, 0] - f.points["r"])), np.max(np.abs(tips[:, 1] - f.points["l"])))
+    assert err < 1e-3 * defl, (err, defl)
+    uh, uf = h.columns()["u_point_moment@6"], f.columns()["u_point_moment@6"]
+    assert np.max(np.abs(uh)) > 1.0
+    assert np.max(np.abs(uh - uf)) < 5e-3 * np.max(np.abs(uh))
+    # the tracker sees the section's rotation, not the bus angle: the measured angles differ from θ_hub
+    meas = h.control.signals["array"]["measured"]
+    assert np.max(np.abs(meas - np.interp(h.control.t, h.t, h.nu[:, 2]))) > 1e-5
+
+
+def test_the_hub_tangent_sensor_is_the_section_rotation():
+    """The tangent sensor at (appendage, x) of a hub scene reads the section's inertial angle minus the
+    mount angle: the slope of the run's own point positions (finite differences) at a bent state."""
+    from flexbeam.runtime.control import ClosedLoop
+    from flexbeam.scenes import AttitudeController
+    from flexbeam.scenes.profiles import Constant
+
+    hs, _ = _loaded_pair(None, t_end=0.5)
+    res = simulate(hs, effects=EFF_HUB, n_bending=4, controller=False)
+    m = res.model
+    ct = AttitudeController(Constant(0.0), kp=1.0, kd=1.0, sample_rate=10.0, sensor="tangent", sensor_x=6.0,
+                            sensor_appendage="b")
+    loop = ClosedLoop.build(hs, m, [ct], None, 0.5, (m.n, 3))
+    i = len(res.t) - 1
+    y = np.concatenate([res.nu[i], res.nud[i]])
+    meas = loop.measure(res.t[i], y)
+    d = 1e-4
+    pa, pb = (m.point_positions(res.nu[i], m.points([(1, 6.0 + s)]))[0] for s in (d, -d))
+    ang = math.atan2(pa[1] - pb[1], pa[0] - pb[0]) - math.pi  # appendage b is mounted at π
+    ang = (ang + math.pi) % (2 * math.pi) - math.pi
+    assert abs(meas.tangent((1, 6.0)) - ang) < 1e-7 * max(abs(ang), 1e-3), (meas.tangent((1, 6.0)), ang)
+    assert abs(meas.tangent((1, 6.0)) - meas.theta) > 1e-6  # the boom is bent there

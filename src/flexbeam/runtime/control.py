@@ -45,12 +45,21 @@ _POINT_MOMENT = ("a point-moment actuator needs its station: return the key ('po
 
 
 def _is_point_moment(k) -> bool:
-    return isinstance(k, tuple) and len(k) == 2 and k[0] == "point_moment"
+    """('point_moment', x) on a free beam; ('point_moment', x, k) at x of appendage k on a hub."""
+    return isinstance(k, tuple) and len(k) in (2, 3) and k[0] == "point_moment"
+
+
+def _station(k):
+    """The model's station of a point-moment key: x, or (appendage, x) on a hub."""
+    return k[1] if len(k) == 2 else (k[2], k[1])
 
 
 def actuator_name(k) -> str:
-    """The record/CSV name of an actuator key: 'torque', 'couple', 'point_moment@<x>' (x in m)."""
-    return f"point_moment@{k[1]:g}" if _is_point_moment(k) else str(k)
+    """The record/CSV name of an actuator key: 'torque', 'couple', 'point_moment@<x>' (x in m; on a hub
+    '_<k+1>' is added for appendage k > 0, as the tip columns)."""
+    if not _is_point_moment(k):
+        return str(k)
+    return f"point_moment@{k[1]:g}" + (f"_{k[2] + 1}" if len(k) == 3 and k[2] > 0 else "")
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,9 +130,15 @@ class PDController:
     t, reference, measured (filtered) angle, error and command.
     """
 
-    def __init__(self, spec):
+    def __init__(self, spec, appendages=None):
+        """appendages: on a hub scene, the appendage labels (the sensor's and the actuator's stations are
+        then (k, x) on appendage k)."""
         self.spec = spec
         self.sample_rate = spec.sample_rate
+        self.sensor_station = spec.sensor_x
+        if appendages is not None and spec.sensor == "tangent":
+            k = 0 if spec.sensor_appendage is None else list(appendages).index(spec.sensor_appendage)
+            self.sensor_station = (k, float(spec.sensor_x))
         self.actuator = spec.actuator
         if spec.actuator not in ACTUATORS:
             raise OptionError(f"controller {spec.label!r}: actuator {spec.actuator!r} is unknown: choose one of "
@@ -134,6 +149,9 @@ class PDController:
                                   f"actuator_x (got {spec.actuator_x!r}); put the controller in a Scene (which "
                                   "resolves 'left'/'middle'/'right') or give x in m")
             self.key = ("point_moment", float(spec.actuator_x))
+            if appendages is not None:
+                k = 0 if spec.actuator_appendage is None else list(appendages).index(spec.actuator_appendage)
+                self.key = ("point_moment", float(spec.actuator_x), k)
         else:
             self.key = spec.actuator
         T = 1.0 / spec.sample_rate
@@ -148,7 +166,7 @@ class PDController:
         if sp.sensor == "frame":
             y, yd = m.theta, m.theta_dot
         else:
-            y, yd = m.tangent(sp.sensor_x), m.tangent_rate(sp.sensor_x)
+            y, yd = m.tangent(self.sensor_station), m.tangent_rate(self.sensor_station)
         if self.notch is not None:
             y, yd = self.notch[0](y), self.notch[1](yd)
         r = sp.reference(t)
@@ -210,7 +228,7 @@ class Actuation:
         self.P = model.points([-0.5 * L, 0.5 * L]) if self.has_couple else None
         # point moments: their generalized forces u (e_θ + φ'(x)ᵀ) do not depend on the state
         self.pm = [j for j, k in enumerate(self.names) if _is_point_moment(k)]
-        self.pm_x = [self.names[j][1] for j in self.pm]
+        self.pm_x = [_station(self.names[j]) for j in self.pm]
         self.U = (np.stack([model.load_projection_moment(np.zeros(self.n), model.points([x]), [1.0])
                             for x in self.pm_x], axis=1) if self.pm else None)
         self._fi = np.zeros((2, 2))
@@ -253,7 +271,8 @@ class Actuation:
         moments = list(getattr(scene, "point_moments", ()))
         self._nf0, self._ng0 = len(forces), len(gen)
         self._pm0 = [pm.x for pm in moments]  # the scene's own point moments (before the placeholders)
-        moments += [PointMoment(x, Constant(1.0), "controller point moment") for x in self.pm_x]
+        moments += [PointMoment(x, Constant(1.0), "controller point moment") if not isinstance(x, tuple) else
+                    PointMoment(x[1], Constant(1.0), "controller point moment", member=x[0]) for x in self.pm_x]
         L = self.L
         if self.has_couple:
             forces += [PointForce(-0.5 * L, "body", Constant(0.0), Constant(-1.0 / L), "controller couple (left)"),
@@ -362,8 +381,8 @@ class ClosedLoop:
             if sp.actuator not in ACTUATORS:
                 raise OptionError(f"controller {sp.label or i + 1!r}: actuator {sp.actuator!r} is unknown: choose "
                                   "one of " + ", ".join(map(repr, ACTUATORS)))
-            if model.beam is None:  # a hub: the scene checked that sensor and actuator are the hub's
-                pd = PDController(sp)
+            if model.beam is None:  # a hub: the scene checked the stations on the appendages
+                pd = PDController(sp, [a.label for a in model.appendages])
                 digitals.append(_Digital(pd, sp.sample_rate, sp.label or f"controller[{i + 1}]", sp))
                 continue
             half = 0.5 * model.beam.length
@@ -383,8 +402,7 @@ class ClosedLoop:
     # measurements ------------------------------------------------------------------------------
     def _shape(self, x):
         if self.model.beam is None:
-            raise OptionError("Measurement.tangent/deflection at a station are not available on a hub scene yet: "
-                              "the hub angle is m.theta, the modal coordinates m.eta (docs/ARCHITECTURE.md)")
+            return self._hub_shape(x)
         if isinstance(x, str):
             from flexbeam.scenes import _NAMED_X
 
@@ -400,6 +418,26 @@ class ClosedLoop:
             P = self.model.points([x])
             self.shapes[x] = (np.array(P.phi[0]), np.array(P.dphi[0]))
         return self.shapes[x]
+
+    def _hub_shape(self, st):
+        """(φ, φ') at the station (k, x) of appendage k (x from its root), over every appendage's η (the
+        Measurement's eta): its tangent is θ + φ'·η, the section's rotation from its mount direction."""
+        try:
+            k, x = st
+            k, x = int(k), float(x)
+        except (TypeError, ValueError):
+            raise OptionError(f"station {st!r} on a hub scene: give (appendage index, x from its root [m])") from None
+        mdl = self.model
+        if not 0 <= k < len(mdl.appendages) or not 0.0 <= x <= mdl.appendages[k].beam.length * (1 + 1e-9):
+            raise OptionError(f"station {st!r} is off the hub's appendages (0 to {len(mdl.appendages) - 1}, x from 0 "
+                              "to the appendage's length)")
+        if (k, x) not in self.shapes:
+            P = mdl.points([(k, x)]).entries[0][1]
+            nb = mdl.n_bending
+            phi, dphi = np.zeros(nb * len(mdl.appendages)), np.zeros(nb * len(mdl.appendages))
+            phi[k * nb:(k + 1) * nb], dphi[k * nb:(k + 1) * nb] = P.phi[0], P.dphi[0]
+            self.shapes[(k, x)] = (phi, dphi)
+        return self.shapes[(k, x)]
 
     def measure(self, t, y) -> Measurement:
         nr, ie = self.nr, self.ie
@@ -417,10 +455,22 @@ class ClosedLoop:
                               "{actuator: command}, e.g. {'torque': 12.0} (actuators: " + ", ".join(ACTUATORS) + ")")
         norm = {}
         for k, v in out.items():
-            if self.model.beam is None and k != "torque":  # a hub scene
-                raise OptionError(f"controller {d.label!r} returned actuator {k!r}: on a hub scene the actuator is the "
-                                  "hub torque ('torque'); couples and point moments at stations of an appendage are "
-                                  "not available yet (docs/ARCHITECTURE.md)")
+            if self.model.beam is None and k != "torque":  # a hub scene: the hub torque, point moments at (x, k)
+                apps = self.model.appendages
+                if isinstance(k, tuple) and len(k) == 2 and k[0] == "point_moment" and len(apps) == 1:
+                    k = ("point_moment", k[1], 0)
+                ok = (isinstance(k, tuple) and len(k) == 3 and k[0] == "point_moment"
+                      and isinstance(k[2], (int, np.integer)) and not isinstance(k[2], bool) and 0 <= k[2] < len(apps)
+                      and isinstance(k[1], numbers.Real) and 0.0 <= float(k[1]) <= apps[k[2]].beam.length * (1 + 1e-9))
+                if not ok:
+                    raise OptionError(f"controller {d.label!r} returned actuator {k!r}: on a hub scene the actuators are "
+                                      "'torque' (the hub) and ('point_moment', x, k): a moment at x [m] from the root of "
+                                      f"appendage k (0 to {len(apps) - 1})")
+                if isinstance(v, bool) or not isinstance(v, (numbers.Real, np.floating, np.integer)):
+                    raise OptionError(f"controller {d.label!r}: command {k!r} = {v!r} at t = {t:g} s is not a number")
+                key = ("point_moment", float(k[1]), int(k[2]))
+                norm[key] = norm.get(key, 0.0) + float(v)
+                continue
             if k == "point_moment" or (isinstance(k, tuple) and k and k[0] == "point_moment"
                                        and not _is_point_moment(k)):
                 raise OptionError(f"controller {d.label!r}: actuator {k!r}: " + _POINT_MOMENT)
@@ -463,7 +513,7 @@ class ClosedLoop:
             self._call(i, 0.0, meas)
         keys = set().union(*[set(c or {}) for c in self.last])
         self.names = tuple(a for a in ("torque", "couple") if a in keys) + tuple(
-            sorted((k for k in keys if _is_point_moment(k)), key=lambda k: k[1]))
+            sorted((k for k in keys if _is_point_moment(k)), key=lambda k: (k[2] if len(k) == 3 else 0, k[1])))
         self.act = Actuation(self.names, self.model)
         return self._record(0.0)
 

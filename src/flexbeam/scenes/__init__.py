@@ -515,10 +515,18 @@ class AttitudeController:
     notch: tuple[float, float] | None = None
     actuator_x: float | str | None = None
     label: str = ""
+    #: on a hub scene: the label of the appendage that carries the sensor / the point-moment actuator
+    #: (x from its root); None on a free beam (and on a hub with one appendage)
+    sensor_appendage: str | None = None
+    actuator_appendage: str | None = None
 
     def __post_init__(self) -> None:
         c = _Checks()
         typ = c.choice("type", self.type, CONTROLLER_TYPES)
+        for key in ("sensor_appendage", "actuator_appendage"):
+            v = getattr(self, key)
+            if v is not None and not isinstance(v, str):
+                c.fail(key, v, "it must be the label of an [[appendage]] of a hub scene")
         p = c.profile("reference", self.reference)
         if p is not None:
             object.__setattr__(self, "reference", p)
@@ -608,6 +616,9 @@ class AttitudeController:
             d["notch"] = {"frequency": self.notch[0], "damping": self.notch[1]}
         if self.label:
             d["label"] = self.label
+        for key in ("sensor_appendage", "actuator_appendage"):
+            if getattr(self, key) is not None:
+                d[key] = getattr(self, key)
         return d
 
 
@@ -738,6 +749,10 @@ class Scene:
                 c.fail(f"controllers[{i}]", ct, "it must be an AttitudeController")
                 continue
             kw = {}
+            for key in ("sensor_appendage", "actuator_appendage"):
+                if getattr(ct, key) is not None:
+                    c.fail(f"controllers[{i}].{key}", getattr(ct, key), "a free beam has no appendages: leave it "
+                           "out (it names the appendage of a hub scene)")
             for key in ("sensor_x", "actuator_x"):
                 v = getattr(ct, key)
                 if v is not None:
@@ -1351,7 +1366,8 @@ HUB_MOTIONS = {"kane": ("kind", "omega_s", "t_s"), "constant_rate": ("kind", "om
 DAMPING_KEYS = ("damping", "modal_damping")
 APPENDAGE_KEYS = BEAM_PARAMETERS + DAMPING_KEYS + ("angle", "label")
 CONTROLLER_KEYS = ("type", "reference", "kp", "kd", "ki", "sample_rate", "actuator", "actuator_x",
-                   "sensor", "sensor_x", "u_max", "derivative", "notch", "label")
+                   "sensor", "sensor_x", "u_max", "derivative", "notch", "label", "sensor_appendage",
+                   "actuator_appendage")
 INITIAL_KEYS = ("x", "y", "theta", "vx", "vy", "omega", "bending", "axial")
 LOAD_TYPES = {
     "point_force": ("type", "x", "frame", "fx", "fy", "label"),
@@ -1709,7 +1725,7 @@ class _Reader:
                 continue
             ref = self.profile(got["reference"], f"{path}.reference")
             kw = {k: e[k] for k in ("type", "ki", "actuator", "actuator_x", "sensor", "sensor_x", "u_max",
-                                    "derivative", "label") if k in e}
+                                    "derivative", "label", "sensor_appendage", "actuator_appendage") if k in e}
             if "notch" in e:
                 n = e["notch"]
                 if self.keys(n, f"{path}.notch", ("frequency", "damping"), f"{path}.notch") is None:

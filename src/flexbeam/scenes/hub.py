@@ -148,8 +148,9 @@ class HubScene:
     point_moments: tuple = ()
     #: generalized loads on the hub's coordinates ('x', 'y' [N] on the hub centre, 'theta' [N m])
     generalized: tuple = ()
-    #: closed loop ([[controller]] tables: flexbeam.scenes.AttitudeController; on a hub the sensor is the
-    #: hub angle ('frame') and the actuator the hub torque ('torque'))
+    #: closed loop ([[controller]] tables: flexbeam.scenes.AttitudeController): sensors 'frame' (the hub
+    #: angle) or 'tangent' at (sensor_appendage, sensor_x); actuators 'torque' (the hub) or 'point_moment'
+    #: at (actuator_appendage, actuator_x)
     controllers: tuple = ()
 
     def __post_init__(self):
@@ -199,14 +200,31 @@ class HubScene:
                                   "choose 'x', 'y' (a force on the hub centre, N) or 'theta' (a hub torque, N m)")
         object.__setattr__(self, "generalized", gls)
         cts = tuple(self.controllers)
+        labels = [a.label for a in apps]
         for i, ct in enumerate(cts, start=1):
             if not isinstance(ct, AttitudeController):
                 raise OptionError(f"controllers[{i}] must be a flexbeam.scenes.AttitudeController, got {ct!r}")
-            if ct.sensor != "frame" or ct.actuator != "torque":
-                raise OptionError(f"controller {ct.label or i!r}: on a hub scene the sensor is the hub angle "
-                                  f"(sensor = 'frame') and the actuator the hub torque (actuator = 'torque'); got "
-                                  f"sensor {ct.sensor!r}, actuator {ct.actuator!r} (sensors and actuators at stations "
-                                  "of an appendage are not available yet: docs/ARCHITECTURE.md)")
+            what = f"controller {ct.label or i!r}"
+            if ct.actuator == "couple":
+                raise OptionError(f"{what}: a couple (end thrusters of a free beam) has no meaning on a hub scene: use "
+                                  "actuator = 'torque' (the hub) or 'point_moment' at a station of an appendage")
+            for kind, used in (("sensor", ct.sensor == "tangent"), ("actuator", ct.actuator == "point_moment")):
+                lab, x = getattr(ct, f"{kind}_appendage"), getattr(ct, f"{kind}_x")
+                if not used:
+                    if lab is not None:
+                        raise OptionError(f"{what}: {kind}_appendage is for a station ({'sensor = tangent' if kind == 'sensor' else 'actuator = point_moment'}): leave it out")
+                    continue
+                if lab is None and len(apps) > 1:
+                    raise OptionError(f"{what}: {kind}_appendage is missing: the scene has {len(apps)} appendages "
+                                      f"({', '.join(map(repr, labels))}); say which one carries the {kind}")
+                if lab is not None and lab not in labels:
+                    raise OptionError(f"{what}: {kind}_appendage = {lab!r} is not the label of an [[appendage]]: "
+                                      + ", ".join(map(repr, labels)))
+                k = 0 if lab is None else labels.index(lab)
+                L = apps[k].beam.length
+                if isinstance(x, str) or not -1e-9 * L <= float(x) <= L * (1 + 1e-9):
+                    raise ParameterError(f"{what}: {kind}_x = {x!r} is off appendage {labels[k]!r}: x is measured "
+                                         f"from its root, 0 <= x <= L = {L:g} m")
         object.__setattr__(self, "controllers", cts)
         if (gls or cts) and self.prescribed:
             raise OptionError("a prescribed hub (hub.motion) takes no hub torque, generalized load or controller: its "
