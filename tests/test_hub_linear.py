@@ -121,3 +121,67 @@ def test_campbell_of_a_hub_scene_from_the_cli(tmp_path):
     assert np.all(np.diff(m1["frequency"]) > 0)
     d = campbell(mdl, [0.0, 6.0])
     assert d.frequency.shape == (2, 4)
+
+
+TAPERED = """
+name = "tapered_boom"
+t_end = 1.0
+dt_out = 0.05
+[hub]
+motion = {kind = "constant_rate", omega = 0.0}
+[[appendage]]
+label = "boom"
+length = 10.0
+[[section]]
+appendage = "boom"
+x0 = 0.0
+x1 = 10.0
+mass_per_length = [1.5, 0.9]
+EA = [3.0e7, 2.0e7]
+EI = [2.0e4, 1.0e4]
+"""
+
+
+def _ritz_cantilever(L, mp, EI, n_poly=14, n_q=80):
+    """Lowest frequencies of a cantilever with m'(s), EI(s) (callables): Rayleigh–Ritz with the
+    polynomials u² P_j(2u − 1), u = s/L, j < n_poly (Legendre: well conditioned), Gauss quadrature
+    (independent of flexbeam.structure)."""
+    from numpy.polynomial import Legendre
+    from scipy.linalg import eigh
+
+    xg, wg = np.polynomial.legendre.leggauss(n_q)
+    u = 0.5 * (xg + 1.0)
+    w = 0.5 * wg * L
+    s = L * u
+    u2 = Legendre.fit([0.0, 0.5, 1.0], [0.0, 0.25, 1.0], 2, domain=[0, 1])
+    shapes = [Legendre.basis(j, domain=[0, 1]) * u2 for j in range(n_poly)]
+    phi = np.column_stack([f(u) for f in shapes])
+    dd = np.column_stack([f.deriv(2)(u) for f in shapes]) / L**2
+    M = (phi * (mp(s) * w)[:, None]).T @ phi
+    K = (dd * (EI(s) * w)[:, None]).T @ dd
+    return np.sqrt(eigh(K, M, eigvals_only=True))
+
+
+def test_a_tapered_boom_on_a_hub_has_the_frequencies_of_an_independent_ritz(tmp_path):
+    """[[section]] on an appendage: the boom's clamped member (finite elements) against a polynomial
+    Rayleigh–Ritz of the same tapered cantilever: the first three frequencies within 1e-6."""
+    from flexbeam.scenes import load_scene
+
+    p = tmp_path / "boom.toml"
+    p.write_text(TAPERED)
+    sc = load_scene(p)
+    assert sc.appendages[0].sections and not sc.appendages[0].is_uniform
+    m = load_hub_model(sc, EFF, n_bending=6)
+    got = _freq(linearize(m, 0.0))[:3]
+    L = 10.0
+    ref = _ritz_cantilever(L, lambda s: 1.5 + (0.9 - 1.5) * s / L, lambda s: 2.0e4 + (1.0e4 - 2.0e4) * s / L)[:3]
+    np.testing.assert_allclose(got, ref, rtol=1e-6)
+    uniform = load_hub_model(Hub(), EFF, n_bending=6, appendages=(Appendage(sc.appendages[0].beam),))
+    assert abs(_freq(linearize(uniform, 0.0))[0] / got[0] - 1) > 1e-2  # the taper matters
+    # the TOML round trip keeps the sections
+    (tmp_path / "again.toml").write_text(sc.to_toml())
+    again = load_scene(tmp_path / "again.toml")
+    assert again.appendages[0].sections == sc.appendages[0].sections
+    # and the scene runs (a spin-up of the tapered boom on the C kernels equals NumPy where a compiler exists)
+    res = flexbeam.simulate(sc, EFF, n_bending=4)
+    assert res.ok

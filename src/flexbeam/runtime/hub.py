@@ -97,7 +97,7 @@ class HubModel:
         self.integrals = []
         self.member_modes = []  #: per appendage: its flexbeam.structure.MemberModes (lumped bodies) or None
         for k, a in enumerate(self.appendages):
-            if a.bodies:  # the clamped member's FE modes, with the bodies (derive: Jphi, Jphiphi)
+            if not a.is_uniform:  # the clamped member's FE modes: sections, bodies (derive: Jphi, Jphiphi)
                 from flexbeam.structure import member_modes
 
                 mm = member_modes(a.member(hub.radius), n_axial, n_bending)

@@ -1350,7 +1350,8 @@ TOP_KEYS = ("name", "description", "t_end", "dt_out", "window", "beam", "initial
 SECTION_KEYS = ("x0", "x1", "mass_per_length", "EA", "EI", "rotary", "label")
 MASS_KEYS = ("x", "mass", "inertia", "label")
 #: a hub with appendages (issue 13): [hub] and [[appendage]] instead of [beam] and the loads
-HUB_TOP_KEYS = ("name", "description", "t_end", "dt_out", "hub", "appendage", "mass", "load", "controller")
+HUB_TOP_KEYS = ("name", "description", "t_end", "dt_out", "hub", "appendage", "mass", "section", "load",
+                "controller")
 #: [[load]] on a hub scene: at (appendage, x from its root), or on the hub's coordinates
 HUB_LOAD_TYPES = {
     "point_force": ("type", "appendage", "x", "frame", "fx", "fy", "label"),
@@ -1501,7 +1502,7 @@ class _Reader:
         secs_doc, mass_doc = doc.get("section"), doc.get("mass")
         if secs_doc is None and mass_doc is None:
             return None, beam
-        from flexbeam.structure import Damping, LumpedBody, Member, Section
+        from flexbeam.structure import Damping, LumpedBody, Member
 
         c = self.c
         bt = doc.get("beam", {}) if isinstance(doc.get("beam", {}), dict) else {}
@@ -1514,52 +1515,9 @@ class _Reader:
                            f"section: give mass_per_length, EA, EI in the [[section]] tables only (and "
                            f"beam.length)", bt[k])
             for i, t in enumerate(secs_doc, start=1):
-                path = f"section[{i}]"
-                t = self.keys(t, path, SECTION_KEYS, f"[[section]] {i}")
-                if t is None:
-                    continue
-                vals = {}
-                for key in ("x0", "x1", "mass_per_length", "EA", "EI"):
-                    v = self.required(t, key, path, {"x0": "where the piece starts (m from the mid-span)",
-                                                     "x1": "where the piece ends (m from the mid-span)"}
-                                      .get(key, f"the piece's {key} (a number, or [at x0, at x1])"))
-                    vals[key] = v
-                if "rotary" in t:
-                    vals["rotary"] = t["rotary"]
-                if any(v is _MISSING for v in vals.values()):
-                    continue
-                ok = True
-                for key in ("x0", "x1"):
-                    if c.number(f"{path}.{key}", vals[key], unit="m") is None:
-                        ok = False
-                for key in ("mass_per_length", "EA", "EI", "rotary"):
-                    if key not in vals:
-                        continue
-                    v = vals[key]
-                    items = v if isinstance(v, list) and len(v) == 2 else [v]
-                    if isinstance(v, list) and len(v) != 2:
-                        c.fail(f"{path}.{key}", v, "it must be a number or a pair [value at x0, value at x1]")
-                        ok = False
-                        continue
-                    for j, item in enumerate(items):
-                        where = f"{path}.{key}" + (f"[{j + 1}]" if len(items) == 2 else "")
-                        bound = {"ge": 0.0} if key == "rotary" else {"gt": 0.0}
-                        if c.number(where, item, **bound) is None:
-                            ok = False
-                    vals[key] = tuple(float(x) for x in items) if len(items) == 2 and ok else (
-                        float(items[0]) if ok else None)
-                if not ok or L is None:
-                    continue
-                half = 0.5 * L
-                x0, x1 = float(vals.pop("x0")), float(vals.pop("x1"))
-                if not (-half - 1e-9 * L <= x0 < x1 <= half + 1e-9 * L):
-                    c.fail(f"{path}.x1", vals.get("x1", x1), f"the piece [x0, x1] = [{x0:g}, {x1:g}] m must lie on the "
-                           f"beam, -L/2 <= x0 < x1 <= L/2 = {half:g} m (x from the mid-span)")
-                    continue
-                try:
-                    pieces.append(Section(x0 + half, x1 + half, **vals))
-                except ParameterError as exc:
-                    c.fail(path, t, str(exc))
+                piece = self.section_piece(t, f"section[{i}]", L, "mid-span")
+                if piece is not None:
+                    pieces.append(piece)
         if mass_doc is not None and self.array(mass_doc, "mass", "of [[mass]] tables") is not None:
             for i, t in enumerate(mass_doc, start=1):
                 path = f"mass[{i}]"
@@ -1601,6 +1559,67 @@ class _Reader:
             beam = Beam(length=L, mass=mass, area=1.0, inertia=ei / ea, youngs_modulus=ea,
                         damping=beam.damping, modal_damping=beam.modal_damping)
         return member, beam
+
+    def section_piece(self, t, path: str, L: float | None, origin: str, keys=None):
+        """One [[section]] table -> a flexbeam.structure.Section in member coordinates (s from the left
+        end), or None (reported). origin 'mid-span': x0, x1 from the mid-span of a free beam (|x| <= L/2);
+        'root': from an appendage's root (0 <= x <= L)."""
+        from flexbeam.structure import Section
+
+        c = self.c
+        i = path
+        t = self.keys(t, path, keys or SECTION_KEYS, f"[[section]] {i}")
+        if t is None:
+            return None
+        vals = {}
+        for key in ("x0", "x1", "mass_per_length", "EA", "EI"):
+            v = self.required(t, key, path, {"x0": f"where the piece starts (m from the {origin})",
+                                             "x1": f"where the piece ends (m from the {origin})"}
+                              .get(key, f"the piece's {key} (a number, or [at x0, at x1])"))
+            vals[key] = v
+        if "rotary" in t:
+            vals["rotary"] = t["rotary"]
+        if any(v is _MISSING for v in vals.values()):
+            return None
+        ok = True
+        for key in ("x0", "x1"):
+            if c.number(f"{path}.{key}", vals[key], unit="m") is None:
+                ok = False
+        for key in ("mass_per_length", "EA", "EI", "rotary"):
+            if key not in vals:
+                continue
+            v = vals[key]
+            items = v if isinstance(v, list) and len(v) == 2 else [v]
+            if isinstance(v, list) and len(v) != 2:
+                c.fail(f"{path}.{key}", v, "it must be a number or a pair [value at x0, value at x1]")
+                ok = False
+                continue
+            for j, item in enumerate(items):
+                where = f"{path}.{key}" + (f"[{j + 1}]" if len(items) == 2 else "")
+                bound = {"ge": 0.0} if key == "rotary" else {"gt": 0.0}
+                if c.number(where, item, **bound) is None:
+                    ok = False
+            vals[key] = tuple(float(x) for x in items) if len(items) == 2 and ok else (
+                float(items[0]) if ok else None)
+        if not ok or L is None:
+            return None
+        x0, x1 = float(vals.pop("x0")), float(vals.pop("x1"))
+        if origin == "mid-span":
+            half = 0.5 * L
+            if not (-half - 1e-9 * L <= x0 < x1 <= half + 1e-9 * L):
+                c.fail(f"{path}.x1", x1, f"the piece [x0, x1] = [{x0:g}, {x1:g}] m must lie on the "
+                       f"beam, -L/2 <= x0 < x1 <= L/2 = {half:g} m (x from the mid-span)")
+                return None
+            x0, x1 = x0 + half, x1 + half
+        elif not (-1e-9 * L <= x0 < x1 <= L * (1 + 1e-9)):
+            c.fail(f"{path}.x1", x1, f"the piece [x0, x1] = [{x0:g}, {x1:g}] m must lie on the boom, "
+                   f"0 <= x0 < x1 <= L = {L:g} m (x from the root)")
+            return None
+        try:
+            return Section(x0, x1, **vals)
+        except ParameterError as exc:
+            c.fail(path, t, str(exc))
+            return None
 
     def initial(self, doc: dict) -> Initial | None:
         table = self.keys(doc.get("initial", {}), "initial", INITIAL_KEYS, "[initial]")
@@ -1820,6 +1839,7 @@ class _Reader:
                 label = t.get("label", f"appendage {i}")
                 if beam is not None and ang is not None:
                     apps.append(Appendage(beam, ang, str(label)))
+        apps = self.hub_sections(doc, apps, apps_doc if isinstance(apps_doc, list) else [])
         apps = self.hub_bodies(doc, apps)
         forces, moments, gen = self.hub_loads(doc, apps)
         ctrls, _ = self.controllers(doc, None)
@@ -1849,6 +1869,55 @@ class _Reader:
         self.c.note(f"{path}.appendage", f"{path}.appendage is missing: the scene has {len(apps)} appendages "
                     f"({', '.join(repr(x) for x in labels)}); say which one carries the {what}")
         return None
+
+    def hub_sections(self, doc: dict, apps: list, apps_doc: list) -> list:
+        """The appendages with the pieces of the [[section]] tables (appendage = its label, x0, x1 from the
+        root): each such boom is then the clamped member of its pieces, and its ``beam`` the uniform
+        equivalent (the same length and mass; mean EA and EI), for estimates."""
+        secs_doc = doc.get("section")
+        if secs_doc is None or self.array(secs_doc, "section", "of [[section]] tables") is None:
+            return apps
+        import dataclasses
+
+        from flexbeam.structure import Damping, Member
+
+        c = self.c
+        pieces: dict[int, list] = {}
+        for i, t in enumerate(secs_doc, start=1):
+            path = f"section[{i}]"
+            if not isinstance(t, dict):
+                c.fail(path, t, "each [[section]] must be a table")
+                continue
+            k = self._appendage_of(t, path, apps, "section")
+            if k is None:
+                continue
+            piece = self.section_piece(t, path, apps[k].beam.length, "root", SECTION_KEYS + ("appendage",))
+            if piece is not None:
+                pieces.setdefault(k, []).append(piece)
+        out = list(apps)
+        for k, ps in pieces.items():
+            a = apps[k]
+            given = apps_doc[k] if k < len(apps_doc) and isinstance(apps_doc[k], dict) else {}
+            both = [key for key in ("mass", "area", "inertia", "youngs_modulus") if key in given]
+            if both:
+                c.note(f"appendage[{k + 1}].{both[0]}", f"appendage[{k + 1}].{both[0]} and [[section]] tables of "
+                       f"appendage {a.label!r} both define its section: give mass_per_length, EA, EI in the [[section]] "
+                       "tables only (and the appendage's length)")
+                continue
+            L = a.beam.length
+            try:
+                mem = Member(L, tuple(ps), (), Damping(beta=a.beam.damping, bending=a.beam.modal_damping),
+                             "clamped-free", 0.0)
+            except (ParameterError, ValueError) as exc:
+                c.fail("section", None, f"appendage {a.label!r}: {exc}")
+                continue
+            ei = sum(p_.value("EI", 0.5 * (p_.x0 + p_.x1)) * p_.length for p_ in mem.sections) / L
+            ea = sum(p_.value("EA", 0.5 * (p_.x0 + p_.x1)) * p_.length for p_ in mem.sections) / L
+            mass = sum(p_.mass for p_ in mem.sections)
+            beam = Beam(length=L, mass=mass, area=1.0, inertia=ei / ea, youngs_modulus=ea,
+                        damping=a.beam.damping, modal_damping=a.beam.modal_damping)
+            out[k] = dataclasses.replace(a, beam=beam, sections=mem.sections)
+        return out
 
     def hub_loads(self, doc: dict, apps: list):
         """The [[load]] tables of a hub scene: point forces and moments at (appendage, x from the root;

@@ -105,6 +105,9 @@ class Appendage:
     #: lumped bodies on the boom (flexbeam.structure.LumpedBody, x = s measured from the root): a tip
     #: mass, a payload; the appendage's modes are then the clamped member's finite-element modes
     bodies: tuple = ()
+    #: the boom's section pieces (flexbeam.structure.Section, x from the root; () = the uniform ``beam``):
+    #: a boom whose section changes; ``beam`` is then its uniform equivalent (length, mass), for estimates
+    sections: tuple = ()
 
     def __post_init__(self):
         if not isinstance(self.beam, Beam):
@@ -120,13 +123,28 @@ class Appendage:
                 raise ParameterError(f"appendage {self.label!r}: a lumped body at x = {b.x:g} m is off the boom: "
                                      f"x is measured from the root, 0 <= x <= L = {self.beam.length:g} m")
         object.__setattr__(self, "bodies", bodies)
+        from flexbeam.structure.member import Section
+
+        secs = tuple(self.sections)
+        for p in secs:
+            if not isinstance(p, Section):
+                raise OptionError(f"appendage sections must be flexbeam.structure.Section pieces, got {p!r}")
+        object.__setattr__(self, "sections", secs)
+
+    @property
+    def is_uniform(self) -> bool:
+        """True for a uniform boom without lumped bodies (its modes are the analytic clamped-free ones)."""
+        return not self.bodies and not self.sections
 
     def member(self, root: float):
-        """The clamped-free flexbeam.structure.Member of this boom (its bodies and damping) at radius ``root``."""
+        """The clamped-free flexbeam.structure.Member of this boom (its sections, bodies and damping) at
+        radius ``root``."""
         from flexbeam.structure.member import Damping, Member
 
-        return Member.uniform(self.beam, attachment="clamped-free", root=root, bodies=self.bodies,
-                              damping=Damping(beta=self.beam.damping, bending=self.beam.modal_damping))
+        damping = Damping(beta=self.beam.damping, bending=self.beam.modal_damping)
+        if self.sections:
+            return Member(self.beam.length, self.sections, self.bodies, damping, "clamped-free", root)
+        return Member.uniform(self.beam, attachment="clamped-free", root=root, bodies=self.bodies, damping=damping)
 
 
 @dataclass(frozen=True)
@@ -310,6 +328,21 @@ class HubScene:
                   for a in self.appendages for b in a.bodies]
         if bodies:
             doc["mass"] = bodies
+        sections = []
+        for k, a in enumerate(self.appendages):
+            if a.sections:
+                for key in ("mass", "area", "inertia", "youngs_modulus"):
+                    doc["appendage"][k].pop(key, None)
+            for p in a.sections:
+                e = {"appendage": a.label, "x0": p.x0, "x1": p.x1}
+                for key in ("mass_per_length", "EA", "EI", "rotary"):
+                    v = getattr(p, key)
+                    if key == "rotary" and v == (0.0, 0.0):
+                        continue
+                    e[key] = v[0] if v[0] == v[1] else list(v)
+                sections.append(e)
+        if sections:
+            doc["section"] = sections
         loads = []
         for p in self.point_forces:
             e = {"type": "point_force", "appendage": self.appendages[p.member].label, "x": p.x, "frame": p.frame}
