@@ -674,3 +674,53 @@ def test_the_hub_tangent_sensor_is_the_section_rotation():
     ang = (ang + math.pi) % (2 * math.pi) - math.pi
     assert abs(meas.tangent((1, 6.0)) - ang) < 1e-7 * max(abs(ang), 1e-3), (meas.tangent((1, 6.0)), ang)
     assert abs(meas.tangent((1, 6.0)) - meas.theta) > 1e-6  # the boom is bent there
+
+
+# -- the load-adapted basis on a member ----------------------------------------------------------
+def _wheel_truss(t_end=4.0):
+
+    mem = Member(20.0, (Section(0.0, 8.0, 1.5, 2.8e7, 2.0e4), Section(8.0, 20.0, 0.9, 2.8e7, 1.2e4)),
+                 (LumpedBody(10.0, 50.0, 20.0), LumpedBody(20.0, 3.0, 0.5)))
+    return Scene(name="wheel_truss", description="", beam=WHOLE, t_end=t_end, dt_out=0.05,
+                 point_moments=(PointMoment(4.0, CosineTorque(10.0, 4.0)),), member=mem)
+
+
+def test_the_load_adapted_basis_on_a_member_resolves_the_wheel():
+    """A stepped truss with a central bus and a tip mass, driven by a wheel at x = 4 m: with four
+    shapes, the member's load-adapted basis (three modes + the wheel's static-correction shape, from its
+    own finite-element model) is within 1e-5 of the peak displacement of the converged answer (16
+    modes) at the three points, more than ten times closer than its four plain modes (measured: 2.1e-6
+    against 8.5e-5)."""
+    sc = _wheel_truss()
+    eff = flexbeam.PRESETS["Sz"]
+    ref = flexbeam.simulate(sc, eff, n_bending=16, rtol=1e-10)
+    plain = flexbeam.simulate(sc, eff, n_bending=4, rtol=1e-10)
+    la = flexbeam.simulate(sc, eff, n_bending=4, rtol=1e-10, basis="load-adapted")
+    assert la.model.basis.station_positions == (4.0,)
+    peak = max(np.max(np.abs(ref.points[k] - ref.points[k][0])) for k in "lmr")
+    e_plain = max(np.max(np.abs(plain.points[k] - ref.points[k])) for k in "lmr")
+    e_la = max(np.max(np.abs(la.points[k] - ref.points[k])) for k in "lmr")
+    assert e_la < 1e-5 * peak and e_la < 0.1 * e_plain, (e_la, e_plain, peak)
+    # the shapes are M-orthonormal with a diagonal stiffness (the Ritz solve)
+    I = la.model.integrals
+    np.testing.assert_allclose(I.Mphiphi + I.Jphiphi, np.eye(4), atol=1e-9)  # the FE mass: bodies' J included
+    assert np.max(np.abs(I.Kphi - np.diag(np.diag(I.Kphi)))) < 1e-8 * np.max(np.abs(I.Kphi))
+
+
+@requires_cc
+def test_load_adapted_member_runs_the_same_on_c_and_animates_from_its_own_basis(tmp_path):
+    from flexbeam.io import write_result
+    from flexbeam.reports.animate import load_run
+
+    sc = _wheel_truss(t_end=2.0)
+    a = flexbeam.simulate(sc, "F", n_axial=1, n_bending=4, basis="load-adapted", backend="numpy", rtol=1e-10)
+    b = flexbeam.simulate(sc, "F", n_axial=1, n_bending=4, basis="load-adapted", backend="c", rtol=1e-10)
+    assert a.ok and b.ok and b.backend == "c"
+    assert max(np.max(np.abs(a.points[k] - b.points[k])) for k in "lmr") < 1e-7
+    write_result(a, tmp_path / "run.csv")
+    shape = load_run(tmp_path / "run.csv", n_points=3)
+    assert shape.model.basis == a.model.basis
+    for i in (0, len(a.t) // 2, len(a.t) - 1):
+        xy = shape.shape(a.t[i])
+        np.testing.assert_allclose(xy[0], a.points["l"][i], atol=1e-9)
+        np.testing.assert_allclose(xy[-1], a.points["r"][i], atol=1e-9)

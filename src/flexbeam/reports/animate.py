@@ -160,9 +160,20 @@ def load_run(path: str | os.PathLike, n_points: int = 41, label: str | None = No
         member = Member.from_dict(meta["member"])
         beam = Beam(length=member.length, mass=beam.mass, area=beam.area, inertia=beam.inertia,
                     youngs_modulus=beam.youngs_modulus)
+    basis = None
+    b = meta.get("basis")
+    if isinstance(b, dict) and b.get("stations"):  # the load-adapted basis of the run
+        from flexbeam.structure.modes import Basis
+
+        try:
+            basis = Basis(family=b.get("family", "free-free"), stations=tuple(tuple(st) for st in b["stations"]),
+                          root=float(b.get("root", 0.0)))
+        except (TypeError, ValueError, OptionError) as exc:
+            raise OptionError(f"{where}: its metadata's basis {b!r} is not readable: {exc}") from None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ModelWarning)  # a non-Lagrangian effect set: drawn as run
-        model = load_model(effects=effects, n_axial=n_axial or None, n_bending=n_bending, beam=beam, member=member)
+        model = load_model(effects=effects, n_axial=n_axial or None, n_bending=n_bending, beam=beam, member=member,
+                           basis=basis)
     xs = np.linspace(-0.5 * beam.length, 0.5 * beam.length, n_points)
     nu = np.column_stack([data[c] for c in names])
     return RunShape(label or data.label, model, model.points(xs), np.asarray(data["t"]), nu)

@@ -345,13 +345,16 @@ def load_model(model="F", *, effects=None, n_axial=None, n_bending=4, beam: Beam
         if not isinstance(member, Member) or member.attachment != "free-free":
             raise OptionError(f"member must be a free-free flexbeam.structure.Member, got {member!r} "
                               "(a clamped member is an appendage of a hub scene)")
-        if not basis.is_default:
-            raise OptionError("the load-adapted basis is not available for a non-uniform member or one with "
-                              "lumped bodies yet: its finite-element modes are the basis (issue 21; "
-                              "docs/ARCHITECTURE.md)")
         from flexbeam.structure import member_modes
 
-        mm = member_modes(member, n_axial, n_bending)  # the bodies' rotary inertia: Jphi, Jphiphi
+        half = 0.5 * member.length
+        bad = [x for x in basis.station_positions if abs(x) > half * (1 + 1e-12)]
+        if bad:
+            raise OptionError(f"basis station x = {bad[0]:g} m is off the member: stations lie in [-L/2, L/2] = "
+                              f"[{-half:g}, {half:g}] m (from the mid-span)")
+        # the member's finite-element modes (the bodies' rotary inertia: Jphi, Jphiphi); a load-adapted
+        # basis replaces the last ones by static-correction shapes of its moment stations
+        mm = member_modes(member, n_axial, n_bending, moment_stations=[x + half for x in basis.station_positions])
         integrals = mm.integrals
     else:
         integrals = modal_integrals(beam, n_axial, n_bending, basis=basis)

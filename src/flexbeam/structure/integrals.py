@@ -23,6 +23,7 @@ axial modes positive at the left end (free-free) / rising from the root (clamped
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from dataclasses import dataclass
@@ -215,14 +216,64 @@ def _solve(member: Member, mesh: fe.Mesh, na: int, nb: int, refine: bool = True)
     return mats, lam_b, Vb, lam_a, Va
 
 
+def _load_adapted(member: Member, mesh: fe.Mesh, mats, lam_b, Vb, stations):
+    """The member's load-adapted bending basis: the first nb − ns modes and one static-correction shape
+    per point-moment station s_j (member coordinate), turned by a Rayleigh–Ritz solve in their span into
+    nb M-orthonormal shapes with diagonal K (as flexbeam.structure.modes does for the uniform beam).
+    The static shape of a unit moment at s_j is K u = f_j with f_j the consistent load (the shape
+    functions' slopes at s_j); on a free-free member the load is self-equilibrated first (inertial
+    relief: the rigid-body part of f_j goes to the frame's acceleration) and u is kept M-orthogonal
+    to the rigid motions. Returns (Ritz eigenvalues ω², shapes (n_dofs, nb))."""
+    import scipy.linalg
+    import scipy.sparse.linalg
+
+    nb, ns = Vb.shape[1], len(stations)
+    if ns > nb:
+        raise OptionError(f"the load-adapted basis has {ns} station shape(s) but n_bending = {nb}: ask for "
+                          f"n_bending >= {ns} (each station takes one bending shape)")
+    m = nb - ns
+    K, M = mats["Kb"], mats["Mb"]
+    n = K.shape[0]
+    F = np.zeros((n, ns))
+    for j, sj in enumerate(stations):
+        e, xi = mesh.locate(np.array([float(sj)]))
+        F[mesh.bending_dofs()[e[0]], j] = fe.hermite(xi, mesh.h[e], 1)[0]
+    if member.attachment == "free-free":
+        R = fe.rigid_modes(mesh, "bending")
+        MR = M @ R
+        RMR = R.T @ MR
+        F = F - MR @ np.linalg.solve(RMR, R.T @ F)  # self-equilibrated
+        A = (K + scipy.sparse.csc_matrix(MR @ MR.T)).tocsc()
+        U = scipy.sparse.linalg.spsolve(A, F).reshape(n, ns)
+        U = U - R @ np.linalg.solve(RMR, MR.T @ U)
+    else:  # clamped root: w(0) = w'(0) = 0
+        free = np.arange(2, n)
+        U = np.zeros((n, ns))
+        U[free] = scipy.sparse.linalg.spsolve(K[free][:, free].tocsc(), F[free]).reshape(free.size, ns)
+    Vm = Vb[:, :m]
+    U = U - Vm @ (Vm.T @ (M @ U))
+    norm = np.sqrt(np.einsum("ij,ij->j", U, M @ U))
+    if np.any(norm <= 1e-10 * np.abs(U).max(initial=1.0)):
+        raise OptionError(f"the station shapes at s = {tuple(stations)} m are (nearly) in the span of the first {m} "
+                          "modes of the member: use fewer stations or fewer modes")
+    G = np.hstack([Vm, U / norm])
+    Kg, Mg = G.T @ (K @ G), G.T @ (M @ G)
+    lam, V = scipy.linalg.eigh(0.5 * (Kg + Kg.T), 0.5 * (Mg + Mg.T))
+    W = G @ V
+    W *= np.where(W[-2] < 0.0, -1.0, 1.0)  # positive at the right end / tip
+    return np.maximum(lam, 0.0), W
+
+
 def member_modes(member: Member, n_axial: int, n_bending: int, rtol: float = DEFAULT_RTOL,
-                 n_elements: int | None = None) -> MemberModes:
+                 n_elements: int | None = None, moment_stations=()) -> MemberModes:
     """Modes and modal integrals of ``member``: ``n_axial`` axial, ``n_bending`` bending modes.
 
     Mesh: automatic for a relative error <= ``rtol`` of ω² of the highest mode asked (a coarse
     solve estimates its frequency, then every section gets elements short enough for its local
     wavenumber; the integrals reach about the same accuracy, tests/test_structure_modes.py), or
     ``n_elements`` elements in all (spread by length; nodes at every break and lumped body).
+    ``moment_stations``: member coordinates s [m] of point moments: the last bending modes are replaced
+    by one load-adapted (static-correction) shape each (:func:`_load_adapted`; a free-free member only).
     """
     if not isinstance(member, Member):
         raise ParameterError(f"member_modes needs a flexbeam.structure.Member, got {member!r}")
@@ -247,7 +298,21 @@ def member_modes(member: Member, n_axial: int, n_bending: int, rtol: float = DEF
                               ">= 1 (or None for the automatic mesh)")
         mesh = fe.make_mesh(member, int(n_elements))
     mats, lam_b, Vb, lam_a, Va = _solve(member, mesh, na, nb)
-    return _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va)
+    stations = tuple(float(v) for v in moment_stations)
+    if stations:
+        if member.attachment != "free-free":
+            raise OptionError("load-adapted shapes are built for a free-free member (the frame at its centroid); "
+                              "a clamped member keeps its modes")
+        bad = [v for v in stations if not -1e-9 * member.length <= v <= member.length * (1 + 1e-9)]
+        if bad:
+            raise ParameterError(f"moment station s = {bad[0]:g} m is off the member [0, {member.length:g}] m")
+        lam_b, Vb = _load_adapted(member, mesh, mats, lam_b, Vb, stations)
+    out = _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va)
+    if stations:
+        half = 0.5 * member.length
+        basis = Basis.load_adapted([v - half for v in stations])
+        out = dataclasses.replace(out, integrals=dataclasses.replace(out.integrals, basis=basis))
+    return out
 
 
 def _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va) -> MemberModes:
