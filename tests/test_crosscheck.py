@@ -24,6 +24,7 @@ import pytest
 from flexbeam.references.crosscheck import (AncfMesh, compare_runs, default_step, exudyn_available,
                                  initial_rows)
 from flexbeam.structure.modes import Beam, bending_modes, first_bending_frequency
+import flexbeam  # noqa: E402
 from flexbeam.scenes import builtin_scene
 
 needs_exudyn = pytest.mark.skipif(not exudyn_available(),
@@ -426,3 +427,54 @@ def test_reference_converges(name, params, elements, bound):
     cc = _crosscheck(scene, "F", elements, refine=True)
     assert cc.refined.ok
     assert _worst(cc.convergence) < bound <= TOL_F / 30
+
+
+# -- point moments and closed loops on the ANCF side (issue 24 §2) ---------------------------------
+@needs_exudyn
+def test_a_point_moment_on_the_ancf_beam_is_a_pure_couple():
+    """A point moment M(t) at x = 30 m: on the ANCF beam its row load is M δφ of the section angle, so the
+    angular momentum about the centroid is ∫M dt (no net force: the centroid stays), and the first-order
+    model with the mean of w_c (relief: the ANCF beam shortens about its centroid, not from its left
+    end) on the load-adapted basis follows the ANCF beam's three points (measured 1.2e-3 of the span)."""
+    from flexbeam.scenes import PointMoment, Scene
+    from flexbeam.scenes.profiles import CosineTorque
+    from flexbeam.references.ancf import simulate_ancf
+    from scipy.integrate import cumulative_trapezoid
+
+    prof = CosineTorque(2.0e4, 4.0)
+    sc = Scene(name="wheel", description="", beam=Beam.paper(), t_end=5.0, dt_out=0.05,
+               point_moments=(PointMoment(30.0, prof),))
+    a = simulate_ancf(sc, elements=16)
+    assert a.ok, a.message
+    H = cumulative_trapezoid([prof(t) for t in a.t], a.t, initial=0.0)
+    assert np.max(np.abs(a.angular_momentum - H)) < 2e-3 * np.max(np.abs(H))
+    assert np.max(np.abs(a.centroid)) < 1e-9
+    m = flexbeam.simulate(sc, flexbeam.PRESETS["F"] | {"relief"}, n_bending=6, rtol=1e-9, basis="load-adapted")
+    defl = np.max(np.abs(m.nu[:, 3:]))  # modal amplitudes: the beam bends
+    assert defl > 1e-3
+    err = max(np.max(np.abs(m.points[k] - a.points[k])) for k in "lmr")
+    span = np.max(np.abs(m.points["r"] - m.points["r"][0]))
+    assert err < 3e-3 * span, (err, span)
+
+
+@needs_exudyn
+@pytest.mark.slow
+def test_the_slew_controller_is_closed_on_the_ancf_beam_too():
+    """`slew` (a PD on the frame angle with an end couple, 10 Hz): the ANCF side samples the same law at the
+    same instants on its own mean axis and holds the couple; its commands and the ends follow the
+    model's (a reference without the controller would not turn at all)."""
+    from flexbeam.scenes import load_scene
+    from flexbeam.references.ancf import simulate_ancf
+
+    sc = load_scene("slew", ["t_end=10"])
+    a = simulate_ancf(sc, elements=16)
+    m = flexbeam.simulate(sc, flexbeam.PRESETS["F"] | {"relief"}, n_bending=4, rtol=1e-9)
+    assert a.ok and m.ok
+    (label, sig), = a.control.items()
+    u_a, t_a = sig["command"], sig["t"]
+    u_m = m.control.signals[label]["command"]
+    np.testing.assert_allclose(t_a, m.control.t, atol=1e-9)
+    assert np.max(np.abs(u_a - u_m)) < 1e-2 * np.max(np.abs(u_m)), (np.max(np.abs(u_a - u_m)), np.max(np.abs(u_m)))
+    assert a.theta[-1] > 0.005 and abs(a.theta[-1] - m.nu[-1, 2]) < 1e-2 * m.nu[-1, 2]  # it turned, as the model
+    span = np.max(np.abs(m.points["r"] - m.points["r"][0]))
+    assert np.max(np.abs(m.points["r"] - a.points["r"])) < 1e-3 * span

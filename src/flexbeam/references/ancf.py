@@ -386,10 +386,14 @@ class AncfLoads:
 
     def __init__(self, scene, mesh: AncfMesh):
         self.mesh = mesh
-        if getattr(scene, "point_moments", ()):
-            raise OptionError(f"scene {scene.name!r} has point moments ([[load]] type = 'point_moment'): the ANCF "
-                              "reference does not apply them yet; compare with a pair of opposite body-frame "
-                              "point forces ±M/(2d) at x ± d instead")
+        # point moments: M δφ with φ the section's angle, the direction of the slope r'(x):
+        # δφ = (r'_x δr'_y − r'_y δr'_x)/|r'|², a configuration-dependent row load
+        self.moments = []  # (rows, S', profile)
+        for pm in getattr(scene, "point_moments", ()):
+            rows, _, S1 = mesh.locate(pm.x)
+            self.moments.append((rows, S1, pm.moment))
+        self.held = {}  # the controllers' held commands: actuator key -> value (flexbeam.runtime.control)
+        self.held_rows = {}  # point-moment actuator stations: key -> (rows, S')
         self.point = []  # (rows, S, frame, fx, fy)
         for pf in scene.point_forces:
             rows, S, _ = mesh.locate(pf.x)
@@ -416,8 +420,23 @@ class AncfLoads:
                 vec = mesh.distributed(lambda x, k=k: mesh.rho * bending_modes(beam, k, np.clip(
                     x, -0.5 * beam.length, 0.5 * beam.length))[:, k - 1])
                 self.modal.append((1, vec, gl.profile))
-        self.active = bool(self.point or self.uniform or self.torque or self.modal)
-        self.needs_axis = any(p[2] == "body" for p in self.point) or bool(self.modal)
+        controllers = tuple(getattr(scene, "controllers", ()))
+        self.active = bool(self.point or self.uniform or self.torque or self.modal or self.moments or controllers)
+        self.needs_axis = (any(p[2] == "body" for p in self.point) or bool(self.modal)
+                           or any(c.actuator == "couple" for c in controllers))
+
+    def hold(self, commands: Mapping) -> None:
+        """The controllers' commands held from now on: {'torque': u, 'couple': u, ('point_moment', x): u}."""
+        for k in commands:
+            if isinstance(k, tuple) and k not in self.held_rows:
+                rows, _, S1 = self.mesh.locate(k[1])
+                self.held_rows[k] = (rows, S1)
+        self.held = dict(commands)
+
+    @staticmethod
+    def _moment(F, rows, S1, Q, m) -> None:
+        r1 = S1 @ Q[rows]
+        F[rows] += (m / float(r1 @ r1)) * np.outer(S1, np.array([-r1[1], r1[0]]))
 
     def rows(self, t: float, Q: np.ndarray, theta: float | None) -> np.ndarray:
         """Row loads (rows, 2) at time t for the configuration Q (mean-axis angle theta)."""
@@ -433,14 +452,107 @@ class AncfLoads:
             F[:, c] += mesh.w * (prof(t) / mesh.mass)
         for c, vec, prof in self.modal:
             F += np.outer(vec * prof(t), A[:, c])
-        if self.torque:
-            tau = sum(p(t) for p in self.torque)
+        for rows, S1, prof in self.moments:
+            m = prof(t)
+            if m != 0.0:
+                self._moment(F, rows, S1, Q, m)
+        held = self.held
+        for k, u in held.items():
+            if isinstance(k, tuple) and u != 0.0:  # a point-moment actuator
+                rows, S1 = self.held_rows[k]
+                self._moment(F, rows, S1, Q, u)
+        if held.get("couple"):  # end forces ∓u/L along the body y axis
+            u, L = held["couple"], mesh.L
+            Ab = _rot(theta)
+            for x, sgn in ((-0.5 * L, -1.0), (0.5 * L, 1.0)):
+                rows, S, _ = mesh.locate(x)
+                F[rows] += np.outer(S, Ab @ np.array([0.0, sgn * u / L]))
+        if self.torque or held.get("torque"):
+            tau = sum(p(t) for p in self.torque) + held.get("torque", 0.0)
             if tau != 0.0:
                 rc = mesh.centroid(Q)
                 R = mesh.relative(Q, rc)
                 J = float(np.trace(mesh.second_moment(Q, rc)))
                 F += (tau / J) * (mesh.Ms @ (R @ _E.T))
         return F
+
+
+class _AncfMeasurement:
+    """What a controller measures on the ANCF beam (flexbeam.runtime.control.Measurement's sensors):
+    the frame angle θ (the mean axis, unwrapped) and its rate, and the tangent angle at a station
+    (the direction of the slope r'(x)) and its rate (r' × ṙ')/|r'|²."""
+
+    def __init__(self, t, mesh: AncfMesh, Q, V, theta_ref):
+        self.t, self._mesh, self._Q, self._V = float(t), mesh, Q, V
+        rc, vc = mesh.centroid(Q), mesh.centroid(V)
+        S = mesh.second_moment(Q, rc)
+        dS = Q.T @ mesh.Ms @ V + V.T @ mesh.Ms @ Q - mesh.mass * (np.outer(rc, vc) + np.outer(vc, rc))
+        x, y = S[0, 0] - S[1, 1], 2.0 * S[0, 1]
+        dx, dy = dS[0, 0] - dS[1, 1], 2.0 * dS[0, 1]
+        self.theta = mesh.mean_axis(Q, theta_ref, rc)
+        self.theta_dot = 0.5 * (x * dy - y * dx) / (x * x + y * y)
+        self.x, self.y = float(rc[0]), float(rc[1])
+        self.vx, self.vy = float(vc[0]), float(vc[1])
+
+    def _slope(self, x):
+        rows, _, S1 = self._mesh.locate(float(x))
+        return S1 @ self._Q[rows], S1 @ self._V[rows]
+
+    def tangent(self, x) -> float:
+        r1, _ = self._slope(x)
+        a = math.atan2(r1[1], r1[0])
+        return a + 2.0 * math.pi * round((self.theta - a) / (2.0 * math.pi))
+
+    def tangent_rate(self, x) -> float:
+        r1, v1 = self._slope(x)
+        return float(r1[0] * v1[1] - r1[1] * v1[0]) / float(r1 @ r1)
+
+
+class _AncfLoop:
+    """The scene's [[controller]] tables closed on the ANCF beam: the same PD laws
+    (flexbeam.runtime.control.PDController), sampled at the same instants t_k = k / sample_rate (RK4
+    step boundaries), their commands held until t_{k+1} as loads of the same kind (a torque, a couple,
+    a point moment at the same station)."""
+
+    def __init__(self, scene, step: float):
+        from flexbeam.runtime.control import PDController
+
+        self.ctrls = [PDController(sp) for sp in scene.controllers]
+        self.every = []
+        for sp in scene.controllers:
+            n = 1.0 / (sp.sample_rate * step)
+            k = int(round(n))
+            if k < 1 or abs(n - k) > 1e-6 * n:  # pragma: no cover - the step is chosen to fit (common_step)
+                raise OptionError(f"controller {sp.label!r}: its sample period is not a whole number of RK4 steps")
+            self.every.append(k)
+
+    def sample(self, k_step: int, t: float, meas, loads: AncfLoads, force: bool = False) -> None:
+        due = [i for i, n in enumerate(self.every) if force or k_step % n == 0]
+        if not due:
+            return
+        for i in due:
+            self.ctrls[i].last = self.ctrls[i](t, meas)
+        total: dict = {}
+        for c in self.ctrls:
+            for key, u in getattr(c, "last", {}).items():
+                total[key] = total.get(key, 0.0) + float(u)
+        loads.hold(total)
+
+
+def common_step(scene, step: float) -> float:
+    """The largest step <= ``step`` that divides dt_out and every controller's sample period."""
+    periods = [1.0 / c.sample_rate for c in getattr(scene, "controllers", ())]
+    if not periods:
+        return step
+    dt_out = float(scene.dt_out)
+    m0 = int(round(dt_out / step))
+    for m in range(m0, 50 * m0 + 1):
+        h = dt_out / m
+        if all(abs(T / h - round(T / h)) <= 1e-6 * (T / h) for T in periods):
+            return h
+    raise OptionError(f"the controllers' sample periods {periods} s and dt_out = {dt_out:g} s have no common "
+                      f"RK4 step below {step:.3g} s: choose sample rates whose periods are multiples of a "
+                      "fraction of dt_out")
 
 
 # ============================================================================================
@@ -473,6 +585,9 @@ class AncfResult:
     exudyn_version: str = ""
     Q: np.ndarray | None = field(default=None, repr=False)  #: nodal rows at the samples
     V: np.ndarray | None = field(default=None, repr=False)
+    #: the scene's controllers closed on the ANCF beam: label -> their signals per sample instant
+    #: (t, reference, measured, error, command; as flexbeam.runtime.control.PDController.history)
+    control: dict = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -597,6 +712,7 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
     N, nr = mesh.N, mesh.n_rows
     dt_out = float(scene.dt_out)
     step, limit = resolve_step(scene.beam, N, dt_out, step, safety)
+    step = common_step(scene, step)
     m_out = int(round(dt_out / step))
     t_final = float(scene.t_end if t_end is None else min(t_end, scene.t_end))
     ts = np.asarray(scene.output_times(), float)
@@ -621,6 +737,9 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
           "status": "success", "message": ""}
     sd = mbs.systemData
     obj = None
+    loop = _AncfLoop(scene, step) if getattr(scene, "controllers", ()) else None
+    if loop is not None:  # the first sample, at t = 0
+        loop.sample(0, 0.0, _AncfMeasurement(0.0, mesh, Q0, V0, float(scene.initial.theta)), loads, force=True)
     if loads.active:
         F0 = loads.rows(0.5 * step, Q0, float(scene.initial.theta)).reshape(-1)
         st["F"] = F0
@@ -669,6 +788,10 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
             if loads.needs_axis:
                 Q = (q + ref_flat).reshape(nr, 2)
                 st["theta_prev"], st["theta"] = st["theta"], mesh.mean_axis(Q, st["theta"])
+        if loop is not None and k < n_steps:  # the controllers due at t_k = k h (held from t_k on)
+            Q = (q + ref_flat).reshape(nr, 2)
+            V = sd.GetODE2Coordinates_t().reshape(nr, 2)
+            loop.sample(k, k * step, _AncfMeasurement(k * step, mesh, Q, V, st["theta"]), loads)
         if k % m_out == 0:
             j = k // m_out
             samples_q[j] = q
@@ -748,6 +871,8 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
         scene=scene, elements=N, step=step, stability_limit=limit, t=ts, **out,
         work=samples_w[:n_ok], angular_impulse=samples_i[:n_ok], status=status,
         message=message, nsteps=int(st["k"]), cpu_time=cpu, wall_time=wall, setup_time=setup,
-        initial_info=info, exudyn_version=exudyn_version() or "", Q=Qs, V=Vs)
+        initial_info=info, exudyn_version=exudyn_version() or "", Q=Qs, V=Vs,
+        control={} if loop is None else {sp.label or f"controller[{i + 1}]": {k: np.array(v) for k, v in c.history.items()}
+                                         for i, (sp, c) in enumerate(zip(scene.controllers, loop.ctrls))})
 
 
