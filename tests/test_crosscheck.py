@@ -478,3 +478,29 @@ def test_the_slew_controller_is_closed_on_the_ancf_beam_too():
     assert a.theta[-1] > 0.005 and abs(a.theta[-1] - m.nu[-1, 2]) < 1e-2 * m.nu[-1, 2]  # it turned, as the model
     span = np.max(np.abs(m.points["r"] - m.points["r"][0]))
     assert np.max(np.abs(m.points["r"] - a.points["r"])) < 1e-3 * span
+
+
+@needs_exudyn
+@pytest.mark.slow
+def test_a_damped_beam_on_the_ancf_side():
+    """Kelvin–Voigt damping on both sides (Exudyn's cable damping d_b = β EI, d_a = β EA; the RK4 step kept
+    inside the real-axis limit of the overdamped modes): the damped model follows the damped ANCF beam
+    (freespin with β = 0.005 s) several times closer than the undamped model does."""
+    from flexbeam.scenes import load_scene
+    from flexbeam.references.ancf import simulate_ancf
+
+    eff = flexbeam.PRESETS["F"] | {"relief"}
+    damped = load_scene("freespin", ["beam.damping=0.005", "t_end=10"])
+    a = simulate_ancf(damped, elements=8)
+    assert a.ok, a.message
+    m = flexbeam.simulate(damped, eff, n_bending=6, rtol=1e-9)
+    m0 = flexbeam.simulate(load_scene("freespin", ["t_end=10"]), eff, n_bending=6, rtol=1e-9)
+    e = max(np.max(np.abs(m.points[k] - a.points[k])) for k in "lmr")
+    e0 = max(np.max(np.abs(m0.points[k] - a.points[k])) for k in "lmr")
+    assert e < 0.25 * e0, (e, e0)
+    assert a.energy[-1] < a.energy[0]  # the ANCF beam dissipates
+    import dataclasses
+
+    modal = dataclasses.replace(damped, beam=dataclasses.replace(damped.beam, damping=0.0, modal_damping=(0.01,)))
+    with pytest.raises(flexbeam.OptionError, match="modal damping"):
+        simulate_ancf(modal, elements=8)

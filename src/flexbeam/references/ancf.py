@@ -25,6 +25,8 @@ from flexbeam.structure.modes import Beam, axial_modes, bending_modes
 EXUDYN_TESTED = "1.13.6"
 #: Stability bound of the classical RK4 on the imaginary axis: |h ω| < 2√2.
 RK4_LIMIT = 2.0 * math.sqrt(2.0)
+#: ... and on the negative real axis (the overdamped modes of a Kelvin–Voigt beam): |h λ| < 2.785.
+RK4_REAL_LIMIT = 2.785
 #: Default fraction of the RK4 stability limit used as the step.
 DEFAULT_SAFETY = 0.85
 #: Default number of ANCF elements.
@@ -252,8 +254,12 @@ def _add_cable(mbs, ii, mesh: "AncfMesh", ref: np.ndarray, q0: np.ndarray, v0: n
                                               initialCoordinates=list(q0[i]),
                                               initialVelocities=list(v0[i])))
              for i in range(mesh.N + 1)]
+    # Kelvin–Voigt damping (flexbeam's β [s]): Exudyn's cable damping stresses are d_b κ̇ and d_a ε̇,
+    # so d_b = β EI and d_a = β EA
+    beta = float(getattr(beam, "damping", 0.0) or 0.0)
     cables = [mbs.AddObject(ii.ObjectANCFCable2D(length=mesh.h, massPerLength=mesh.rho,
                                                  bendingStiffness=beam.EI, axialStiffness=beam.EA,
+                                                 bendingDamping=beta * beam.EI, axialDamping=beta * beam.EA,
                                                  nodeNumbers=[nodes[e], nodes[e + 1]]))
               for e in range(mesh.N)]
     return nodes, cables
@@ -291,7 +297,11 @@ def resolve_step(beam: Beam, elements: int, dt_out: float, step: float | None = 
     if isinstance(safety, bool) or not isinstance(safety, (int, float)) \
             or not 0.0 < safety <= 1.0:
         raise OptionError(f"safety = {safety!r} is not allowed: it must be in (0, 1]")
-    limit = RK4_LIMIT / AncfMesh(beam, elements).max_frequency()
+    w_max = AncfMesh(beam, elements).max_frequency()
+    limit = RK4_LIMIT / w_max
+    beta = float(getattr(beam, "damping", 0.0) or 0.0)
+    if beta > 0.0:  # Kelvin–Voigt: the fastest mode's eigenvalue reaches −β ω² on the real axis
+        limit = min(limit, RK4_REAL_LIMIT / (beta * w_max * w_max))
     if step is None:
         m = max(1, math.ceil(dt_out / (safety * limit) - 1e-9))
         return dt_out / m, limit
@@ -706,6 +716,10 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
         from flexbeam.scenes import load_scene
 
         scene = load_scene(scene)
+    if getattr(scene.beam, "modal_damping", ()):
+        raise OptionError(f"scene {scene.name!r} has modal damping ratios (beam.modal_damping): they are defined on "
+                          "the model's modes and have no form on the ANCF beam; cross-check with the Kelvin–Voigt "
+                          "beam.damping = β instead")
     exu, ii = _exudyn()
     wall0, cpu0 = time.perf_counter(), time.process_time()
     mesh = AncfMesh(scene.beam, elements)
