@@ -504,3 +504,74 @@ def test_a_damped_beam_on_the_ancf_side():
     modal = dataclasses.replace(damped, beam=dataclasses.replace(damped.beam, damping=0.0, modal_damping=(0.01,)))
     with pytest.raises(flexbeam.OptionError, match="modal damping"):
         simulate_ancf(modal, elements=8)
+
+
+def _member_scenes():
+    from flexbeam.scenes import PointForce, PointMoment, Scene
+    from flexbeam.scenes.profiles import CosineTorque
+    from flexbeam.structure import LumpedBody, Member, Section
+
+    W = Beam(length=20.0, mass=24.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10)
+    payload = Member.uniform(W, bodies=(LumpedBody(10.0, 50.0, 20.0),))
+    stepped = Member(20.0, (Section(0.0, 10.0, 1.5, 2.8e7, 2.0e4), Section(10.0, 20.0, 0.9, 2.8e7, 1.2e4)),
+                     (LumpedBody(20.0, 3.0, 0.5),))
+    return {
+        "truss with a central payload, wheel at the payload": Scene(
+            name="payload", description="", beam=W, t_end=4.0, dt_out=0.02, member=payload,
+            point_moments=(PointMoment(0.0, CosineTorque(5.0, 2.0)),)),
+        "stepped truss with a tip mass, thruster at the tip": Scene(
+            name="stepped", description="", beam=W, t_end=4.0, dt_out=0.02, member=stepped,
+            point_forces=(PointForce(10.0, "body", fy=CosineTorque(2.0, 2.0)),)),
+    }
+
+
+@needs_exudyn
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(_member_scenes()))
+def test_members_on_the_ancf_side(case):
+    """Members with sections and lumped bodies on the ANCF side (cables with the pieces' properties, the
+    bodies' mass and rotary inertia at their nodes): F with relief (its finite-element modes) follows
+    the ANCF beam within 1e-5 of the span of its motion at 16 elements, closer than at 8 (the mesh
+    converges onto the model; measured 8.5e-7 and 4.7e-7), and both keep the angular momentum."""
+    from flexbeam.references.ancf import simulate_ancf
+
+    sc = _member_scenes()[case]
+    m = flexbeam.simulate(sc, flexbeam.PRESETS["F"] | {"relief"}, n_bending=8, rtol=1e-9,
+                          basis="load-adapted" if sc.point_moments else None)
+    span = max(np.max(np.abs(m.points[k] - m.points[k][0])) for k in "lmr")
+    errs = []
+    for el in (8, 16):
+        a = simulate_ancf(sc, elements=el)
+        assert a.ok, a.message
+        errs.append(max(np.max(np.abs(m.points[k] - a.points[k])) for k in "lmr"))
+        np.testing.assert_allclose(a.angular_momentum[-1], m.angular_momentum[-1], rtol=1e-6)
+    assert errs[1] < 1e-5 * span and errs[1] < errs[0], (errs, span)
+
+
+@needs_exudyn
+def test_a_body_off_the_ancf_nodes_is_refused_with_the_fix():
+    from flexbeam.references.ancf import AncfMesh
+
+    sc = _member_scenes()["truss with a central payload, wheel at the payload"]
+    with pytest.raises(flexbeam.OptionError, match="not at a node"):
+        AncfMesh(sc.beam, 7, sc.member)
+
+
+@needs_exudyn
+def test_the_crosscheck_balances_count_point_moments_and_bodies():
+    """`crosscheck` of a truss with a central payload driven by a wheel at the payload: the energy and
+    angular-momentum balances close on both sides with the moment's work ∫M dφ and impulse ∫M dt (the
+    model's from its section angle at the station, the ANCF beam's from its row loads), and the two
+    inputs agree."""
+    from flexbeam.references.crosscheck import crosscheck
+
+    sc = _member_scenes()["truss with a central payload, wheel at the payload"]
+    cc = crosscheck(sc, flexbeam.PRESETS["F"] | {"relief"}, n_bending=6, elements=8, refine=False,
+                    basis="load-adapted")
+    for side in ("model", "ancf"):
+        for q in ("energy", "angmom"):
+            assert cc.balances[side][q]["relative"] < 1e-6, (side, q, cc.balances[side][q])
+    W = [cc.balances[s]["energy"]["input"] for s in ("model", "ancf")]
+    H = [cc.balances[s]["angmom"]["input"] for s in ("model", "ancf")]
+    assert W[0] > 0 and abs(W[0] - W[1]) < 1e-4 * W[0], W
+    assert abs(H[0] - 10.0) < 1e-6 and abs(H[1] - 10.0) < 1e-6, H  # ∫ 5 (1 − cos 2πt/2) dt over [0, 2]

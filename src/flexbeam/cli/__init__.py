@@ -365,6 +365,8 @@ def _add_crosscheck_parser(sub: Any) -> None:
     c.add_argument("--no-refine", dest="refine", action="store_false",
                    help="skip the refined ANCF run (2x elements, half the step) that estimates "
                    "the accuracy of the reference")
+    c.add_argument("--basis", choices=("free-free", "load-adapted"), default=None,
+                   help="the model's shapes (as flexbeam simulate --basis; load-adapted for point moments)")
     c.add_argument("--out", required=True, metavar="DIR", help="output directory")
     prog = c.add_mutually_exclusive_group()
     prog.add_argument("--progress", dest="progress", action="store_const", const=True,
@@ -379,10 +381,9 @@ def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
 
     overrides = parse_set_options(args.overrides)
     scene = load_scene(args.scene, overrides)
-    from flexbeam.scenes.hub import free_beam_only, uniform_beam_only
+    from flexbeam.scenes.hub import free_beam_only
 
     free_beam_only(scene, "flexbeam crosscheck")
-    uniform_beam_only(scene, "flexbeam crosscheck")
     effects = parse_effects(args.effects) if args.effects is not None else None
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -432,7 +433,7 @@ def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
         cc = xc.crosscheck(scene, model, n_axial=args.n_axial, n_bending=args.n_bending,
                            effects=effects, method=args.method, rtol=args.rtol,
                            atol=args.atol, elements=args.elements, step=args.step,
-                           refine=args.refine, progress=progress)
+                           refine=args.refine, progress=progress, basis=args.basis)
     finally:
         for bar in bars.values():
             bar.close("done")

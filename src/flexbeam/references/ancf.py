@@ -117,30 +117,57 @@ class AncfMesh:
     bending), so it is the exact potential of the element forces Exudyn integrates.
     """
 
-    def __init__(self, beam: Beam, elements: int):
+    def __init__(self, beam: Beam, elements: int, member=None):
         if isinstance(elements, bool) or not isinstance(elements, (int, np.integer)) \
                 or not 2 <= int(elements) <= 4096:
             raise OptionError(f"elements = {elements!r} is not allowed: it must be an integer "
                               "from 2 to 4096")
         self.beam = beam
+        self.member = member  #: a flexbeam.structure.Member (sections, lumped bodies) or None: uniform
         self.N = N = int(elements)
-        self.L = L = beam.length
+        self.L = L = beam.length if member is None else member.length
         self.h = h = L / N
         self.s = -0.5 * L + h * np.arange(N + 1)
         self.s[-1] = 0.5 * L
-        self.rho = beam.mass / L  # γF [kg/m]
+        self.rho = beam.mass / L  # γF [kg/m] (uniform; per element: rho_e)
+        # per element: mass per length (the piece's mean: exact element mass), EI and EA at the middle
+        # (constant on each Exudyn cable; converges with the mesh, the refined run shows how fast)
+        if member is None:
+            self.rho_e = np.full(N, self.rho)
+            self.EI_e, self.EA_e = np.full(N, beam.EI), np.full(N, beam.EA)
+        else:
+            mid = 0.5 * (self.s[:-1] + self.s[1:]) + 0.5 * L  # member coordinate s
+            xg0, wg0 = _gauss(4, h)
+            self.rho_e = np.array([float(np.sum(wg0 * _section(member, s0 + 0.5 * L + xg0, "mass_per_length"))) / h
+                                   for s0 in self.s[:-1]])
+            self.EI_e = _section(member, mid, "EI")
+            self.EA_e = _section(member, mid, "EA")
         self.n_rows = nr = 2 * (N + 1)
         self.t = np.zeros(nr)
         self.t[0::2] = 1.0
         self.elem_rows = 2 * np.arange(N)[:, None] + np.arange(4)[None, :]  # (N, 4)
         xg, wg = _gauss(4, h)  # exact for the cubic × cubic mass integrand
         S = _hermite(xg, h)
-        me = self.rho * (S.T * wg) @ S
+        me = (S.T * wg) @ S
         Ms = np.zeros((nr, nr))
         for e in range(N):
             r = self.elem_rows[e]
-            Ms[np.ix_(r, r)] += me
-        self.Ms = Ms
+            Ms[np.ix_(r, r)] += self.rho_e[e] * me
+        # lumped bodies at nodes: the mass on the node's position rows; the rotary inertia J on its
+        # slope rows (T = ½ J |ṙ'|² = ½ J φ̇² |r'|² + the stretch rate², exact to the strain)
+        self.body_rows = []  # (position row, mass, inertia)
+        for b in (member.bodies if member is not None else ()):
+            i = int(round(b.x / h))
+            if abs(i * h - b.x) > 1e-9 * L:
+                raise OptionError(f"a lumped body at x = {b.x - 0.5 * L:g} m (from the mid-span) is not at a node of "
+                                  f"the {N}-element ANCF mesh (nodes every {h:g} m): choose elements so that it is "
+                                  "(the ANCF reference lumps bodies at nodes)")
+            Ms[2 * i, 2 * i] += b.mass
+            self.body_rows.append((2 * i, b.mass, b.inertia))
+        self.Ms = Ms  # translational mass (centroid, second moments, mean axis)
+        self.Mk = Ms.copy()  # + the bodies' rotary inertia (kinetic energy, angular momentum)
+        for r, _, J in self.body_rows:
+            self.Mk[r + 1, r + 1] += J
         self.w = Ms @ self.t  # ∫γF S_k dx per row
         self.mass = float(self.t @ self.w)
         # strain-energy quadrature (Exudyn's full integration: Gauss order 9 axial, 5 bending)
@@ -200,22 +227,26 @@ class AncfMesh:
         return Q - np.outer(self.t, rc)
 
     def kinetic_energy(self, V: np.ndarray) -> float:
-        return 0.5 * float(np.sum(V * (self.Ms @ V)))
+        return 0.5 * float(np.sum(V * (self.Mk @ V)))
+
+    def body_kinetic_energy(self, V: np.ndarray) -> float:
+        """The lumped bodies' part of the kinetic energy (Exudyn's cable outputs leave it out)."""
+        return 0.5 * sum(m * float(V[r] @ V[r]) + J * float(V[r + 1] @ V[r + 1]) for r, m, J in self.body_rows)
 
     def strain_energy(self, Q: np.ndarray) -> float:
         Qe = Q[self.elem_rows]  # (N, 4, 2)
         r1 = np.einsum("gk,ekc->egc", self._D1a, Qe)
         eps = np.sqrt(np.sum(r1 * r1, axis=-1)) - 1.0
-        Ua = 0.5 * self.beam.EA * float(np.sum(eps**2 * self._wa))
+        Ua = 0.5 * float(np.sum(self.EA_e[:, None] * eps**2 * self._wa))
         r1 = np.einsum("gk,ekc->egc", self._D1b, Qe)
         r2 = np.einsum("gk,ekc->egc", self._D2b, Qe)
         K = (r1[..., 0] * r2[..., 1] - r1[..., 1] * r2[..., 0]) / np.sum(r1 * r1, axis=-1)
-        Ub = 0.5 * self.beam.EI * float(np.sum(K**2 * self._wb))
+        Ub = 0.5 * float(np.sum(self.EI_e[:, None] * K**2 * self._wb))
         return Ua + Ub
 
     def angular_momentum(self, Q: np.ndarray, V: np.ndarray) -> float:
-        """∫γF (r − r_c) × v dx about the centroid."""
-        MV = self.Ms @ V
+        """∫γF (r − r_c) × v dx about the centroid (the bodies' spin J φ̇ included)."""
+        MV = self.Mk @ V
         H0 = float(Q[:, 0] @ MV[:, 1] - Q[:, 1] @ MV[:, 0])
         rc, vc = self.centroid(Q), self.centroid(V)
         return H0 - self.mass * float(rc[0] * vc[1] - rc[1] * vc[0])
@@ -247,6 +278,20 @@ class AncfMesh:
         return float(math.sqrt(max(float(np.max(values)), 0.0)))
 
 
+def _section(member, s, name: str) -> np.ndarray:
+    """Section property ``name`` of a member at member coordinates s (array)."""
+    s = np.atleast_1d(np.asarray(s, float))
+    out = np.empty_like(s)
+    for i, v in enumerate(s):
+        for p in member.sections:
+            if v <= p.x1 + 1e-12 * member.length:
+                out[i] = p.value(name, min(max(v, p.x0), p.x1))
+                break
+        else:
+            out[i] = member.sections[-1].value(name, member.sections[-1].x1)
+    return out
+
+
 def _add_cable(mbs, ii, mesh: "AncfMesh", ref: np.ndarray, q0: np.ndarray, v0: np.ndarray):
     """The chain of ObjectANCFCable2D on NodePoint2DSlope1 nodes: (nodes, cable objects)."""
     beam = mesh.beam
@@ -257,9 +302,11 @@ def _add_cable(mbs, ii, mesh: "AncfMesh", ref: np.ndarray, q0: np.ndarray, v0: n
     # Kelvin–Voigt damping (flexbeam's β [s]): Exudyn's cable damping stresses are d_b κ̇ and d_a ε̇,
     # so d_b = β EI and d_a = β EA
     beta = float(getattr(beam, "damping", 0.0) or 0.0)
-    cables = [mbs.AddObject(ii.ObjectANCFCable2D(length=mesh.h, massPerLength=mesh.rho,
-                                                 bendingStiffness=beam.EI, axialStiffness=beam.EA,
-                                                 bendingDamping=beta * beam.EI, axialDamping=beta * beam.EA,
+    cables = [mbs.AddObject(ii.ObjectANCFCable2D(length=mesh.h, massPerLength=float(mesh.rho_e[e]),
+                                                 bendingStiffness=float(mesh.EI_e[e]),
+                                                 axialStiffness=float(mesh.EA_e[e]),
+                                                 bendingDamping=beta * float(mesh.EI_e[e]),
+                                                 axialDamping=beta * float(mesh.EA_e[e]),
                                                  nodeNumbers=[nodes[e], nodes[e + 1]]))
               for e in range(mesh.N)]
     return nodes, cables
@@ -283,21 +330,21 @@ def exudyn_energies(mbs, cables, q: np.ndarray, v: np.ndarray) -> tuple[float, f
     return kin, pot
 
 
-def default_step(beam: Beam, elements: int, dt_out: float, safety: float = DEFAULT_SAFETY
+def default_step(beam: Beam, elements: int, dt_out: float, safety: float = DEFAULT_SAFETY, member=None
                  ) -> tuple[float, float]:
     """(step, RK4 stability limit): ``safety`` × 2√2/ω_max, shortened so that dt_out is a whole
     number of steps (breakpoints on the output grid then fall on step boundaries)."""
-    return resolve_step(beam, elements, dt_out, None, safety)
+    return resolve_step(beam, elements, dt_out, None, safety, member=member)
 
 
 def resolve_step(beam: Beam, elements: int, dt_out: float, step: float | None = None,
-                 safety: float = DEFAULT_SAFETY) -> tuple[float, float]:
+                 safety: float = DEFAULT_SAFETY, member=None) -> tuple[float, float]:
     """(step, stability limit) of an ANCF run: the default (see :func:`default_step`) or a
     checked user step (positive, below the RK4 stability limit, a whole fraction of dt_out)."""
     if isinstance(safety, bool) or not isinstance(safety, (int, float)) \
             or not 0.0 < safety <= 1.0:
         raise OptionError(f"safety = {safety!r} is not allowed: it must be in (0, 1]")
-    w_max = AncfMesh(beam, elements).max_frequency()
+    w_max = AncfMesh(beam, elements, member).max_frequency()
     limit = RK4_LIMIT / w_max
     beta = float(getattr(beam, "damping", 0.0) or 0.0)
     if beta > 0.0:  # Kelvin–Voigt: the fastest mode's eigenvalue reaches −β ω² on the real axis
@@ -336,9 +383,22 @@ def initial_rows(scene, mesh: AncfMesh) -> tuple[np.ndarray, np.ndarray, dict]:
     info holds the size of the centroid and mean-axis corrections applied after discretisation.
     """
     beam, ic, s = scene.beam, scene.initial, mesh.s
-    L = beam.length
+    L = mesh.L
     nb = max([m for m, _ in ic.bending], default=0)
     na = max([m for m, _ in ic.axial], default=0)
+    member = getattr(scene, "member", None)
+    if member is not None:  # the member's own mode shapes (finite elements; frame at its centroid)
+        if na:
+            raise OptionError(f"scene {scene.name!r}: an initial axial perturbation of a member has no ANCF form "
+                              "yet (the member's axial modes); start it unstretched")
+        from flexbeam.structure import member_modes
+
+        mm = member_modes(member, 0, max(nb, 1))
+        shift = 0.5 * L - member.centroid
+
+        def bending_modes(_beam, n, x, deriv=0):  # noqa: F811 - the member's, in place of the uniform beam's
+            P = mm.point_eval(np.atleast_1d(np.asarray(x, float)) + shift)
+            return (P.phi if deriv == 0 else P.dphi)[:, :n]
     w2 = np.zeros_like(s)
     w2p = np.zeros_like(s)
     w1 = np.zeros_like(s)
@@ -420,6 +480,9 @@ class AncfLoads:
                 self.uniform.append((0 if gl.dof == "x" else 1, gl.profile))
             elif gl.dof == "theta":
                 self.torque.append(gl.profile)
+            elif getattr(scene, "member", None) is not None:
+                raise OptionError(f"a generalized load on {gl.dof!r} of a member has no ANCF form yet (the member's "
+                                  "modes): cross-check point forces and moments instead")
             elif m.group(2):
                 k = int(m.group(2))
                 vec = mesh.distributed(lambda x, k=k: mesh.rho * axial_modes(beam, k, np.clip(
@@ -482,8 +545,10 @@ class AncfLoads:
             if tau != 0.0:
                 rc = mesh.centroid(Q)
                 R = mesh.relative(Q, rc)
-                J = float(np.trace(mesh.second_moment(Q, rc)))
-                F += (tau / J) * (mesh.Ms @ (R @ _E.T))
+                # the consistent load of a rigid rotation's acceleration field (the bodies' spin included)
+                J = float(np.trace(mesh.second_moment(Q, rc))) + sum(Jb * float(Q[r + 1] @ Q[r + 1])
+                                                                     for r, _, Jb in mesh.body_rows)
+                F += (tau / J) * (mesh.Mk @ (R @ _E.T))
         return F
 
 
@@ -698,6 +763,7 @@ def _sample_outputs(scene, mesh: "AncfMesh", mbs, cables, Qs: np.ndarray, Vs: np
         cen[i] = rc
         ref_th = th[i] = mesh.mean_axis(Q, ref_th, rc)
         kin[i], strain[i] = exudyn_energies(mbs, cables, Qs[i] - ref_flat, Vs[i])
+        kin[i] += mesh.body_kinetic_energy(V)
         H[i] = mesh.angular_momentum(Q, V)
     return dict(points=pts, centroid=cen, theta=th, kinetic=kin, strain=strain,
                 angular_momentum=H)
@@ -722,10 +788,11 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
                           "beam.damping = β instead")
     exu, ii = _exudyn()
     wall0, cpu0 = time.perf_counter(), time.process_time()
-    mesh = AncfMesh(scene.beam, elements)
+    member = getattr(scene, "member", None)
+    mesh = AncfMesh(scene.beam, elements, member)
     N, nr = mesh.N, mesh.n_rows
     dt_out = float(scene.dt_out)
-    step, limit = resolve_step(scene.beam, N, dt_out, step, safety)
+    step, limit = resolve_step(scene.beam, N, dt_out, step, safety, member=member)
     step = common_step(scene, step)
     m_out = int(round(dt_out / step))
     t_final = float(scene.t_end if t_end is None else min(t_end, scene.t_end))
@@ -754,12 +821,15 @@ def simulate_ancf(scene, elements: int = DEFAULT_ELEMENTS, step: float | None = 
     loop = _AncfLoop(scene, step) if getattr(scene, "controllers", ()) else None
     if loop is not None:  # the first sample, at t = 0
         loop.sample(0, 0.0, _AncfMeasurement(0.0, mesh, Q0, V0, float(scene.initial.theta)), loads, force=True)
-    if loads.active:
-        F0 = loads.rows(0.5 * step, Q0, float(scene.initial.theta)).reshape(-1)
+    if loads.active or mesh.body_rows:  # the loads' force vector and the lumped bodies' mass
+        F0 = loads.rows(0.5 * step, Q0, float(scene.initial.theta)).reshape(-1) if loads.active else np.zeros(n_coord)
         st["F"] = F0
-        obj = mbs.AddObject(ii.ObjectGenericODE2(nodeNumbers=nodes,
-                                                 massMatrix=np.zeros((n_coord, n_coord)),
-                                                 forceVector=F0))
+        Mb = np.zeros((n_coord, n_coord))
+        for r, m, J in mesh.body_rows:  # row r = 2i (position of node i): coordinates 4i, 4i+1; slope 4i+2, 4i+3
+            i = r // 2
+            Mb[4 * i, 4 * i] = Mb[4 * i + 1, 4 * i + 1] = m
+            Mb[4 * i + 2, 4 * i + 2] = Mb[4 * i + 3, 4 * i + 3] = J
+        obj = mbs.AddObject(ii.ObjectGenericODE2(nodeNumbers=nodes, massMatrix=Mb, forceVector=F0))
 
     samples_q = np.full((n_samples, n_coord), np.nan)
     samples_v = np.full((n_samples, n_coord), np.nan)

@@ -89,11 +89,17 @@ BALANCE_STEP = 0.01
 
 def _model_loads(scene, model):
     """[(kind, ...)] of the scene's loads for the model's balance (see _model_balance)."""
-    if getattr(scene, "point_moments", ()):
-        raise OptionError(f"scene {scene.name!r} has point moments ([[load]] type = 'point_moment'): the "
-                          "crosscheck (ANCF reference and energy balance) does not handle them yet")
     gen = [(model.dof_index(g.dof), g.profile) for g in scene.generalized]
     return list(scene.point_forces), gen
+
+
+def _section_angles(mdl, nu, xs) -> np.ndarray:
+    """(n_t, n_x) section angles θ + φ'(x)·η at stations xs (what a point moment works on)."""
+    if not len(xs):
+        return np.zeros((len(nu), 0))
+    P = mdl.points(list(xs))
+    ie = 3 + mdl.n_axial
+    return nu[:, 2:3] + nu[:, ie:ie + mdl.n_bending] @ np.asarray(P.dphi).T
 
 
 def _model_balance(result, scene) -> tuple[np.ndarray, np.ndarray]:
@@ -111,10 +117,19 @@ def _model_balance(result, scene) -> tuple[np.ndarray, np.ndarray]:
     n = len(t)
     W, I = np.zeros(n), np.zeros(n)
     pfs, gen = _model_loads(scene, mdl)
-    if n < 2 or (not pfs and not gen):
+    pms = list(getattr(scene, "point_moments", ()))
+    rec = result.control  # the controllers' held commands (zero-order hold from each sample instant)
+    held = rec.held(t) if rec is not None else {}
+    pm_held = [(float(k.split("@", 1)[1]), v) for k, v in held.items() if k.startswith("point_moment@")]
+    if n < 2 or (not pfs and not gen and not pms and not held):
         return W, I
     P = mdl.points([p.x for p in pfs]) if pfs else None
     R = np.array([mdl.point_positions(nu[i], P) for i in range(n)]) if pfs else None
+    ang = _section_angles(mdl, nu, [p.x for p in pms] + [x for x, _ in pm_held])
+    L = mdl.beam.length
+    if "couple" in held:
+        Pe = mdl.points([-0.5 * L, 0.5 * L])
+        Re = np.array([mdl.point_positions(nu[i], Pe) for i in range(n)])
 
     def increment(i: int, j: int) -> tuple[float, float]:
         tm = 0.5 * (t[i] + t[j])
@@ -138,6 +153,20 @@ def _model_balance(result, scene) -> tuple[np.ndarray, np.ndarray]:
             dW += g * float(nu[j, k] - nu[i, k])
             if k == 2:
                 Fth += g
+        moments = [p.moment(tm) for p in pms] + [float(v[i]) for _, v in pm_held]
+        for k, m in enumerate(moments):  # a moment works on the section angle; it is a pure couple
+            dW += m * float(ang[j, k] - ang[i, k])
+            Fth += m
+        if "torque" in held:
+            u = float(held["torque"][i])
+            dW += u * float(nu[j, 2] - nu[i, 2])
+            Fth += u
+        if "couple" in held:  # body-frame end forces ∓u/L along the body y axis: a pure couple u
+            u = float(held["couple"][i])
+            A = _rot(float(num[2]))
+            f = np.array([A @ np.array([0.0, -u / L]), A @ np.array([0.0, u / L])])
+            dW += float(np.sum(f * (Re[j] - Re[i])))
+            Fth += u
         return dW, Fth * (t[j] - t[i])
 
     for i in range(n - 1):
@@ -193,18 +222,19 @@ class _ModelRun:
 
 
 def run_model(scene, model="F", *, n_axial=None, n_bending=None, effects=None, method=None,
-              rtol=None, atol=None, progress=None, axial="dynamic") -> _ModelRun:
+              rtol=None, atol=None, progress=None, axial="dynamic", basis=None) -> _ModelRun:
     """The model side of the crosscheck: :func:`flexbeam.simulate` sampled at the scene's output
     times, plus the work and angular impulse of its loads (from an internal grid of at most
     :data:`BALANCE_STEP` when the scene has loads). The axial dofs are integrated by default (the
     cross-check validates the model itself; the reduction has its own, docs/axial.md)."""
     from flexbeam.runtime.simulate import simulate
 
-    has_loads = bool(scene.point_forces or scene.generalized)
+    has_loads = bool(scene.point_forces or scene.generalized or getattr(scene, "point_moments", ())
+                     or getattr(scene, "controllers", ()))
     k = 2 * max(1, math.ceil(scene.dt_out / (2 * BALANCE_STEP) - 1e-9)) if has_loads else 1
     fine = dataclasses.replace(scene, dt_out=scene.dt_out / k) if k > 1 else scene
     res = simulate(fine, model, n_axial=n_axial, n_bending=n_bending, effects=effects,
-                   method=method, rtol=rtol, atol=atol, progress=progress, axial=axial)
+                   method=method, rtol=rtol, atol=atol, progress=progress, axial=axial, basis=basis)
     W, I = _model_balance(res, scene)
     ts = np.asarray(scene.output_times(), float)
     idx = np.arange(0, len(res.t), k)
@@ -303,7 +333,8 @@ class Crosscheck:
 
 
 def _refined_step(scene, elements: int, step: float, safety: float) -> float:
-    ref_default, _ = default_step(scene.beam, 2 * elements, scene.dt_out, safety)
+    ref_default, _ = default_step(scene.beam, 2 * elements, scene.dt_out, safety,
+                                  member=getattr(scene, "member", None))
     target = min(0.5 * step, ref_default)
     m = max(1, math.ceil(scene.dt_out / target - 1e-9))
     return scene.dt_out / m
@@ -312,32 +343,35 @@ def _refined_step(scene, elements: int, step: float, safety: float) -> float:
 def crosscheck(scene, model="F", *, n_axial=None, n_bending=None, effects=None, method=None,
                rtol=None, atol=None, elements: int | None = None, step: float | None = None,
                refine: bool = True, safety: float = DEFAULT_SAFETY,
-               progress: Callable[[str, float, float], None] | None = None) -> Crosscheck:
+               progress: Callable[[str, float, float], None] | None = None, basis=None) -> Crosscheck:
     """Run ``scene`` with the model and with the Exudyn ANCF beam and compare them.
 
     model, n_axial, n_bending, effects, method, rtol, atol: as for :func:`flexbeam.simulate`;
     elements (default 32), step (default: just under the RK4 stability limit): the ANCF
     reference; refine: also run 2×elements with at most half the step, and report the change
     (the accuracy of the reference).  progress: callable(stage, t, t_end) with stage 'model',
-    'ancf' or 'refined'.
+    'ancf' or 'refined'.  basis: the model's basis (flexbeam.simulate's: 'load-adapted' for point
+    moments). The scene's point moments, controllers (closed on both sides), damping (β), sections and
+    lumped bodies are on both sides.
     """
     if isinstance(scene, str):
         from flexbeam.scenes import load_scene
 
         scene = load_scene(scene)
-    from flexbeam.scenes.hub import free_beam_only, uniform_beam_only
+    from flexbeam.scenes.hub import free_beam_only
 
     free_beam_only(scene, "the ANCF cross-check")
-    uniform_beam_only(scene, "the ANCF cross-check")
     _exudyn()  # fail before the model run when Exudyn is missing
     elements = DEFAULT_ELEMENTS if elements is None else elements
-    resolve_step(scene.beam, elements, scene.dt_out, step, safety)  # bad options: fail early
+    member = getattr(scene, "member", None)
+    resolve_step(scene.beam, elements, scene.dt_out, step, safety, member=member)  # bad options: fail early
+    AncfMesh(scene.beam, elements, member)  # lumped bodies at nodes
 
     def stage(name):
         return None if progress is None else (lambda t, te: progress(name, t, te))
 
     mrun = run_model(scene, model, n_axial=n_axial, n_bending=n_bending, effects=effects,
-                     method=method, rtol=rtol, atol=atol, progress=stage("model"))
+                     method=method, rtol=rtol, atol=atol, progress=stage("model"), basis=basis)
     ancf = simulate_ancf(scene, elements, step, safety=safety, progress=stage("ancf"))
     refined = None
     if refine:
