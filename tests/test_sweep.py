@@ -506,3 +506,39 @@ def test_sweep_on_a_hub_and_on_a_member_equals_the_runs_one_by_one(client, tmp_p
         peaks.append(peak)
     assert len({round(v, 12) for v in peaks}) > 1  # the grid changes the structure
     assert summary.ran == len(rows)
+
+
+WHEEL = """
+name = "wheel"
+t_end = 2.0
+dt_out = 0.05
+[[load]]
+type = "point_moment"
+x = 30.0
+moment = {kind = "cosine_torque", amplitude = 2.0e4, T_e = 2.0}
+"""
+
+
+def test_sweep_on_the_load_adapted_basis(client, tmp_path):
+    """`basis = "load-adapted"`: every run uses the scene's point-moment shapes (its peak deflection is
+    flexbeam.simulate's with basis='load-adapted', not the free-free one's)."""
+    from flexbeam.scenes import load_scene
+
+    p = tmp_path / "wheel.toml"
+    p.write_text(WHEEL)
+    rows = {}
+    for basis in ("free-free", "load-adapted"):
+        spec = sw.SweepSpec(scene=str(p), models=sw.parse_models("Sz", []), grid=[sw.parse_grid("t_end=1.5,2")],
+                            backend="numpy", basis=basis)
+        out = tmp_path / basis
+        sw.run_sweep(spec, out, client=client)
+        _, rows[basis] = sw.read_results(out)
+    for basis, rr in rows.items():
+        r = rr[1]
+        res = flexbeam.simulate(load_scene(str(p), {"t_end": r["t_end"]}), "Sz", backend="numpy", basis=basis)
+        m = res.model
+        tip = m.points([-100.0, 100.0]).phi
+        peak = float(np.max(np.abs(res.nu[:, 3:] @ tip.T)))
+        assert abs(r["peak_deflection"] - peak) <= 1e-9 * peak, (basis, r["peak_deflection"], peak)
+    a, b = rows["free-free"][1]["peak_deflection"], rows["load-adapted"][1]["peak_deflection"]
+    assert abs(a - b) > 1e-3 * b  # the basis matters for a wheel

@@ -54,6 +54,8 @@ def add_parsers(sub: Any, count: Callable, positive_float: Callable) -> None:
     s.add_argument("--method", metavar="NAME", help="integrator (default: the runtime's)")
     s.add_argument("--backend", choices=_BACKENDS, default=None)
     s.add_argument("--axial", choices=_AXIAL, default=None)
+    s.add_argument("--basis", choices=("free-free", "load-adapted"), default=None,
+                   help="the runs' shapes (as flexbeam simulate --basis; load-adapted: the scene's point moments)")
     s.add_argument("--reference", metavar="MODEL[:KEY=V..]|none",
                    help="model the distances are measured to (default F when in the sweep), "
                    "e.g. F:n_bending=12:rtol=1e-10")
@@ -140,7 +142,7 @@ def spec_from_args(args: Any) -> SweepSpec:
         spec.rtol = _float_list(args.rtol, "--rtol")
     if args.atol is not None:
         spec.atol = args.atol
-    for k in ("method", "backend", "axial"):
+    for k in ("method", "backend", "axial", "basis"):
         if getattr(args, k) is not None:
             setattr(spec, k, getattr(args, k))
     if args.metrics:

@@ -145,6 +145,9 @@ class SweepSpec:
     backend: str = "auto"
     axial: str = "auto"  #: of the model runs; a reference integrates its axial dofs ('dynamic') unless
     #: this is 'quasistatic' or 'dynamic-equilibrium'
+    #: the shapes of every run (free beams and members): 'free-free' or 'load-adapted' (the scene's
+    #: point-moment stations, as flexbeam simulate --basis); hub scenes keep their clamped modes
+    basis: str = "free-free"
     reference: Reference | None = None
     metrics: tuple = tuple(METRICS)
     marks: tuple = ()
@@ -164,7 +167,7 @@ class SweepSpec:
                 "grid": [{"key": a.key, "values": list(a.values)} for a in self.grid],
                 "models": [model(m) for m in self.models], "n_axial": list(self.n_axial),
                 "n_bending": list(self.n_bending), "rtol": list(self.rtol), "atol": self.atol,
-                "method": self.method, "backend": self.backend, "axial": self.axial,
+                "method": self.method, "backend": self.backend, "axial": self.axial, "basis": self.basis,
                 "reference": ref, "metrics": list(self.metrics), "marks": list(self.marks)}
 
 
@@ -389,7 +392,7 @@ def parse_reference(text: str | Mapping | None, models: Sequence[ModelChoice],
 # sweep files (TOML)
 # ============================================================================================
 _FILE_KEYS = ("description", "scene", "set", "grid", "models", "effects", "n_axial", "n_bending",
-              "rtol", "atol", "method", "backend", "axial", "reference", "metrics", "marks")
+              "rtol", "atol", "method", "backend", "axial", "basis", "reference", "metrics", "marks")
 
 
 def preset_path(name: str) -> Path:
@@ -485,7 +488,7 @@ def load_sweep_file(path: str | os.PathLike) -> SweepSpec:
         spec.rtol = _float_list(_as_list(doc["rtol"]), f"{where}: rtol")
     if "atol" in doc:
         spec.atol = _float_list([doc["atol"]], f"{where}: atol")[0]
-    for k in ("method", "backend", "axial"):
+    for k in ("method", "backend", "axial", "basis"):
         if k in doc:
             setattr(spec, k, str(doc[k]))
     if "metrics" in doc:
@@ -544,6 +547,7 @@ class RunTask:
     backend: str
     axial: str
     csv: str  #: absolute path of the trajectory CSV
+    basis: str = "free-free"
 
 
 @dataclass
@@ -607,10 +611,11 @@ def _scene_for(spec: SweepSpec, values: Mapping[str, Any], texts: Mapping[str, s
 
 
 def _run_id(label: str, scene_toml: str, effects: frozenset, na: int, nb: int, rtol, atol,
-            method, backend: str, axial: str, gen_hash: str) -> str:
+            method, backend: str, axial: str, gen_hash: str, basis: str = "free-free") -> str:
     payload = json.dumps({"scene": scene_toml, "effects": sorted(effects), "n_axial": na,
                           "n_bending": nb, "rtol": rtol, "atol": atol, "method": method,
-                          "backend": backend, "axial": axial, "generated": gen_hash},
+                          "backend": backend, "axial": axial, "generated": gen_hash,
+                          **({"basis": basis} if basis != "free-free" else {})},
                          sort_keys=True)
     h = hashlib.sha256(payload.encode()).hexdigest()[:16]
     safe = re.sub(r"[^A-Za-z0-9_+-]", "", label)[:24] or "model"
@@ -639,6 +644,8 @@ def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
         raise OptionError(f"backend {spec.backend!r}: choose one of {', '.join(_BACKENDS)}")
     if spec.axial not in _AXIAL:
         raise OptionError(f"axial {spec.axial!r}: choose one of {', '.join(_AXIAL)}")
+    if spec.basis not in ("free-free", "load-adapted"):
+        raise OptionError(f"basis {spec.basis!r}: choose 'free-free' or 'load-adapted'")
     if spec.method is not None and spec.method not in METHODS:
         raise OptionError(f"method {spec.method!r}: choose one of {', '.join(METHODS)}")
     if spec.backend == "numba":
@@ -677,13 +684,13 @@ def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
     built: dict = {}
 
     def check_model(m: ModelChoice, na: int, nb: int, scene) -> None:
-        key = (m.effects, na, nb) + _structure_key(scene)
+        key = (m.effects, na, nb, spec.basis) + _structure_key(scene)
         if key in built:
             return
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                _build_model(scene, m.effects, na if m.has_axial else None, nb)
+                _build_model(scene, m.effects, na if m.has_axial else None, nb, spec.basis)
             except FlexbeamError as exc:
                 raise OptionError(f"model {m.label} with n_axial={na}, n_bending={nb}: {exc}") from None
         built[key] = True
@@ -701,10 +708,11 @@ def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
         na = (na if na is not None else 2) if m.has_axial else 0
         check_model(m, na, nb, scene)
         axial = axial if m.has_axial else "dynamic"  # no axial dofs: one run id whatever the option
+        basis = "free-free" if _is_hub(scene) else spec.basis
         rid = _run_id(m.label, toml, m.effects, na, nb, rtol, spec.atol, spec.method,
-                      spec.backend, axial, gen_hash[m.effects])
+                      spec.backend, axial, gen_hash[m.effects], basis)
         return RunTask(rid, scene, m.label, m.effects, na, nb, rtol, spec.atol, spec.method,
-                       spec.backend, axial, str(rundir / f"{rid}.csv"))
+                       spec.backend, axial, str(rundir / f"{rid}.csv"), basis)
 
     for ip, (scene, values) in enumerate(zip(scenes, points)):
         toml = scene.to_toml()
@@ -755,16 +763,18 @@ def _structure_key(scene) -> tuple:
     return (scene.beam, getattr(scene, "member", None))
 
 
-def _build_model(scene, effects, n_axial, n_bending):
-    """The model of a run: flexbeam.load_model (a free beam or member) or load_hub_model (a hub scene)."""
+def _build_model(scene, effects, n_axial, n_bending, basis="free-free"):
+    """The model of a run: flexbeam.load_model (a free beam or member, on the sweep's basis) or
+    load_hub_model (a hub scene)."""
     if _is_hub(scene):
         from flexbeam.runtime.hub import load_hub_model
 
         return load_hub_model(scene, effects=effects, n_axial=n_axial, n_bending=n_bending)
     from flexbeam.runtime.model import load_model
+    from flexbeam.runtime.options import scene_basis
 
     return load_model(effects=effects, n_axial=n_axial, n_bending=n_bending, beam=scene.beam,
-                      member=getattr(scene, "member", None))
+                      member=getattr(scene, "member", None), basis=scene_basis(scene, basis))
 
 
 def _run_metrics(scene, model, res):
@@ -807,14 +817,14 @@ def run_task(task: RunTask) -> dict:
                            "rtol": task.rtol, "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
         scene = task.scene
-        key = (task.effects, task.n_axial, task.n_bending) + _structure_key(scene)
+        key = (task.effects, task.n_axial, task.n_bending, task.basis) + _structure_key(scene)
         model = _MODELS.get(key)
         rec["model_reused"] = model is not None
         if model is None:
             with _w.catch_warnings():
                 _w.simplefilter("ignore")
                 model = _build_model(scene, task.effects, task.n_axial if "axial" in task.effects else None,
-                                     task.n_bending)
+                                     task.n_bending, task.basis)
             _MODELS[key] = model
         res = simulate(scene, model, method=task.method, rtol=task.rtol, atol=task.atol,
                        backend=task.backend, axial=task.axial)
