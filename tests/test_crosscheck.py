@@ -575,3 +575,22 @@ def test_the_crosscheck_balances_count_point_moments_and_bodies():
     H = [cc.balances[s]["angmom"]["input"] for s in ("model", "ancf")]
     assert W[0] > 0 and abs(W[0] - W[1]) < 1e-4 * W[0], W
     assert abs(H[0] - 10.0) < 1e-6 and abs(H[1] - 10.0) < 1e-6, H  # ∫ 5 (1 − cos 2πt/2) dt over [0, 2]
+
+
+@needs_exudyn
+def test_a_member_starts_in_its_own_mode_shape_on_the_ancf_side():
+    """An initial bending perturbation of a member is its own first finite-element mode on the ANCF side
+    too (not the uniform beam's): the truss with a central payload starts where the model starts (2.5e-8 m
+    for a 5 cm end deflection) and stays with it."""
+    import dataclasses
+
+    from flexbeam.scenes import Initial
+    from flexbeam.references.ancf import simulate_ancf
+
+    sc = dataclasses.replace(_member_scenes()["truss with a central payload, wheel at the payload"],
+                             initial=Initial(bending=((1, 0.05),)), point_moments=(), t_end=0.5)
+    a = simulate_ancf(sc, elements=16)
+    m = flexbeam.simulate(sc, flexbeam.PRESETS["F"] | {"relief"}, n_bending=6, rtol=1e-9)
+    assert a.ok and m.ok
+    assert max(np.max(np.abs(m.points[k][0] - a.points[k][0])) for k in "lmr") < 1e-6
+    assert max(np.max(np.abs(m.points[k] - a.points[k])) for k in "lmr") < 2e-5

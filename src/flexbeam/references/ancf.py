@@ -387,7 +387,9 @@ def initial_rows(scene, mesh: AncfMesh) -> tuple[np.ndarray, np.ndarray, dict]:
     nb = max([m for m, _ in ic.bending], default=0)
     na = max([m for m, _ in ic.axial], default=0)
     member = getattr(scene, "member", None)
-    if member is not None:  # the member's own mode shapes (finite elements; frame at its centroid)
+    if member is None:
+        bend = bending_modes  # the uniform beam's shapes
+    else:  # the member's own mode shapes (finite elements; frame at its centroid)
         if na:
             raise OptionError(f"scene {scene.name!r}: an initial axial perturbation of a member has no ANCF form "
                               "yet (the member's axial modes); start it unstretched")
@@ -396,7 +398,7 @@ def initial_rows(scene, mesh: AncfMesh) -> tuple[np.ndarray, np.ndarray, dict]:
         mm = member_modes(member, 0, max(nb, 1))
         shift = 0.5 * L - member.centroid
 
-        def bending_modes(_beam, n, x, deriv=0):  # noqa: F811 - the member's, in place of the uniform beam's
+        def bend(_beam, n, x, deriv=0):  # the member's, in place of the uniform beam's
             P = mm.point_eval(np.atleast_1d(np.asarray(x, float)) + shift)
             return (P.phi if deriv == 0 else P.dphi)[:, :n]
     w2 = np.zeros_like(s)
@@ -405,11 +407,11 @@ def initial_rows(scene, mesh: AncfMesh) -> tuple[np.ndarray, np.ndarray, dict]:
     w1p = np.zeros_like(s)
     eta = np.zeros(nb)
     if nb:
-        tip = bending_modes(beam, nb, [0.5 * L])[0]
+        tip = bend(beam, nb, [0.5 * L])[0]
         for mode, d in ic.bending:
             eta[mode - 1] = d / tip[mode - 1]
-        w2 = bending_modes(beam, nb, s) @ eta
-        w2p = bending_modes(beam, nb, s, deriv=1) @ eta
+        w2 = bend(beam, nb, s) @ eta
+        w2p = bend(beam, nb, s, deriv=1) @ eta
     if na:
         tip = axial_modes(beam, na, [0.5 * L])[0]
         q = np.zeros(na)
@@ -423,14 +425,14 @@ def initial_rows(scene, mesh: AncfMesh) -> tuple[np.ndarray, np.ndarray, dict]:
         xg, wg = _gauss(8, mesh.h)
         seg = np.zeros(mesh.N)
         for e in range(mesh.N):
-            d = bending_modes(beam, nb, np.clip(s[e] + xg, -0.5 * L, 0.5 * L), deriv=1) @ eta
+            d = bend(beam, nb, np.clip(s[e] + xg, -0.5 * L, 0.5 * L), deriv=1) @ eta
             seg[e] = -0.5 * float(np.sum(wg * d * d))
         cum = np.concatenate([[0.0], np.cumsum(seg)])  # from the left end
         e0 = min(int(math.floor(-s[0] / mesh.h)), mesh.N - 1)  # element holding x = 0
         c0 = cum[e0]
         if -s[e0] > 1e-12 * L:  # centre inside the element: integrate from s[e0] to 0
             xg0, wg0 = _gauss(8, -s[e0])
-            d = bending_modes(beam, nb, s[e0] + xg0, deriv=1) @ eta
+            d = bend(beam, nb, s[e0] + xg0, deriv=1) @ eta
             c0 -= 0.5 * float(np.sum(wg0 * d * d))
         wc = cum - c0
     pos = np.stack([s + w1 + wc, w2], axis=1)
