@@ -2,31 +2,16 @@
 
 from __future__ import annotations
 
-import csv
-import dataclasses
-import difflib
-import hashlib
-import io as _io
-import itertools
-import json
-import math
-import os
-import re
-import socket
 import sys
-import time
-import tomllib
-import warnings
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, Sequence, TextIO
+from typing import Any, Callable, TextIO
 
-from flexbeam.errors import FlexbeamError, OptionError, SceneError
+from flexbeam.errors import OptionError
 
-from flexbeam.tools.sweep import (METRICS, SweepInterrupted, SweepSpec, _AXIAL, _BACKENDS, _float_list, _fmt_value,
-                                  _int_list, _metrics, _read_record, check_advisor, is_sweep_file, load_sweep_file,
-                                  parse_grid, parse_models, parse_reference, plan, preset_path, require_dask,
-                                  run_sweep)
+from flexbeam.tools.sweep import (AXIAL_CHOICES, BACKEND_CHOICES, METRICS, SweepInterrupted, SweepSpec,  # noqa: F401
+                                  check_advisor, check_metrics, float_list, format_value, int_list, is_sweep_file,
+                                  load_sweep_file, parse_grid, parse_models, parse_reference, plan, preset_path,
+                                  read_record, require_dask, run_sweep)
 
 
 def add_parsers(sub: Any, count: Callable, positive_float: Callable) -> None:
@@ -52,8 +37,8 @@ def add_parsers(sub: Any, count: Callable, positive_float: Callable) -> None:
     s.add_argument("--rtol", metavar="X[,X..]", help="relative tolerances")
     s.add_argument("--atol", type=positive_float("--atol"), metavar="X", help="absolute tolerance")
     s.add_argument("--method", metavar="NAME", help="integrator (default: the runtime's)")
-    s.add_argument("--backend", choices=_BACKENDS, default=None)
-    s.add_argument("--axial", choices=_AXIAL, default=None)
+    s.add_argument("--backend", choices=BACKEND_CHOICES, default=None)
+    s.add_argument("--axial", choices=AXIAL_CHOICES, default=None)
     s.add_argument("--basis", choices=("free-free", "load-adapted"), default=None,
                    help="the runs' shapes (as flexbeam simulate --basis; load-adapted: the scene's point moments)")
     s.add_argument("--reference", metavar="MODEL[:KEY=V..]|none",
@@ -135,18 +120,18 @@ def spec_from_args(args: Any) -> SweepSpec:
     spec.grid = list(axes.values())
     spec.base_set = {**spec.base_set, **overrides}
     if args.n_axial:
-        spec.n_axial = _int_list(args.n_axial, "--n-axial")
+        spec.n_axial = int_list(args.n_axial, "--n-axial")
     if args.n_bending:
-        spec.n_bending = _int_list(args.n_bending, "--n-bending")
+        spec.n_bending = int_list(args.n_bending, "--n-bending")
     if args.rtol:
-        spec.rtol = _float_list(args.rtol, "--rtol")
+        spec.rtol = float_list(args.rtol, "--rtol")
     if args.atol is not None:
         spec.atol = args.atol
     for k in ("method", "backend", "axial", "basis"):
         if getattr(args, k) is not None:
             setattr(spec, k, getattr(args, k))
     if args.metrics:
-        spec.metrics = _metrics(args.metrics, "--metrics")
+        spec.metrics = check_metrics(args.metrics, "--metrics")
     return spec
 
 
@@ -157,10 +142,10 @@ def cmd_sweep(args: Any, err: TextIO) -> int:
         raise OptionError("--workers 0 is not allowed: at least 1 worker")
     p = plan(spec, args.out)
     tasks = p.tasks
-    done = sum(1 for rid in tasks if _read_record(p.out, rid) is not None)
+    done = sum(1 for rid in tasks if read_record(p.out, rid) is not None)
     if args.dry_run:
         for r in p.runs:
-            vals = ", ".join(f"{k}={_fmt_value(v)}" for k, v in r.values.items())
+            vals = ", ".join(f"{k}={format_value(v)}" for k, v in r.values.items())
             print(f"{r.task.run_id}  {r.role:<9} {vals}  model {r.task.label} "
                   f"n_axial={r.task.n_axial} n_bending={r.task.n_bending}", file=sys.stdout)
         print(f"flexbeam: sweep: {len(p.points)} grid points, {len(tasks)} runs "

@@ -262,7 +262,7 @@ def linearize(model="Sz", spin_rate: float = 0.0, inputs=_DEFAULT_IN, outputs=_D
             inputs = [] if pres else ["torque"]
         if outputs is _DEFAULT_OUT:
             outputs = ["tip"] + ([] if pres else ["theta_dot"])
-        return linearize_hub(mdl, w, inputs, outputs, prescribed=pres)
+        return LinearModel(*linearize_hub(mdl, w, inputs, outputs, prescribed=pres))
     if prescribed is not None:
         raise OptionError("prescribed applies to hub models (a free beam's spin is free)")
     inputs = _as_list(inputs, ("force_x", "force_y", "generalized", "point_moment"), "inputs")

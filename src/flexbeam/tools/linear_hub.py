@@ -50,10 +50,9 @@ def hub_equilibrium(mdl, spin_rate: float):
     return nu, nud
 
 
-def linearize_hub(mdl, spin_rate: float, inputs, outputs, prescribed: bool = True):
-    """A flexbeam.tools.linear.LinearModel of the hub model ``mdl`` about its steady spin (module docstring)."""
-    from flexbeam.tools.linear import LinearModel
-
+def linearize_hub(mdl, spin_rate: float, inputs, outputs, prescribed: bool = True) -> tuple:
+    """The fields (A, B, C, D, states, inputs, outputs, spin rate, model, ν0, ν̇0) of the
+    flexbeam.tools.linear.LinearModel of the hub model ``mdl`` about its steady spin (module docstring)."""
     w = float(spin_rate)
     if not prescribed and w != 0.0:
         raise OptionError(f"spin_rate = {w:g} rad/s on a free hub: in the inertial coordinates of the hub centre the "
@@ -140,4 +139,4 @@ def linearize_hub(mdl, spin_rate: float, inputs, outputs, prescribed: bool = Tru
     if len(set(out_names)) != len(out_names):
         raise OptionError(f"an output is given twice: {out_names}")
     D = np.zeros((len(outs), len(G)))
-    return LinearModel(A, B, C, D, tuple(states), tuple(ins), tuple(out_names), w, mdl, nu0, nud0)
+    return A, B, C, D, tuple(states), tuple(ins), tuple(out_names), w, mdl, nu0, nud0

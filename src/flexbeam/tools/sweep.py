@@ -1350,3 +1350,13 @@ def check_advisor(spec: SweepSpec, out: str | os.PathLike, *, workers: int | Non
 # ============================================================================================
 # command line (registered in flexbeam.cli)
 # ============================================================================================
+
+
+# -- the public surface of the sweep for its command (flexbeam.cli.sweep) ----------------------------
+AXIAL_CHOICES = _AXIAL  #: the values of --axial
+BACKEND_CHOICES = _BACKENDS  #: the values of --backend
+float_list = _float_list  #: "1e-6,1e-8" -> floats, with the option named in errors
+int_list = _int_list  #: "4,8" -> ints
+format_value = _fmt_value  #: a grid value as the results table writes it
+check_metrics = _metrics  #: a metrics list, validated
+read_record = _read_record  #: a run's record (DIR/runs/<id>.json) or None
