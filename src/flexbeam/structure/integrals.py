@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flexbeam.errors import OptionError, ParameterError
-from flexbeam.structure.modes import MAX_MODES, Basis, ModalIntegrals, PointEval
+from flexbeam.structure.modes import MAX_MODES, Basis, ModalIntegrals, PointEval, damping_matrix
 from flexbeam.structure import fe
 from flexbeam.structure.member import Member
 
@@ -380,14 +380,10 @@ def _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va) -> MemberModes:
     freq = {"axial": _readonly(np.sqrt(lam_a)), "bending": _readonly(np.sqrt(lam_b))}
     dmp = member.damping
 
-    def dmat(K, om, ratios):
-        z = np.zeros(om.size)
-        k = min(len(ratios), om.size)
-        z[:k] = ratios[:k]
-        return _readonly(dmp.beta * K + np.diag(2.0 * z * om))
-
-    D = ModalDamping(Dpsi=dmat(Kpsi, freq["axial"], dmp.axial),
-                     Dphi=dmat(Kphi, freq["bending"], dmp.bending))
+    # the one damping rule (flexbeam.structure.modes.damping_matrix) in the member's shapes, whose mass is
+    # the FE mass: the sections' and bodies' translation, and the bodies' rotary inertia
+    D = ModalDamping(Dpsi=damping_matrix(Kpsi, Mpsipsi, dmp.beta, dmp.axial),
+                     Dphi=damping_matrix(Kphi, Mphiphi + _gram(dphi_b, bJ), dmp.beta, dmp.bending))
     I = ModalIntegrals(
         L=float(member.length), Mb=float(member.mass), J0=J0,
         Sxpsi=_readonly(Sxpsi), Sxphi=_readonly(Sxphi),

@@ -196,24 +196,31 @@ def _check_damping(beam) -> None:
     object.__setattr__(beam, "modal_damping", tuple(float(v) for v in zs))
 
 
-def damping_matrices(beam: "Beam", I: "ModalIntegrals") -> tuple:
-    """(Dpsi, Dphi) of the structural damping of ``beam`` in the shapes of ``I``: D = β K plus, for
-    the bending shapes, the modal ratios ζ_k of the shapes' own modes (the Ritz modes of (Kφ, Mφφ):
-    Mφφ V diag(2 ζ_k ω_k) Vᵀ Mφφ with V mass-normalised, = diag(2 ζ_k ω_k) for the free-free or
-    clamped modes themselves; a load-adapted basis damps its Ritz modes the same way)."""
-    Dpsi = beam.damping * np.asarray(I.Kpsi)
-    Dphi = beam.damping * np.asarray(I.Kphi)
-    nb = I.n_bending
-    if nb and any(z > 0.0 for z in beam.modal_damping):
-        zeta = np.zeros(nb)
-        k = min(nb, len(beam.modal_damping))
-        zeta[:k] = beam.modal_damping[:k]
-        M, K = np.asarray(I.Mphiphi), np.asarray(I.Kphi)
+def damping_matrix(K, M, beta: float, ratios=()) -> np.ndarray:
+    """The structural damping D = β K + M V diag(2 ζ_k ω_k) Vᵀ M in some shapes with stiffness K and
+    mass M: the modal ratios ζ_k go to the Ritz modes of (K, M) (V mass-normalised, ascending ω_k);
+    = β K + diag(2 ζ_k ω_k) when the shapes are the modes themselves. The one rule for every basis and
+    structure (uniform beams, load-adapted shapes, members: flexbeam.structure.integrals)."""
+    K, M = np.asarray(K, float), np.asarray(M, float)
+    D = beta * K
+    n = K.shape[0]
+    if n and any(z > 0.0 for z in ratios):
+        zeta = np.zeros(n)
+        k = min(n, len(ratios))
+        zeta[:k] = ratios[:k]
         lam, V = _sym_eig(K, M)
         om = np.sqrt(np.clip(lam, 0.0, None))
         MV = M @ V
-        Dphi = Dphi + (MV * (2.0 * zeta * om)) @ MV.T
-    return _readonly(0.5 * (Dpsi + Dpsi.T)), _readonly(0.5 * (Dphi + Dphi.T))
+        D = D + (MV * (2.0 * zeta * om)) @ MV.T
+    return _readonly(0.5 * (D + D.T))
+
+
+def damping_matrices(beam: "Beam", I: "ModalIntegrals") -> tuple:
+    """(Dpsi, Dphi) of the structural damping of ``beam`` in the shapes of ``I`` (:func:`damping_matrix`:
+    β K plus the modal ratios of the bending shapes' own Ritz modes; a load-adapted basis damps its Ritz
+    modes the same way)."""
+    return (damping_matrix(I.Kpsi, I.Mpsipsi, beam.damping),
+            damping_matrix(I.Kphi, I.Mphiphi, beam.damping, beam.modal_damping))
 
 
 def _sym_eig(K, M):
