@@ -30,9 +30,10 @@ def advise(scene, **kwargs):
     return _advise(scene, **kwargs)
 
 
-def linearize(model="Sz", spin_rate=0.0, inputs=("torque",), outputs=("theta_dot", ("deflection", "right")), **kwargs):
+def linearize(model="Sz", spin_rate=0.0, *args, **kwargs):
     """A linearised state-space model (A, B, C, D with named states, inputs, outputs) about the
-    steady spin at `spin_rate` [rad/s]: a :class:`flexbeam.tools.linear.LinearModel`. See flexbeam.tools.linear."""
+    steady spin at `spin_rate` [rad/s]: a :class:`flexbeam.tools.linear.LinearModel` (a free beam, a
+    member or a hub model; the defaults of inputs and outputs are each structure's). See flexbeam.tools.linear."""
     from flexbeam.tools.linear import linearize as _linearize
 
-    return _linearize(model, spin_rate, inputs, outputs, **kwargs)
+    return _linearize(model, spin_rate, *args, **kwargs)
