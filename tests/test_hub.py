@@ -252,9 +252,10 @@ def test_kane_scene_from_the_cli_and_toml(tmp_path):
 
 
 @pytest.mark.parametrize("argv", [["crosscheck", "kane", "--out", "cc"],
-                                  ["campbell", "kane", "--model", "F", "--n-bending", "2", "--spin-rates", "0:1:3", "--out", "c.csv"],
                                   ["advise", "kane"]])
 def test_free_beam_tools_refuse_hub_scenes_plainly(argv, tmp_path, monkeypatch):
+    """The tools that do not know hub scenes yet (docs/ARCHITECTURE.md) say so in one message;
+    `flexbeam campbell kane` runs (tests/test_hub_linear.py)."""
     from flexbeam.cli import main
 
     monkeypatch.chdir(tmp_path)

@@ -127,10 +127,9 @@ def test_moment_equals_a_close_force_couple_in_a_run():
 
 
 def test_unsupported_consumers_refuse_point_moments():
+    """The advisor does not know point moments yet and says so (the ANCF cross-check applies them:
+    tests/test_crosscheck.py)."""
     from flexbeam.tools.advisor import advise
-    from flexbeam.references.crosscheck import _model_loads
 
     with pytest.raises(OptionError, match="point moments"):
         advise(moment_scene())
-    with pytest.raises(OptionError, match="point moments"):
-        _model_loads(moment_scene(), load_model("F", n_axial=2, n_bending=4, beam=BEAM))

@@ -302,11 +302,18 @@ def _add_cable(mbs, ii, mesh: "AncfMesh", ref: np.ndarray, q0: np.ndarray, v0: n
     # Kelvin–Voigt damping (flexbeam's β [s]): Exudyn's cable damping stresses are d_b κ̇ and d_a ε̇,
     # so d_b = β EI and d_a = β EA
     beta = float(getattr(beam, "damping", 0.0) or 0.0)
-    cables = [mbs.AddObject(ii.ObjectANCFCable2D(length=mesh.h, massPerLength=float(mesh.rho_e[e]),
-                                                 bendingStiffness=float(mesh.EI_e[e]),
-                                                 axialStiffness=float(mesh.EA_e[e]),
-                                                 bendingDamping=beta * float(mesh.EI_e[e]),
-                                                 axialDamping=beta * float(mesh.EA_e[e]),
+    # per element (an AncfMesh; another mesh-like object, e.g. the hub reference's, is uniform)
+    rho_e = getattr(mesh, "rho_e", None)
+    rho_e = np.full(mesh.N, mesh.rho) if rho_e is None else rho_e
+    EI_e = getattr(mesh, "EI_e", None)
+    EI_e = np.full(mesh.N, beam.EI) if EI_e is None else EI_e
+    EA_e = getattr(mesh, "EA_e", None)
+    EA_e = np.full(mesh.N, beam.EA) if EA_e is None else EA_e
+    cables = [mbs.AddObject(ii.ObjectANCFCable2D(length=mesh.h, massPerLength=float(rho_e[e]),
+                                                 bendingStiffness=float(EI_e[e]),
+                                                 axialStiffness=float(EA_e[e]),
+                                                 bendingDamping=beta * float(EI_e[e]),
+                                                 axialDamping=beta * float(EA_e[e]),
                                                  nodeNumbers=[nodes[e], nodes[e + 1]]))
               for e in range(mesh.N)]
     return nodes, cables
