@@ -36,7 +36,7 @@ import numpy as np
 import flexbeam_generated as _gen
 
 from flexbeam.errors import OptionError
-from flexbeam.runtime.model import EFFECTS, critical_spin_rate, resolve_effects
+from flexbeam.runtime.model import EFFECTS, Model, critical_spin_rate, resolve_effects
 from flexbeam.structure.modes import Basis, modal_integrals, point_eval
 
 __all__ = ["HubModel", "HubPoints", "load_hub_model", "HUB_METHODS"]
@@ -272,10 +272,7 @@ class HubModel:
             T[k, self.index[k][3 + na:3 + na + nb]] = P.phi[0]
         return T
 
-    def effective_stiffness(self, theta_dot: float) -> np.ndarray:
-        nud = np.zeros(self.n)
-        nud[2] = theta_dot
-        return self.stiffness(nud)[3:, 3:]
+    effective_stiffness = Model.effective_stiffness  #: K(θ̇) of the deformation dofs (the same rows as a beam's)
 
     @cached_property
     def critical_spin_rate(self) -> float:

@@ -622,6 +622,22 @@ class AttitudeController:
         return d
 
 
+def load_profiles(scene) -> tuple:
+    """The profiles of a scene's point forces, generalized loads and point moments (a Scene's or a hub
+    scene's)."""
+    out: list = []
+    for group in (scene.point_forces, scene.generalized, scene.point_moments):
+        for load in group:
+            out.extend(load.profiles)
+    return tuple(out)
+
+
+def breakpoints_of(profiles, t_end: float, extra=()) -> tuple:
+    """Sorted unique times inside (0, t_end) where a profile (or an ``extra`` edge) jumps or has a kink."""
+    return tuple(sorted({float(b) for p in profiles for b in p.breakpoints if 0.0 < b < t_end}
+                        | {float(b) for b in extra if 0.0 < b < t_end}))
+
+
 def _standard_points(beam: Beam) -> tuple[tuple[str, float], ...]:
     half = 0.5 * beam.length
     return (("l", -half), ("m", 0.0), ("r", half))
@@ -783,19 +799,11 @@ class Scene:
     # --------------------------------------------------------------------------------------
     def profiles(self) -> tuple[Profile, ...]:
         """All load profiles of the scene."""
-        out: list[Profile] = []
-        for pf in self.point_forces:
-            out.extend(pf.profiles)
-        for gl in self.generalized:
-            out.extend(gl.profiles)
-        for pm in self.point_moments:
-            out.extend(pm.profiles)
-        return tuple(out)
+        return load_profiles(self)
 
     def breakpoints(self) -> tuple[float, ...]:
         """Sorted unique times inside (0, t_end) where a load jumps or has a kink."""
-        return tuple(sorted({float(b) for p in self.profiles() for b in p.breakpoints
-                             if 0.0 < b < self.t_end}))
+        return breakpoints_of(self.profiles(), self.t_end)
 
     def load_end_time(self) -> float:
         """Time after which every load is exactly zero (0 without loads, inf if never)."""

@@ -265,21 +265,16 @@ class HubScene:
         return Initial()
 
     def profiles(self) -> tuple:
-        out = [self.torque] if self.torque is not None else []
-        for p in self.point_forces:
-            out.extend(p.profiles)
-        for p in self.point_moments:
-            out.extend(p.profiles)
-        for g in self.generalized:
-            out.extend(g.profiles)
-        return tuple(out)
+        from flexbeam.scenes import load_profiles
+
+        return ((self.torque,) if self.torque is not None else ()) + load_profiles(self)
 
     def breakpoints(self) -> tuple:
         """Times inside (0, t_end) where a load or the prescribed motion jumps or has a kink."""
-        bps = set(getattr(self.motion, "edges", lambda: ())()) if self.motion is not None else set()
-        for p in self.profiles():
-            bps.update(getattr(p, "breakpoints", ()))
-        return tuple(sorted(float(b) for b in bps if 0.0 < b < self.t_end))
+        from flexbeam.scenes import breakpoints_of
+
+        edges = self.motion.edges() if hasattr(self.motion, "edges") else ()
+        return breakpoints_of(self.profiles(), self.t_end, edges)
 
     def appendage_index(self, label: str) -> int:
         labels = [a.label for a in self.appendages]

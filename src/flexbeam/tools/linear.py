@@ -187,19 +187,12 @@ def relative_equilibrium(model: Model, spin_rate: float) -> tuple[np.ndarray, np
     nu = np.zeros(n)
     nud = np.zeros(n)
     nud[2] = w
-    iq = slice(3, 3 + na)
     if na:
-        for _ in range(4):
-            _, f = model.rhs(nu, nud)
-            Jp, _ = model.residual_jacobians(nu, nud, np.zeros(n))
-            K = Jp[iq, iq]
-            if np.linalg.cond(K) > 1e12:
-                raise OptionError(f"spin_rate = {w:g} rad/s: the axial stiffness K44(Ω) is singular there (an axial "
-                                  "frequency equals the spin rate): no steady stretched spin; choose another rate")
-            dq = np.linalg.solve(K, f[iq])
-            nu[iq] += dq
-            if np.abs(dq).max() <= 1e-14 * max(1.0, np.abs(nu[iq]).max()):
-                break
+        from flexbeam.tools.linear_hub import stretch_at_spin
+
+        stretch_at_spin(model, nu, nud, np.arange(3, 3 + na), f"spin_rate = {w:g} rad/s: the axial stiffness "
+                        "K44(Ω) is singular there (an axial frequency equals the spin rate): no steady stretched "
+                        "spin; choose another rate")
     M, f = model.rhs(nu, nud)
     nudd = np.linalg.solve(M, f)
     scale = max(1.0, w * w) * max(1.0, np.abs(nu).max())

@@ -28,25 +28,34 @@ from flexbeam.errors import OptionError, SolverError
 __all__ = ["linearize_hub", "hub_equilibrium"]
 
 
+def stretch_at_spin(model, nu, nud, ia, singular: str) -> None:
+    """Set the axial dofs ``ia`` of ``nu`` (in place) to the centrifugal stretch of the spin in ``nud``:
+    Newton on their rows of the generated equations with the generated Jacobian (the rows are linear
+    in q, so one step solves them). ``singular``: the message when their stiffness is singular (an
+    axial frequency at the spin rate). Serves the free beam (flexbeam.tools.linear) and the hub."""
+    n = model.n
+    for _ in range(4):
+        _, f = model.rhs(nu, nud)
+        Jp, _ = model.residual_jacobians(nu, nud, np.zeros(n))
+        K = Jp[np.ix_(ia, ia)]
+        if np.linalg.cond(K) > 1e12:
+            raise OptionError(singular)
+        dq = np.linalg.solve(K, f[ia])
+        nu[ia] += dq
+        if np.abs(dq).max() <= 1e-14 * max(1.0, np.abs(nu[ia]).max()):
+            break
+
+
 def hub_equilibrium(mdl, spin_rate: float):
     """(ν0, ν̇0) of the steady spin at θ̇ = Ω: η = 0, every appendage's axial dofs at their stretch."""
     n = mdl.n
     nu, nud = np.zeros(n), np.zeros(n)
     nud[2] = spin_rate
     na = mdl.n_axial
-    ia = np.concatenate([mdl.index[k][3:3 + na] for k in range(len(mdl.appendages))]) if na else np.zeros(0, int)
     if na:
-        for _ in range(4):
-            _, f = mdl.rhs(nu, nud)
-            Jp, _ = mdl.residual_jacobians(nu, nud, np.zeros(n))
-            K = Jp[np.ix_(ia, ia)]
-            if np.linalg.cond(K) > 1e12:
-                raise OptionError(f"spin_rate = {spin_rate:g} rad/s: the appendages' axial stiffness is singular there "
-                                  "(an axial frequency equals the spin rate): choose another rate")
-            dq = np.linalg.solve(K, f[ia])
-            nu[ia] += dq
-            if np.abs(dq).max() <= 1e-14 * max(1.0, np.abs(nu[ia]).max()):
-                break
+        ia = np.concatenate([mdl.index[k][3:3 + na] for k in range(len(mdl.appendages))])
+        stretch_at_spin(mdl, nu, nud, ia, f"spin_rate = {spin_rate:g} rad/s: the appendages' axial stiffness is "
+                        "singular there (an axial frequency equals the spin rate): choose another rate")
     return nu, nud
 
 
