@@ -297,3 +297,30 @@ def test_symmetric_pair_spun_up_moves_like_the_free_free_beam():
     defl = np.abs(v).max()
     assert defl > 0.05  # a real deflection to compare
     assert np.abs(tip - end).max() < 0.01 * defl, (np.abs(tip - end).max(), defl)
+
+
+def test_output_foreshortening_on_a_hub_adds_w_c_to_the_tips():
+    """output_foreshortening on a hub scene (a model without foreshortening, Kane's spin-up): the tips
+    move along the boom by w_c = −½ ∫₀ᴸ (∂v/∂x̄)² dx̄, computed here independently from the run's
+    bending coordinates and finite differences of the analytic clamped modes, while the dynamics and
+    the transverse tip stay those of the plain run."""
+    from flexbeam.structure.modes import clamped_bending_modes
+
+    sc = kane_scene(t_end=6.0, dt_out=0.5)
+    eff = {"inertial", "centrifugal", "coriolis"}
+    plain = simulate(sc, effects=eff, n_bending=4, rtol=1e-9)
+    wc = simulate(sc, effects=eff, n_bending=4, rtol=1e-9, output_foreshortening=True)
+    assert plain.ok and wc.ok and wc.output_foreshortening and not plain.output_foreshortening
+    np.testing.assert_allclose(wc.nu, plain.nu, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(wc.tips[:, 0, 1], plain.tips[:, 0, 1], rtol=0, atol=1e-12)
+    beam = sc.appendages[0].beam
+    L, h = beam.length, 1e-5
+    x = np.linspace(0.0, L, 4001)
+    dphi = (clamped_bending_modes(beam, 4, np.clip(x + h, 0, L)) - clamped_bending_modes(beam, 4, np.clip(x - h, 0, L))) \
+        / (np.clip(x + h, 0, L) - np.clip(x - h, 0, L))[:, None]
+    eta = plain.nu[:, 3:7]
+    slope = eta @ dphi.T  # (n_t, n_x)
+    w_c = -0.5 * np.trapezoid(slope**2, x, axis=1)
+    assert np.max(np.abs(w_c)) > 1e-4  # the spin-up bends the boom enough to see it
+    du = wc.tips[:, 0, 0] - plain.tips[:, 0, 0]
+    np.testing.assert_allclose(du, w_c, rtol=1e-4, atol=1e-9)

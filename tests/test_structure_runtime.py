@@ -724,3 +724,89 @@ def test_load_adapted_member_runs_the_same_on_c_and_animates_from_its_own_basis(
         xy = shape.shape(a.t[i])
         np.testing.assert_allclose(xy[0], a.points["l"][i], atol=1e-9)
         np.testing.assert_allclose(xy[-1], a.points["r"][i], atol=1e-9)
+
+
+def _wheel_bus(t_end=4.0):
+    """A free bus with two arrays, a wheel at x = 6 m from the root of array a."""
+    return HubScene("wheel_bus", "", Hub(0.0, M_BUS, J_BUS), (Appendage(ARM, 0.0, "a"), Appendage(ARM, math.pi, "b")),
+                    t_end=t_end, dt_out=0.05,
+                    point_moments=(PointMoment(6.0, CosineTorque(2.0, 4.0), "wheel", member=0),))
+
+
+def test_the_load_adapted_basis_on_a_hub_appendage_resolves_the_wheel():
+    """A wheel at 6 m on one array of a free bus: with four shapes per array, the load-adapted basis
+    (three clamped modes + the wheel's static-correction shape on the clamped member's own finite-element
+    model) is within 2e-4 of the peak tip deflection of the converged answer (16 clamped modes per
+    array), more than ten times closer than the four plain clamped modes (measured: 3.0e-5 against
+    2.2e-3; 12 plain modes are 1.5e-4 off). Only the array that
+    carries the wheel gets a station shape; the shapes are M-orthonormal with a diagonal stiffness."""
+    from flexbeam.runtime.hub import hub_basis_stations
+
+    sc = _wheel_bus()
+    assert hub_basis_stations(sc) == ((6.0,), ())
+    eff = flexbeam.PRESETS["Sz"]
+    ref = simulate(sc, eff, n_bending=16, rtol=1e-10)
+    plain = simulate(sc, eff, n_bending=4, rtol=1e-10)
+    la = simulate(sc, eff, n_bending=4, rtol=1e-10, basis="load-adapted")
+    assert ref.ok and plain.ok and la.ok
+    assert la.model.stations == ((6.0,), ()) and la.model.basis_name == "load-adapted"
+    assert la.model.member_modes[1] is None  # array b keeps the analytic clamped modes
+    peak = np.max(np.abs(ref.tips))
+    e_plain = np.max(np.abs(plain.tips - ref.tips))
+    e_la = np.max(np.abs(la.tips - ref.tips))
+    assert peak > 1e-3 and e_la < 2e-4 * peak and e_la < 0.1 * e_plain, (e_la, e_plain, peak)
+    I = la.model.integrals[0]
+    np.testing.assert_allclose(I.Mphiphi + I.Jphiphi, np.eye(4), atol=1e-9)
+    assert np.max(np.abs(I.Kphi - np.diag(np.diag(I.Kphi)))) < 1e-8 * np.max(np.abs(I.Kphi))
+
+
+@requires_cc
+def test_load_adapted_hub_runs_the_same_on_c_and_animates_from_its_own_basis(tmp_path):
+    """The hub scene file with a moment on array b, `flexbeam simulate --basis load-adapted`: the C kernels
+    give the NumPy run, the meta file records the stations, and `flexbeam animate` draws the tips
+    where the run put them (rebuilt on the run's own basis, not the plain clamped modes)."""
+    import json
+
+    from flexbeam.cli import main
+    from flexbeam.io import meta_path_for
+    from flexbeam.reports.animate import build_animation
+
+    p = tmp_path / "bus.toml"
+    p.write_text(HUB_LOADS)
+    sc = load_scene(p)
+    a = simulate(sc, "Sz", n_bending=3, basis="load-adapted", backend="numpy", rtol=1e-10)
+    b = simulate(sc, "Sz", n_bending=3, basis="load-adapted", backend="c", rtol=1e-10)
+    assert a.ok and b.ok and b.backend == "c" and a.model.stations == ((), (5.0,))
+    assert np.max(np.abs(a.tips - b.tips)) < 1e-9
+    out = tmp_path / "run.csv"
+    assert main(["simulate", str(p), "--model", "Sz", "--n-bending", "3", "--basis", "load-adapted",
+                 "--rtol", "1e-10", "--out", str(out)]) == 0
+    meta = json.loads(meta_path_for(out).read_text())
+    assert meta["stations"] == [[], [5.0]] and "load-adapted" in meta["basis"]
+    fig, info = build_animation([out], fps=10.0)
+    c = a.columns()
+    i = len(a.t) - 1
+    assert abs(float(info["times"][-1]) - a.t[i]) < 1e-9
+    info["update"](len(info["times"]) - 1)
+    xy = np.column_stack(info["lines"][0].get_data())
+    segs = [s[~np.isnan(s[:, 0])] for s in np.split(xy, np.flatnonzero(np.isnan(xy[:, 0])))
+            if np.any(~np.isnan(s[:, 0]))]
+    th = c["theta"][i] + math.pi
+    u, v = c["tip_u_2"][i], c["tip_v_2"][i]
+    tip = np.array([c["xc"][i] + math.cos(th) * (ARM.length + u) - math.sin(th) * v,
+                    c["yc"][i] + math.sin(th) * (ARM.length + u) + math.cos(th) * v])
+    assert np.max(np.abs(segs[1][-1] - tip)) < 1e-9, (segs[1][-1], tip)
+    # the plain clamped modes put that tip elsewhere: the drawing sees the basis
+    plain = simulate(sc, "Sz", n_bending=3, backend="numpy", rtol=1e-10)
+    assert np.max(np.abs(plain.tips[:, 1] - a.tips[:, 1])) > 1e-3 * np.max(np.abs(a.tips[:, 1]))
+
+
+def test_load_adapted_hub_refusals_say_why():
+    sc = HubScene("bus", "", Hub(0.0, M_BUS, J_BUS), (Appendage(ARM, 0.0, "a"),), t_end=1.0, dt_out=0.1,
+                  point_moments=(PointMoment(0.0, CosineTorque(1.0, 1.0), "root", member=0),))
+    with pytest.raises(flexbeam.errors.OptionError, match="no point_moment"):
+        simulate(sc, "Sz", n_bending=3, basis="load-adapted")
+    with pytest.raises(flexbeam.errors.OptionError, match="unknown basis"):
+        simulate(sc, "Sz", n_bending=3, basis="modal")
+    with pytest.raises(flexbeam.errors.OptionError, match="clamped root has no shape"):
+        load_hub_model(sc, "Sz", n_bending=3, basis=((0.0,),))

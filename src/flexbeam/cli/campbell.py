@@ -94,16 +94,14 @@ def _hub_campbell(args, sc, err) -> int:
     from flexbeam.cli.common import _check_out, _note
     from flexbeam.runtime.hub import load_hub_model
 
-    if args.basis != "free-free":
-        raise OptionError("--basis load-adapted is for the free-free beam: a hub's appendages use their clamped-free "
-                          "modes (or their finite-element modes with lumped bodies)")
     rates = parse_spin_rates(args.spin_rates)
     out = _check_out(args.out)
     if args.plot is not None and Path(args.plot).suffix.lower() != ".png":
         raise OptionError(f"--plot {args.plot!r} is not allowed: give a file name ending in .png")
     mdl = load_hub_model(sc, args.model if args.effects is None else None,
                          effects=None if args.effects is None else ([] if args.effects == "none" else args.effects),
-                         n_axial=args.n_axial, n_bending=args.n_bending)
+                         n_axial=args.n_axial, n_bending=args.n_bending,
+                         basis=None if args.basis == "free-free" else args.basis)
     diag = campbell(mdl, rates)
     left_out = ["the hub's own motion (each rate is held by the drive: the rotating appendages)"]
     for what, items in (("loads", sc.point_forces + sc.generalized + sc.point_moments), ("controllers", sc.controllers)):

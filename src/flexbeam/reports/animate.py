@@ -107,7 +107,7 @@ def _hub_run(data: RunData, meta: dict, where: str, n_points: int, label):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ModelWarning)
         model = load_hub_model(scene, effects=frozenset(meta["effects"]), n_axial=int(meta["n_axial"]) or None,
-                               n_bending=int(meta["n_bending"]))
+                               n_bending=int(meta["n_bending"]), basis=meta.get("stations"))
     names = model.coordinate_names()
     missing = [c for c in names[2:] if c not in data]
     if missing:

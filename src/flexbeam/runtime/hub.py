@@ -39,7 +39,7 @@ from flexbeam.errors import OptionError
 from flexbeam.runtime.model import EFFECTS, Model, critical_spin_rate, resolve_effects
 from flexbeam.structure.modes import Basis, modal_integrals, point_eval
 
-__all__ = ["HubModel", "HubPoints", "load_hub_model", "HUB_METHODS"]
+__all__ = ["HubModel", "HubPoints", "load_hub_model", "hub_basis_stations", "HUB_METHODS"]
 
 #: the methods a hub run takes (SciPy's solvers; the compiled DOP853 integrator is the free beam's)
 HUB_METHODS = ("DOP853", "RK45", "Radau", "BDF", "LSODA")
@@ -82,12 +82,15 @@ class HubModel:
     member = None  #: the appendages are the members (their lumped bodies: member_modes)
     beam = None  #: no single beam (each appendage has its own: appendages[k].beam)
 
-    def __init__(self, effects, name: str, hub: Hub, appendages, n_axial: int, n_bending: int):
+    def __init__(self, effects, name: str, hub: Hub, appendages, n_axial: int, n_bending: int, stations=None):
         self.effects = frozenset(effects)
         self.name = name
         self.hub = hub
         self.appendages = tuple(appendages)
         self.n_axial, self.n_bending = n_axial, n_bending
+        #: per appendage: the point-moment stations x [m] from its root whose static-correction shapes
+        #: replace its last bending modes (the load-adapted basis; () = the plain modes)
+        self.stations = _check_stations(stations, self.appendages)
         try:
             modname = _gen.CONFIGURATIONS[DESCRIPTION][self.effects]
         except (AttributeError, KeyError):
@@ -97,10 +100,12 @@ class HubModel:
         self.integrals = []
         self.member_modes = []  #: per appendage: its flexbeam.structure.MemberModes (lumped bodies) or None
         for k, a in enumerate(self.appendages):
-            if not a.is_uniform:  # the clamped member's FE modes: sections, bodies (derive: Jphi, Jphiphi)
+            if not a.is_uniform or self.stations[k]:
+                # the clamped member's FE modes: sections, bodies (derive: Jphi, Jphiphi), and the
+                # static-correction shapes of its moment stations (structure.integrals._load_adapted)
                 from flexbeam.structure import member_modes
 
-                mm = member_modes(a.member(hub.radius), n_axial, n_bending)
+                mm = member_modes(a.member(hub.radius), n_axial, n_bending, moment_stations=self.stations[k])
                 I = mm.integrals
             else:
                 mm, I = None, modal_integrals(a.beam, n_axial, n_bending, basis=self.basis)
@@ -113,6 +118,24 @@ class HubModel:
         self.tips = [mm.point_eval([hub.radius + a.beam.length]) if mm is not None else
                      point_eval(a.beam, (hub.radius + a.beam.length,), n_axial, n_bending, basis=self.basis)
                      for a, mm in zip(self.appendages, self.member_modes)]
+
+    @property
+    def basis_name(self) -> str:
+        """'load-adapted' when an appendage carries static-correction shapes, else 'clamped-free'."""
+        return "load-adapted" if any(self.stations) else "clamped-free"
+
+    def describe_basis(self) -> str:
+        if not any(self.stations):
+            return self.basis.describe()
+        where = "; ".join(f"{a.label or k + 1}: x = {', '.join(f'{x:g}' for x in st)} m"
+                          for k, (a, st) in enumerate(zip(self.appendages, self.stations)) if st)
+        return f"clamped-free modes, load-adapted at the point-moment stations ({where})"
+
+    def with_foreshortening(self) -> "HubModel":
+        """The same coordinates with the first-order kinematics: the model of the effects plus
+        'foreshortening' (for output_foreshortening: its point positions include w_c)."""
+        return HubModel(self.effects | {"foreshortening"}, self.name + "+w_c", self.hub, self.appendages,
+                        self.n_axial, self.n_bending, self.stations)
 
     def coordinate_names(self) -> list[str]:
         names = ["x_b", "y_b", "theta"]
@@ -310,15 +333,77 @@ class HubModel:
     def __repr__(self) -> str:
         eff = ",".join(e for e in EFFECTS if e in self.effects) or "none"
         return (f"HubModel({self.name!r}, effects={eff}, appendages={len(self.appendages)}, "
-                f"n_axial={self.n_axial}, n_bending={self.n_bending}, hub r={self.hub.radius:g} m)")
+                f"n_axial={self.n_axial}, n_bending={self.n_bending}, hub r={self.hub.radius:g} m"
+                + (f", stations={self.stations}" if any(self.stations) else "") + ")")
 
 
-def load_hub_model(scene_or_hub, model="F", *, effects=None, n_axial=None, n_bending=None, appendages=None) -> HubModel:
-    """A :class:`HubModel` for a :class:`HubScene` (or a :class:`Hub` with ``appendages``)."""
+def _check_stations(stations, appendages) -> tuple:
+    if stations is None:
+        return tuple(() for _ in appendages)
+    try:
+        st = tuple(tuple(sorted({float(x) for x in s})) for s in stations)
+    except (TypeError, ValueError):
+        raise OptionError(f"stations = {stations!r}: give one sequence of x [m] from the root per appendage") from None
+    if len(st) != len(appendages):
+        raise OptionError(f"stations = {stations!r}: give one sequence per appendage ({len(appendages)})")
+    for k, (s, a) in enumerate(zip(st, appendages)):
+        L = a.beam.length
+        bad = [x for x in s if not 1e-9 * L < x <= L * (1 + 1e-9)]
+        if bad:
+            raise OptionError(f"station x = {bad[0]!r} m on appendage {a.label or k + 1!r}: a load-adapted station lies "
+                              f"in (0, L = {L:g}] m from the root (a moment at the clamped root has no shape: "
+                              "it acts on the hub alone)")
+    return st
+
+
+def hub_basis_stations(scene) -> tuple:
+    """Per appendage of a HubScene: the x [m] from its root of its point-moment loads and point-moment
+    actuators, sorted and unique; a moment at the clamped root (x = 0) is left out: the root does
+    not turn relative to the hub, the moment acts on the hub alone and needs no shape."""
+    st = [set() for _ in scene.appendages]
+    for pm in scene.point_moments:
+        st[pm.member].add(float(pm.x))
+    labels = [a.label for a in scene.appendages]
+    for ct in scene.controllers:
+        if getattr(ct, "actuator", None) == "point_moment" and ct.actuator_x is not None:
+            k = 0 if ct.actuator_appendage is None else labels.index(ct.actuator_appendage)
+            st[k].add(float(ct.actuator_x))
+    return tuple(tuple(sorted(x for x in s if x > 1e-9 * a.beam.length)) for s, a in zip(st, scene.appendages))
+
+
+def hub_stations_for(scene, basis) -> tuple | None:
+    """The stations of ``basis`` on a hub scene: None or 'clamped-free' (the plain modes), 'load-adapted'
+    (:func:`hub_basis_stations`), or per-appendage stations given explicitly."""
+    if basis is None or basis in ("clamped-free", "free-free"):
+        return None
+    if basis == "load-adapted":
+        st = hub_basis_stations(scene)
+        if not any(st):
+            raise OptionError("basis 'load-adapted' adds a shape per point moment, but the hub scene has no point_moment "
+                              "load and no point_moment actuator away from an appendage's root: use the default basis")
+        return st
+    if isinstance(basis, str):
+        raise OptionError(f"unknown basis {basis!r} for a hub scene: choose 'clamped-free' (the default) or "
+                          "'load-adapted'")
+    return _check_stations(basis, scene.appendages)
+
+
+def load_hub_model(scene_or_hub, model="F", *, effects=None, n_axial=None, n_bending=None, appendages=None,
+                   basis=None) -> HubModel:
+    """A :class:`HubModel` for a :class:`HubScene` (or a :class:`Hub` with ``appendages``).
+
+    ``basis``: None or 'clamped-free' (each appendage's clamped-free modes), 'load-adapted' (a HubScene:
+    one static-correction shape per point-moment station of an appendage, :func:`hub_basis_stations`),
+    or explicit stations: one sequence of x [m] from the root per appendage."""
     if isinstance(scene_or_hub, HubScene):
         hub, apps = scene_or_hub.hub, scene_or_hub.appendages
+        stations = hub_stations_for(scene_or_hub, basis)
     else:
         hub, apps = scene_or_hub, appendages
+        if basis == "load-adapted":
+            raise OptionError("basis 'load-adapted' reads the stations from a hub scene: pass the HubScene, or the "
+                              "stations per appendage explicitly")
+        stations = None if basis in (None, "clamped-free") else _check_stations(basis, tuple(apps))
     eff, name = resolve_effects(model, effects)
     from flexbeam.structure.modes import _check_count
 
@@ -332,7 +417,7 @@ def load_hub_model(scene_or_hub, model="F", *, effects=None, n_axial=None, n_ben
     n_bending = 4 if n_bending is None else _check_count("n_bending", n_bending)
     if n_bending < 1:
         raise OptionError("a hub model needs n_bending >= 1")
-    return HubModel(eff, name, hub, apps, n_axial, n_bending)
+    return HubModel(eff, name, hub, apps, n_axial, n_bending, stations)
 
 
 # --------------------------------------------------------------------------------------------
@@ -340,9 +425,6 @@ def load_hub_model(scene_or_hub, model="F", *, effects=None, n_axial=None, n_ben
 # --------------------------------------------------------------------------------------------
 def prepare_hub_run(scene, model, n_axial, n_bending, effects, basis, axial, backend, method):
     """(model, axial, backend, method, reason) of a hub scene's run, with the options checked."""
-    if basis not in (None, "clamped-free"):
-        raise OptionError(f"basis {basis!r}: the appendages of a hub scene use their clamped-free modes (the "
-                          "load-adapted basis is built for the free-free beam; docs/ARCHITECTURE.md)")
     if isinstance(model, HubModel):
         if n_axial is not None or n_bending is not None or effects is not None:
             raise OptionError("model is already built (a HubModel): pass n_axial, n_bending and effects to "
@@ -350,9 +432,12 @@ def prepare_hub_run(scene, model, n_axial, n_bending, effects, basis, axial, bac
         if model.hub != scene.hub or model.appendages != scene.appendages:
             raise OptionError("the hub model was built for another hub or other appendages than the scene's: "
                               "build it with load_hub_model(scene, ...)")
+        if basis is not None and _check_stations(hub_stations_for(scene, basis), scene.appendages) != model.stations:
+            raise OptionError("model is already built (a HubModel) with another basis: pass basis to load_hub_model "
+                              "instead")
         mdl = model
     else:
-        mdl = load_hub_model(scene, model, effects=effects, n_axial=n_axial, n_bending=n_bending)
+        mdl = load_hub_model(scene, model, effects=effects, n_axial=n_axial, n_bending=n_bending, basis=basis)
     if axial not in ("auto", "dynamic"):
         raise OptionError(f"axial = {axial!r} is not available on hub scenes yet: the reduced and quasi-static axial "
                           "dofs need the generated stretch and reduced system of the clamped description, which "
@@ -386,20 +471,22 @@ def c_kernel(mdl: HubModel):
     return cbackend.hub_rhs(lib, mdl.integrals, mdl.n_axial, mdl.n_bending)
 
 
-def hub_outputs(scene, mdl: HubModel, loads, t, nus, nuds, loop) -> dict:
+def hub_outputs(scene, mdl: HubModel, loads, t, nus, nuds, loop, geometry: HubModel | None = None) -> dict:
     """Per sample: the tips (n_t, n_appendages, 2) in each mount frame, the hub torque (prescribed: what the
     drive supplies, the θ row's residual; free: the applied torque, the controller's included), energy and
-    angular momentum."""
+    angular momentum. ``geometry``: the model whose kinematics place the tips and points (default ``mdl``;
+    :meth:`HubModel.with_foreshortening` for output_foreshortening)."""
+    geo = mdl if geometry is None else geometry
     nt, na = len(t), len(mdl.appendages)
     tips, torque, energy, H = np.zeros((nt, na, 2)), np.zeros(nt), np.zeros(nt), np.zeros(nt)
     names = scene.point_names
-    P = mdl.points([(k, a.beam.length) for k, a in enumerate(mdl.appendages)])
+    P = geo.points([(k, a.beam.length) for k, a in enumerate(mdl.appendages)])
     points = {nm: np.zeros((nt, 2)) for nm in names}
     for i in range(nt):
         nu, nud = nus[i], nuds[i]
         for k in range(na):
-            tips[i, k] = mdl.tip(k, nu)
-        xy = mdl.point_positions(nu, P)
+            tips[i, k] = geo.tip(k, nu)
+        xy = geo.point_positions(nu, P)
         for k, nm in enumerate(names):
             points[nm][i] = xy[k]
         if loop is not None:

@@ -130,7 +130,8 @@ class Result:
                 "n_bending": m.n_bending, "appendages": len(m.appendages), "hub": dataclasses.asdict(sc.hub),
                 "motion": sc.motion.describe() if hasattr(sc.motion, "describe") else (
                     "free" if sc.motion is None else "prescribed"),
-                "basis": m.basis.describe(), "axial": self.axial, "output_foreshortening": False,
+                "basis": m.describe_basis(), **({"stations": [list(st) for st in m.stations]} if any(m.stations) else {}),
+                "axial": self.axial, "output_foreshortening": self.output_foreshortening,
                 "scene_toml": _hub_toml(sc),
                 **({"controllers": list(self.control.controllers), "control_samples": int(len(self.control.t))}
                    if self.control is not None else {}),

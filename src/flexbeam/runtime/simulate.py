@@ -68,9 +68,11 @@ def simulate(
     n_bending and effects must be omitted); method: one of METHODS (default per model, see
     default_method); rtol (default 1e-8), atol (default = rtol, absolute in SI units);
     progress: callable(t, t_end); stop_on_invalid: stop when the model leaves its range of
-    validity (keeps the partial result, status 'invalid'); backend: 'auto' (compiled numba
-    DOP853 when available and the method is DOP853, else NumPy + SciPy), 'numpy' or 'numba';
-    output_foreshortening: for a model without the foreshortening effect, compute the output
+    validity (keeps the partial result, status 'invalid'); backend: 'auto' ($FLEXBEAM_BACKEND, else
+    the C backend where a C compiler exists and the run has a C form, else NumPy + SciPy), 'c',
+    'numpy' or 'numba' (optional);
+    output_foreshortening: for a model without the foreshortening effect (a free beam, a member or
+    the appendages of a hub scene), compute the output
     points with the kinematic shortening w_c = −½ηᵀC(x)η of the bending (the points of the
     first-order kinematics, the dynamics unchanged); what the advisor asks for when foreshortening
     matters to the point positions only;
@@ -103,9 +105,6 @@ def simulate(
     if hub:  # a hub with appendages: the assembled hub model (flexbeam.runtime.hub), the same run
         from flexbeam.runtime.hub import prepare_hub_run
 
-        if output_foreshortening:
-            raise OptionError("output_foreshortening is for the free beam's models without foreshortening; a hub "
-                              "model's points are those of its own effects (choose a model with foreshortening)")
         mdl, axial, backend, method, reason = prepare_hub_run(scene, model, n_axial, n_bending, effects, basis,
                                                               axial, backend, method)
         model_warnings = []
@@ -275,7 +274,10 @@ def simulate(
     if hub:
         from flexbeam.runtime.hub import hub_outputs
 
-        out = hub_outputs(scene, mdl, loads, tt, nus, nuds, loop)
+        wc = bool(output_foreshortening and "foreshortening" not in mdl.effects)
+        if wc:  # the tips and points with the first-order kinematics (w_c) of the same coordinates
+            reason += "; output points with the foreshortening w_c (kinematics only)"
+        out = hub_outputs(scene, mdl, loads, tt, nus, nuds, loop, geometry=mdl.with_foreshortening() if wc else None)
         return Result(
             scene=scene, model=mdl, method=method, method_reason=reason,
             dissipated=dissipated_work(mdl, tt, nuds), rtol=rtol, atol=atol, t=tt, nu=nus, nud=nuds, points=out["points"],
@@ -283,7 +285,7 @@ def simulate(
             nfev=run.nfev, njev=run.njev, nlu=run.nlu, nsteps=run.nsteps, cpu_time=cpu, wall_time=wall,
             warnings=sorted(run.warnings), backend="c" if backend_used == "c-kernels" else "numpy",
             control=loop.record() if loop is not None else None, axial="dynamic" if mdl.n_axial else "none",
-            tips=out["tips"], torque=out["torque"])
+            tips=out["tips"], torque=out["torque"], output_foreshortening=wc)
     names = [nm for nm, _ in scene.points]
     P_out = mdl.points([x for _, x in scene.points])
     if backend_used == "numba":  # the outputs of all samples in one compiled call

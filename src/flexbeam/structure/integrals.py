@@ -273,7 +273,8 @@ def member_modes(member: Member, n_axial: int, n_bending: int, rtol: float = DEF
     wavenumber; the integrals reach about the same accuracy, tests/test_structure_modes.py), or
     ``n_elements`` elements in all (spread by length; nodes at every break and lumped body).
     ``moment_stations``: member coordinates s [m] of point moments: the last bending modes are replaced
-    by one load-adapted (static-correction) shape each (:func:`_load_adapted`; a free-free member only).
+    by one load-adapted (static-correction) shape each (:func:`_load_adapted`: on a free-free member the
+    load is self-equilibrated first; on a clamped one the root takes it).
     """
     if not isinstance(member, Member):
         raise ParameterError(f"member_modes needs a flexbeam.structure.Member, got {member!r}")
@@ -300,16 +301,13 @@ def member_modes(member: Member, n_axial: int, n_bending: int, rtol: float = DEF
     mats, lam_b, Vb, lam_a, Va = _solve(member, mesh, na, nb)
     stations = tuple(float(v) for v in moment_stations)
     if stations:
-        if member.attachment != "free-free":
-            raise OptionError("load-adapted shapes are built for a free-free member (the frame at its centroid); "
-                              "a clamped member keeps its modes")
         bad = [v for v in stations if not -1e-9 * member.length <= v <= member.length * (1 + 1e-9)]
         if bad:
             raise ParameterError(f"moment station s = {bad[0]:g} m is off the member [0, {member.length:g}] m")
         lam_b, Vb = _load_adapted(member, mesh, mats, lam_b, Vb, stations)
     out = _integrals(member, mesh, mats, lam_b, Vb, lam_a, Va)
-    if stations:
-        half = 0.5 * member.length
+    if stations and member.attachment == "free-free":  # (a clamped member's basis stays 'clamped-free':
+        half = 0.5 * member.length                      # HubModel.stations records its stations)
         basis = Basis.load_adapted([v - half for v in stations])
         out = dataclasses.replace(out, integrals=dataclasses.replace(out.integrals, basis=basis))
     return out

@@ -146,7 +146,8 @@ class SweepSpec:
     axial: str = "auto"  #: of the model runs; a reference integrates its axial dofs ('dynamic') unless
     #: this is 'quasistatic' or 'dynamic-equilibrium'
     #: the shapes of every run (free beams and members): 'free-free' or 'load-adapted' (the scene's
-    #: point-moment stations, as flexbeam simulate --basis); hub scenes keep their clamped modes
+    #: point-moment stations, as flexbeam simulate --basis; on a hub scene its appendages' clamped modes
+    #: with a static-correction shape per station of an appendage)
     basis: str = "free-free"
     reference: Reference | None = None
     metrics: tuple = tuple(METRICS)
@@ -708,7 +709,7 @@ def plan(spec: SweepSpec, out: str | os.PathLike) -> Plan:
         na = (na if na is not None else 2) if m.has_axial else 0
         check_model(m, na, nb, scene)
         axial = axial if m.has_axial else "dynamic"  # no axial dofs: one run id whatever the option
-        basis = "free-free" if _is_hub(scene) else spec.basis
+        basis = spec.basis
         rid = _run_id(m.label, toml, m.effects, na, nb, rtol, spec.atol, spec.method,
                       spec.backend, axial, gen_hash[m.effects], basis)
         return RunTask(rid, scene, m.label, m.effects, na, nb, rtol, spec.atol, spec.method,
@@ -769,7 +770,8 @@ def _build_model(scene, effects, n_axial, n_bending, basis="free-free"):
     if _is_hub(scene):
         from flexbeam.runtime.hub import load_hub_model
 
-        return load_hub_model(scene, effects=effects, n_axial=n_axial, n_bending=n_bending)
+        return load_hub_model(scene, effects=effects, n_axial=n_axial, n_bending=n_bending,
+                              basis=None if basis == "free-free" else basis)
     from flexbeam.runtime.model import load_model
     from flexbeam.runtime.options import scene_basis
 
