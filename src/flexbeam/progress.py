@@ -21,8 +21,6 @@ import threading
 import time
 from typing import TextIO
 
-from tqdm import tqdm
-
 __all__ = ["ProgressBar", "CompileNotice", "progress_enabled"]
 
 
@@ -83,6 +81,8 @@ class ProgressBar:
         self._closed = False
         self._bar = None
         if self.enabled:
+            from tqdm import tqdm  # (imported when a bar is drawn: start-up, issue 23)
+
             self._bar = tqdm(total=max(self.t_end, 1e-300), desc=self.label, unit="s",
                              file=self._out, delay=delay, mininterval=interval, leave=True,
                              dynamic_ncols=True, bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
@@ -157,6 +157,8 @@ class CompileNotice:
         self.shown = True
         out = _Recorder(self.stream)
         if out.isatty():
+            from tqdm import tqdm
+
             with tqdm(total=None, file=out, desc=self.message, bar_format="{desc} {elapsed}",
                       mininterval=0.5, leave=False) as bar:
                 while not self._done.wait(0.5):

@@ -252,6 +252,16 @@ def end_error(run: dict, ref: dict) -> tuple[float, int]:
     return d, k
 
 
+def warm_env(env=None) -> dict:
+    """The environment of a warm CLI process: the caller's, without PYTHONDONTWRITEBYTECODE. A warm
+    process loads its modules' bytecode (an installed package has its .pyc files: pip compiles them
+    at install, an editable one writes them on first import); with the variable set (as on some CI
+    machines and sandboxes) every "warm" run would compile every module from source again."""
+    env = dict(os.environ if env is None else env)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
 def median(values: Iterable[float]) -> float:
     v = [x for x in values if x is not None and math.isfinite(x)]
     return float(statistics.median(v)) if v else math.nan

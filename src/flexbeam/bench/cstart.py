@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 
-from flexbeam.bench.common import median
+from flexbeam.bench.common import median, warm_env
 from flexbeam.bench.context import Context
 from flexbeam.bench.fixedcost import BASE, _child_cpu
 
@@ -69,7 +69,7 @@ def per_eval(repeats=5, log=None, numba=True) -> dict:
 def run(ctx: Context) -> dict:
     cfg, log = ctx.cfg, ctx.log
     repeats = max(1, cfg.fixed_cli_repeats)
-    env = dict(os.environ)
+    env = warm_env()
     env.pop("FLEXBEAM_BACKEND", None)
     out = {}
     with tempfile.TemporaryDirectory(prefix="flexbeam-cstart-") as tmp:

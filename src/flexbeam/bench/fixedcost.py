@@ -90,7 +90,9 @@ def run(ctx: Context) -> dict:
 
     cfg, log = ctx.cfg, ctx.log
     params = _params(cfg)
-    env = dict(os.environ)
+    from flexbeam.bench.common import warm_env
+
+    env = warm_env()
     if cfg.backend == "numpy":
         env["FLEXBEAM_BACKEND"] = "numpy"
     with tempfile.TemporaryDirectory(prefix="flexbeam-fixed-") as tmp:

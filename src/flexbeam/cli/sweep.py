@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Any, Callable, TextIO
+from typing import TYPE_CHECKING, Any, Callable, TextIO
 
 from flexbeam.errors import OptionError
 
-from flexbeam.tools.sweep import (AXIAL_CHOICES, BACKEND_CHOICES, METRICS, SweepInterrupted, SweepSpec,  # noqa: F401
-                                  check_advisor, check_metrics, float_list, format_value, int_list, is_sweep_file,
-                                  load_sweep_file, parse_grid, parse_models, parse_reference, plan, preset_path,
-                                  read_record, require_dask, run_sweep)
+if TYPE_CHECKING:
+    from flexbeam.tools.sweep import SweepSpec
 
 
 def add_parsers(sub: Any, count: Callable, positive_float: Callable) -> None:
+    # the choices only: the sweep tool (flexbeam.tools.sweep) is imported when a sweep command runs
+    from flexbeam.runtime.options import AXIAL_OPTIONS as AXIAL_CHOICES, BACKENDS as BACKEND_CHOICES
+
     s = sub.add_parser(
         "sweep", help="run a grid of scene parameters x models in parallel on Dask",
         description="Run the cross product of a grid of scene parameters (any --set key) and "
@@ -44,7 +45,8 @@ def add_parsers(sub: Any, count: Callable, positive_float: Callable) -> None:
     s.add_argument("--reference", metavar="MODEL[:KEY=V..]|none",
                    help="model the distances are measured to (default F when in the sweep), "
                    "e.g. F:n_bending=12:rtol=1e-10")
-    s.add_argument("--metrics", metavar="LIST", help=f"metric columns ({', '.join(METRICS)})")
+    s.add_argument("--metrics", metavar="LIST", help="metric columns, comma-separated (default: all; docs/sweeps.md lists them, and an unknown "
+                   "name is answered with the list)")
     grp = s.add_mutually_exclusive_group()
     grp.add_argument("--workers", type=count("--workers"), metavar="N",
                      help="worker processes of the local Dask cluster (default: cores, at most 4)")
@@ -83,8 +85,10 @@ def add_parsers(sub: Any, count: Callable, positive_float: Callable) -> None:
                    "of points below 0.1, 1, 10, median CPU time)")
 
 
-def spec_from_args(args: Any) -> SweepSpec:
+def spec_from_args(args: Any) -> "SweepSpec":
     """The sweep of a ``flexbeam sweep`` command line (a sweep file, then the options)."""
+    from flexbeam.tools.sweep import (SweepSpec, check_metrics, float_list, int_list, is_sweep_file, load_sweep_file,
+                                      parse_grid, parse_models, parse_reference, preset_path)
     from flexbeam.scenes import parse_set_options
 
     if args.preset and args.scene:
@@ -136,6 +140,8 @@ def spec_from_args(args: Any) -> SweepSpec:
 
 
 def cmd_sweep(args: Any, err: TextIO) -> int:
+    from flexbeam.tools.sweep import (SweepInterrupted, check_advisor, format_value, plan, read_record, require_dask,
+                                      run_sweep)
     require_dask()
     spec = spec_from_args(args)
     if args.workers is not None and args.workers < 1:

@@ -41,7 +41,7 @@ HUB_ENTRY = HERE / "csrc" / "hub.c"
 #: compiler flags of every build (part of the content hash)
 FLAGS = ("-std=c99", "-O2", "-shared", "-fPIC")
 LIBS = ("-lm",)
-ABI = 3
+ABI = 4
 #: status codes of fb_run (csrc/dop853.c)
 STATUS = {0: "reached", 1: "diverged", 2: "non-finite state", 3: "step size too small", 4: "invalid",
           5: "too many steps", 6: "singular mass matrix", 7: "out of memory"}
@@ -92,7 +92,7 @@ def library_path(module_name: str, compiler: str) -> tuple[Path, str]:
     """(path of the cached library, its translation unit) for a model and compiler."""
     src = source_text(module_name)
     h = hashlib.sha256()
-    for part in (src, os.path.basename(compiler), " ".join(FLAGS + LIBS)):
+    for part in (src, os.path.basename(compiler), " ".join(FLAGS + LIBS), f"abi {ABI}"):
         h.update(part.encode())
         h.update(b"\0")
     short = module_name.rsplit(".", 1)[-1]
@@ -181,7 +181,7 @@ class Library:
         lib = ctypes.CDLL(str(path))
         if lib.fb_abi() != ABI:
             raise CBuildError(f"stale C library {path} (ABI {lib.fb_abi()}, runtime {ABI}): delete it and run again")
-        for name in ("fb_run", "fb_deriv", "fb_reduced_full", "fb_samples", "fb_hub_rhs"):
+        for name in ("fb_run", "fb_deriv", "fb_reduced_full", "fb_reduced_full_many", "fb_samples", "fb_hub_rhs"):
             if hasattr(lib, name):
                 getattr(lib, name).restype = ctypes.c_long
         self.lib = lib
@@ -245,16 +245,40 @@ class Library:
         fn, n = self.lib.fb_reduced_full, mdl.n
         pM, pL, th = ctypes.byref(M), ctypes.byref(L), ctypes.c_double(t_hi)
 
+        nu, nud = np.empty(n), np.empty(n)
+        p_nu, p_nud = nu.ctypes.data_as(_P), nud.ctypes.data_as(_P)
+        buf = {}  # yr's buffer and pointer, made on the first call (one per length): no casts per sample
+
         def full(t, yr):
             _ = (k1, k2, M, L)  # keep the arrays and structs alive
-            yr = np.ascontiguousarray(yr, dtype=np.float64)
-            nu, nud = np.empty(n), np.empty(n)
-            st = fn(pM, pL, ctypes.c_double(t), yr.ctypes.data_as(_P), nu.ctypes.data_as(_P), nud.ctypes.data_as(_P), th)
+            yr = np.asarray(yr, dtype=np.float64)
+            if yr.shape not in buf:
+                b = np.empty(yr.shape)
+                buf[yr.shape] = (b, b.ctypes.data_as(_P))
+            b, pb = buf[yr.shape]
+            b[...] = yr
+            st = fn(pM, pL, ctypes.c_double(t), pb, p_nu, p_nud, th)
             if st:
                 raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
-            return nu, nud
+            return nu.copy(), nud.copy()
 
         return full
+
+    def reduced_full_many(self, mdl, LD, t, YR, t_hi=1e300) -> np.ndarray:
+        """Full samples (k, 2n) = (ν, ν̇) of the reduced axial system at the reduced states YR (k, nr2)
+        at the times t (k,): one C call for all the outputs of a run."""
+        M, k1 = self.model(mdl)
+        L, k2 = self.loads(LD)
+        YR = np.ascontiguousarray(YR, dtype=np.float64)
+        t = np.ascontiguousarray(t, dtype=np.float64)
+        k = YR.shape[0]
+        Y = np.empty((k, 2 * mdl.n))
+        st = self.lib.fb_reduced_full_many(ctypes.byref(M), ctypes.byref(L), k, t.ctypes.data_as(_P),
+                                           YR.ctypes.data_as(_P), YR.shape[1], Y.ctypes.data_as(_P),
+                                           ctypes.c_double(t_hi))
+        if st:
+            raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
+        return Y
 
     def reduced_full(self, mdl, LD, t, yr, t_hi=1e300):
         """Full (ν, ν̇) of the reduced axial system at yr = (ν_r, ν̇_r)."""

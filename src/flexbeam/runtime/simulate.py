@@ -542,7 +542,17 @@ class _Run:
             return
         mdl, n = self.mdl, self.mdl.n
         Y = np.full((len(self.ts), 2 * n), np.nan)
-        if backend == "c" and self.reduced:
+        if backend == "c" and self.reduced and self.loop is None:  # every sample in one C call
+            from flexbeam.runtime import cbackend
+            from flexbeam.runtime import fast
+            k = self.k
+            Y[:k] = cbackend.library(mdl.module.__name__).reduced_full_many(
+                mdl, fast.loads(self.scene, mdl), self.ts[:k], self.Y[:k])
+            if self.layer is not None and k:
+                _add_initial_layer(mdl, self.layer, self.ts[:k], Y[:k])
+            self.Y = Y
+            return
+        if backend == "c" and self.reduced:  # a closed loop: the held command of each sample first
             from flexbeam.runtime import cbackend
             from flexbeam.runtime import fast
             cond = cbackend.library(mdl.module.__name__).reduced_full_fn(mdl, fast.loads(self.scene, mdl))

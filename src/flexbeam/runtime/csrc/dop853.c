@@ -22,7 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define FB_ABI 3
+#define FB_ABI 4
 
 typedef struct {
     long na, nb, n;
@@ -291,6 +291,28 @@ long fb_reduced_full(const fb_model *P, const fb_loads *L, double t, const doubl
     return st;
 #else
     (void)P; (void)L; (void)t; (void)yr; (void)nu; (void)nud; (void)t_hi;
+    return 1;
+#endif
+}
+
+/* The same for k samples at once: YR (k x nr2, the integrated reduced states) at the times T (k)
+ * into Y (k x 2n); returns 0, 1 (not axial), 6 (singular at some sample), 7. One call per run for the
+ * outputs (the per-sample calls from Python cost more than the solves). */
+long fb_reduced_full_many(const fb_model *P, const fb_loads *L, long k, const double *T, const double *YR, long nr2,
+                          double *Y, double t_hi) {
+#if FB_AXIAL
+    fb_work W;
+    if (!work_alloc(&W, P->n, L->npts)) { work_free(&W); return 7; }
+    long st = 0, n2 = 2 * P->n;
+    for (long i = 0; i < k; i++) {
+        reduced_solve(P, L, T[i], YR + i * nr2, t_hi, &W);
+        memcpy(Y + i * n2, W.X, (size_t)n2 * sizeof(double));
+        if (W.singular) st = 6;
+    }
+    work_free(&W);
+    return st;
+#else
+    (void)P; (void)L; (void)k; (void)T; (void)YR; (void)nr2; (void)Y; (void)t_hi;
     return 1;
 #endif
 }
