@@ -86,11 +86,12 @@ def _generate(task):
     for eff in chunk:
         base = codegen.module_name(eff)
         name = base if d is FLOATING else d.prefix + base.split("_", 1)[1]
-        # C kernels where the loop kernels exist (not relief: its point kernels take C̄, NumPy backend only)
-        has_c = d is not FLOATING or codegen.loop_kernels(eff)
+        # C kernels for every model (with relief: C only, its point kernels take C̄)
+        has_c = d is not FLOATING or codegen.c_kernels(eff)
         c_parts = [] if has_c else None
         text, ops = codegen.generate_module(deriv, eff, CONTENT, module_header(), description=d, c_parts=c_parts)
-        ctext = (stamp(ckernels.c_module(name, c_parts, "axial" in eff, module_header(), hub=d is not FLOATING))
+        ctext = (stamp(ckernels.c_module(name, c_parts, "axial" in eff, module_header(), hub=d is not FLOATING,
+                                         relief="relief" in eff))
                  if has_c else None)
         out.append((eff, name, stamp(text), ops, ctext))
     return out

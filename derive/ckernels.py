@@ -12,6 +12,9 @@ holds the C twins of the module's loop kernels (derive/loops.py
     fb_reduced_system_into,        the reduced axial system and stretch (axial models only,
     fb_stretch_into                derive/axial.py; FB_AXIAL is 1)
 
+With `relief` (FB_RELIEF 1) the load and point kernels take C̄ too (after C), and the file has no
+Python loop twin in its NumPy module (the numba drivers do not serve relief).
+
 Only data arrays in and out (row-major, M is n x n with n = 3 + na + nb), no allocation and no
 integrator: the one integrator of the C backend is src/flexbeam/runtime/csrc/dop853.c, which the runtime
 (flexbeam.runtime.cbackend) compiles in one translation unit after this file.
@@ -25,7 +28,7 @@ def c_name(module: str) -> str:
     return module + ".c"
 
 
-def c_module(module: str, parts: list[str], axial: bool, header: str, hub: bool = False) -> str:
+def c_module(module: str, parts: list[str], axial: bool, header: str, hub: bool = False, relief: bool = False) -> str:
     """Text of generated/<module>.c from the C kernels `parts` (in the order the module has them).
 
     A hub description's file (hub) has only fb_rhs_into with the hub integrals; its entry point is
@@ -43,6 +46,7 @@ def c_module(module: str, parts: list[str], axial: bool, header: str, hub: bool 
         f'#define FB_MODULE "{module}"',
         f"#define FB_AXIAL {1 if axial else 0}",
         f"#define FB_HUB {1 if hub else 0}",
+        *([f"#define FB_RELIEF 1  /* the load and point kernels take C̄ (the mean of w_c) */"] if relief else []),
         "",
     ]
     return "\n".join(lines) + "\n" + "\n".join(p.rstrip("\n") + "\n" for p in parts)

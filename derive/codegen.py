@@ -56,9 +56,15 @@ def all_effect_sets():
 
 def loop_kernels(effects) -> bool:
     """Whether a free-beam module carries the numba loop kernels of the compiled drivers: not with
-    `relief` (its point kernels take C̄ too; the numba backend is being replaced, issue 22 keeps
-    relief on the NumPy backend)."""
+    `relief` (its point kernels take C̄ too; the numba backend is being replaced by the C one, which
+    has relief: :func:`c_kernels`)."""
     return "relief" not in effects
+
+
+def c_kernels(effects) -> bool:
+    """Whether a free-beam module has C kernels (generated/eom_<letters>.c): every effect set. With
+    `relief` they are C only (no Python loop twin): the load and point kernels take C̄ as well."""
+    return True
 
 
 # -- helpers on modal expressions ------------------------------------------------------------------
@@ -78,6 +84,8 @@ def generate_module(deriv: Derivation, effects, source_hash: str, header: str, d
         raise ValueError("relief is a term of the free beam only (the hub frame keeps ∫γ w_c dV as Cmean)")
     pargs = RELIEF_POINT_ARGS if "relief" in effects else POINT_ARGS
     loops_on = not hub and loop_kernels(effects)
+    # relief: the C kernels alone (no numba twin), the point kernels with C̄ (RELIEF_POINT_ARGS)
+    c_only = not hub and not loops_on and c_parts is not None
     function = functools.partial(_function, idata=iargs)
     axial = "axial" in effects
     B = equation_blocks(deriv, effects)
@@ -161,6 +169,9 @@ SYMPY_VERSION = "{sp.__version__}"
     blocks += [("f", r, None, e) for r, e in f_rows.items() if not _is_zero(e)]
     if loops_on:
         parts.append(loops.loop_kernel("rhs", ["nu", "nud", *INTEGRAL_ARGS], "I", "M and f of M nu'' = f.", blocks, ["M", "f"], c_parts))
+    elif c_only:
+        c_parts.append(loops.c_only_kernel("rhs", ["nu", "nud", *INTEGRAL_ARGS], "I", "M and f of M nu'' = f.",
+                                           blocks, ["M", "f"]))
     elif hub and c_parts is not None:  # the hub's appendage kernel in C (flexbeam.runtime.hub, backend "c"): no Python twin
         c_parts.append(loops.c_only_kernel("rhs", ["nu", "nud", *HUB_ARGS], "I", "M and f of M nu'' = f (one appendage).",
                                            blocks, ["M", "f"]))
@@ -244,6 +255,10 @@ SYMPY_VERSION = "{sp.__version__}"
     if loops_on:
         parts.append(loops.loop_kernel("load_projection_body", ["nu", *POINT_ARGS, "bx", "by"], "P",
                                    "generalized forces of point forces with body components (bx, by).", blocks, ["F"], c_parts))
+    elif c_only:
+        c_parts.append(loops.c_only_kernel("load_projection_body", ["nu", *RELIEF_POINT_ARGS, "bx", "by"], "P",
+                                           "generalized forces of point forces with body components (bx, by).",
+                                           blocks, ["F"]))
     outs = []
     for r in rows:
         if r not in Lrows:
@@ -278,6 +293,9 @@ SYMPY_VERSION = "{sp.__version__}"
     if loops_on:
         parts.append(loops.loop_kernel("load_projection_moment", ["nu", *MOMENT_ARGS, "m"], "P",
                                    "generalized forces of point moments m.", blocks, ["F"], c_parts))
+    elif c_only:
+        c_parts.append(loops.c_only_kernel("load_projection_moment", ["nu", *MOMENT_ARGS, "m"], "P",
+                                           "generalized forces of point moments m.", blocks, ["F"]))
 
     # -- point kinematics ------------------------------------------------------------------------------
     pk = {}
@@ -304,8 +322,8 @@ SYMPY_VERSION = "{sp.__version__}"
         "r", axial, "P", post=["r[:, 0] = nu[0] + c * u - s * v", "r[:, 1] = nu[1] + s * u + c * v"], data=pargs,
     )
     parts.append(src)
-    if c_parts is not None and loops_on:  # the output kernels of the C backend (no Python twin: NumPy has its own)
-        c_parts.append(loops.c_only_kernel("point_uv", ["nu", *POINT_ARGS], "P",
+    if c_parts is not None and (loops_on or c_only):  # the output kernels of the C backend (no Python twin)
+        c_parts.append(loops.c_only_kernel("point_uv", ["nu", *pargs], "P",
                                            "body-frame displacements-plus-positions (u, v) of the points of P.",
                                            [("u", "p", None, bxe), ("v", "p", None, bye)], ["u", "v"]))
         c_parts.append(loops.c_only_kernel("energy", ["nu", "nud", *INTEGRAL_ARGS], "I",

@@ -430,6 +430,15 @@ def c_kernel(name, args, kind, doc, arrays, outputs, terms, syms, ops, cse_pairs
         if s in syms:
             v, rhs = ln.split(" = ")
             body.append(f"const double {v} = {rhs};")
+    # relief (issue 22): the total loads Σ_p b_p and ηᵀC̄η, scalars of the CSE'd coefficients
+    for tot, b in (("sum_bx", "bx"), ("sum_by", "by")):
+        if tot in syms:
+            body.append(f"double {tot} = 0.0;  /* sum_p {b}_p */")
+            body.append(f"for (int p = 0; p < npt; ++p) {tot} += {b}[p];")
+    if "etaCbar_eta" in syms:
+        body += ["double etaCbar_eta = 0.0;  /* eta.Cbar.eta = -2 w̄_c */",
+                 "for (int a = 0; a < nb; ++a)",
+                 "    for (int b = 0; b < nb; ++b) etaCbar_eta += nu[oe + a]*Cbar[a*nb + b]*nu[oe + b];"]
     body += [f"const double {C.printer.doprint(s)} = {C.printer.doprint(e)};" for s, e in cse_pairs]
     if any(hasattr(e, "atoms") and any(m.name == "etaCeta_P" for m in e.atoms(sp.MatrixSymbol)) for _, e in outputs):
         body += ["double etaCeta_P[npt > 0 ? npt : 1];  /* eta.C(x_p).eta */",

@@ -233,7 +233,8 @@ def test_committed_validation_report_is_current_and_all_within():
     from flexbeam.tools import advisor_check as ac
     root = Path(__file__).resolve().parents[1]
     rows, first = ac.load(root / "docs/data/advisor_validation.json")
-    assert [r["case"] for r in rows] == [c for c, _ in CASES], "re-run python -m flexbeam.tools.advisor_check"
+    assert [(r["case"], r["reference"]) for r in rows] == [(c, ref) for c, _, ref in ac.VALIDATION], \
+        "re-run python -m flexbeam.tools.advisor_check"
     assert all(r["within"] for r in rows)
     assert all(r["actual_error"] <= r["tolerance"] for r in rows)
     doc = (root / "docs/advisor.md").read_text()

@@ -79,6 +79,26 @@ def test_c_equals_numpy_on_the_builtin_scenes(scene, model, kw):
     assert np.max(np.abs(a.nu[:, 2:])) > 1e-3
 
 
+@pytest.mark.parametrize("kw", [{"n_axial": 2, "axial": "dynamic"}, {"n_axial": 2, "axial": "reduced"}, {}],
+                         ids=["dynamic", "reduced", "no-axial"])
+def test_c_equals_numpy_with_relief_on_the_towed_beam(kw):
+    """F + relief on the towed beam (a dead end force along the axis and a mode-1 perturbation) in C:
+    the load kernel's C̄ terms set the bending frequency (docs/crosscheck.md), the point kernel's
+    ½ηᵀC̄η shifts every point; backend 'auto' chooses C for it now (the tests' default is NumPy:
+    FLEXBEAM_BACKEND is cleared here)."""
+    sc = builtin_scene("towed", force=2000.0, t_end=10.0)
+    eff = FR if kw else FR - {"axial"}
+    a = flexbeam.simulate(sc, effects=eff, method="DOP853", backend="numpy", rtol=1e-10, n_bending=4, **kw)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.delenv("FLEXBEAM_BACKEND", raising=False)
+        b = flexbeam.simulate(sc, effects=eff, method="DOP853", rtol=1e-10, n_bending=4, **kw)
+    assert b.backend == "c"
+    _close(a, b, tol=1e-8)
+    # the relief terms are in play: without them the run is far from these
+    c = flexbeam.simulate(sc, effects=eff - {"relief"}, method="DOP853", rtol=1e-10, n_bending=4, **kw)
+    assert np.max(np.abs(c.nu[:, 3:] - b.nu[:, 3:])) > 1e3 * np.max(np.abs(a.nu[:, 3:] - b.nu[:, 3:]))
+
+
 def test_c_closed_loop_slew_equals_numpy():
     """Closed loop: the C run stops at every sample instant, Python updates the held command (the
     placeholder loads of the load table are rewritten in place) and the C run goes on."""
@@ -107,13 +127,18 @@ def test_c_divergence_is_a_status_with_partial_result():
     assert abs(b.t[-1] - a.t[-1]) <= max(0.2, 0.05 * a.t[-1])
 
 
-def test_c_rhs_equals_numpy_rhs_with_loads():
-    """One evaluation of the C right-hand side at a random state equals the NumPy model's."""
+FR = flexbeam.PRESETS["F"] | {"relief"}  # F + the mean of w_c (issue 22)
+
+
+@pytest.mark.parametrize("effects", [flexbeam.PRESETS["F"], FR], ids=["F", "FR"])
+def test_c_rhs_equals_numpy_rhs_with_loads(effects):
+    """One evaluation of the C right-hand side at a random state equals the NumPy model's (with relief:
+    the load kernel's C̄ terms, Σ b_x C̄ η and ½ Σ b_y ηᵀC̄η, on the transport thrusters)."""
     from flexbeam.runtime import fast
     from flexbeam.runtime.simulate import _Loads, _RHS
 
     sc = builtin_scene("transport", t_end=30.0)
-    mdl = flexbeam.load_model("F", n_axial=2, n_bending=4)
+    mdl = flexbeam.load_model(effects=effects, n_axial=2, n_bending=4)
     lib = cbackend.library(mdl.module.__name__)
     rng = np.random.default_rng(1)
     y = rng.normal(scale=0.1, size=2 * mdl.n)
@@ -206,11 +231,13 @@ def test_generated_c_kernels_exist_and_are_stamped():
     gen = ROOT / "generated"
     cs = sorted(gen.glob("eom_*.c"))
     hub = [p for p in cs if p.name.startswith("eom_hub_")]
-    assert len(cs) == 128 and len(hub) == 64
-    for p in cs[::7]:
+    assert len(cs) == 160 and len(hub) == 64  # every free-beam model (96, relief included) and the hub's
+    for p in cs[::7] + [gen / "eom_aickfrm.c", gen / "eom_ickfm.c"]:
         text = p.read_text()
         assert "DO NOT EDIT" in text and "content hash" in text and "SymPy" in text
         assert "fb_rhs_into" in text and ("FB_HUB 1" in text) == (p in hub)
+        relief = p not in hub and "m" in p.stem.split("_", 1)[1]
+        assert ("FB_RELIEF 1" in text) == relief
         if p not in hub:
             assert "fb_load_projection_body_into" in text and "fb_point_uv_into" in text
             assert ("fb_reduced_system_into" in text) == ("FB_AXIAL 1" in text)

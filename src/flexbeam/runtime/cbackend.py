@@ -41,7 +41,7 @@ HUB_ENTRY = HERE / "csrc" / "hub.c"
 #: compiler flags of every build (part of the content hash)
 FLAGS = ("-std=c99", "-O2", "-shared", "-fPIC")
 LIBS = ("-lm",)
-ABI = 4
+ABI = 5
 #: status codes of fb_run (csrc/dop853.c)
 STATUS = {0: "reached", 1: "diverged", 2: "non-finite state", 3: "step size too small", 4: "invalid",
           5: "too many steps", 6: "singular mass matrix", 7: "out of memory"}
@@ -145,7 +145,16 @@ class Model(ctypes.Structure):
 class Loads(ctypes.Structure):
     _fields_ = ([("nf", ctypes.c_long), ("npts", ctypes.c_long), ("ngen", ctypes.c_long)]
                 + [(k, _L) for k in ("point_of", "is_body", "gen_dof", "ch_start", "kind")]
-                + [(k, _P) for k in ("par", "tab_t", "tab_v", "xP", "psiP", "phiP", "CP")])
+                + [(k, _P) for k in ("par", "tab_t", "tab_v", "xP", "psiP", "phiP", "CP", "Cbar")])
+
+
+def cbar(mdl) -> np.ndarray:
+    """C̄ = (1/M_b) ∫γ C dV of a model with `relief` (the point kernels' extra matrix, nb x nb); a
+    one-element placeholder without it (the C kernels then do not read it)."""
+    if "relief" not in getattr(mdl, "effects", ()):
+        return np.zeros(1)
+    I = mdl.integrals
+    return np.ascontiguousarray(np.asarray(I.Cmean, dtype=np.float64) / float(I.Mb))
 
 
 class Tableau(ctypes.Structure):
@@ -195,15 +204,16 @@ class Library:
         return s, keep
 
     @staticmethod
-    def loads(LD):
-        """The Loads struct of a fast.load_tuple (term_par by pointer: rewritten in place by control)."""
+    def loads(LD, mdl=None):
+        """The Loads struct of a fast.load_tuple (term_par by pointer: rewritten in place by control);
+        ``mdl``: the model, whose C̄ a model with `relief` needs (:func:`cbar`)."""
         (nf, point_of, npts, is_body, gen_dof, ngen, ch_start, kind, par, tab_t, tab_v, xP, psiP, phiP, CP) = LD
         if not (par.flags.c_contiguous and par.dtype == np.float64):
             raise ValueError("term_par must be a C-contiguous float64 array")
         keep = []
         s = Loads(nf, npts, ngen, _i(point_of, keep), _i(np.asarray(is_body, np.int64), keep), _i(gen_dof, keep),
                   _i(ch_start, keep), _i(kind, keep), par.ctypes.data_as(_P), _d(tab_t, keep), _d(tab_v, keep),
-                  _d(xP, keep), _d(psiP, keep), _d(phiP, keep), _d(CP, keep))
+                  _d(xP, keep), _d(psiP, keep), _d(phiP, keep), _d(CP, keep), _d(cbar(mdl), keep))
         keep.append(par)
         return s, keep
 
@@ -214,7 +224,7 @@ class Library:
     def deriv(self, mdl, LD, t, y, reduced=False, t_hi=1e300):
         """(ν̇, ν̈) at y from the C kernels (reduced: the reduced axial dofs)."""
         M, k1 = self.model(mdl)
-        L, k2 = self.loads(LD)
+        L, k2 = self.loads(LD, mdl)
         y = np.ascontiguousarray(y, dtype=np.float64)
         out = np.empty_like(y)
         st = self.lib.fb_deriv(ctypes.byref(M), ctypes.byref(L), int(reduced), ctypes.c_double(t), y.ctypes.data_as(_P),
@@ -230,7 +240,7 @@ class Library:
         Y = np.ascontiguousarray(Y[:k], dtype=np.float64)
         npt = len(P.x)
         pos, energy, H = np.empty((k, npt, 2)), np.empty(k), np.empty(k)
-        arrs = [np.ascontiguousarray(a, dtype=np.float64) for a in (P.x, P.psi, P.phi, P.C)]
+        arrs = [np.ascontiguousarray(a, dtype=np.float64) for a in (P.x, P.psi, P.phi, P.C, cbar(mdl))]
         st = self.lib.fb_samples(ctypes.byref(M), k, Y.ctypes.data_as(_P), npt, *[a.ctypes.data_as(_P) for a in arrs],
                                  pos.ctypes.data_as(_P), energy.ctypes.data_as(_P), H.ctypes.data_as(_P))
         if st:
@@ -241,7 +251,7 @@ class Library:
         """f(t, yr) -> full (ν, ν̇) of the reduced axial system at yr = (ν_r, ν̇_r); the structs are
         made once (the load table by pointer: a rewritten held command is seen)."""
         M, k1 = self.model(mdl)
-        L, k2 = self.loads(LD)
+        L, k2 = self.loads(LD, mdl)
         fn, n = self.lib.fb_reduced_full, mdl.n
         pM, pL, th = ctypes.byref(M), ctypes.byref(L), ctypes.c_double(t_hi)
 
@@ -268,7 +278,7 @@ class Library:
         """Full samples (k, 2n) = (ν, ν̇) of the reduced axial system at the reduced states YR (k, nr2)
         at the times t (k,): one C call for all the outputs of a run."""
         M, k1 = self.model(mdl)
-        L, k2 = self.loads(LD)
+        L, k2 = self.loads(LD, mdl)
         YR = np.ascontiguousarray(YR, dtype=np.float64)
         t = np.ascontiguousarray(t, dtype=np.float64)
         k = YR.shape[0]

@@ -270,8 +270,6 @@ def _choose_backend(backend, scene, mdl, axial="dynamic"):
         reason = None
         if axial == "quasistatic":
             reason = "axial='quasistatic' (static condensation) has no C form"
-        elif "relief" in mdl.effects:
-            reason = "the effect 'relief' has no C kernels yet (its point kernels take C̄): NumPy backend"
         elif cbackend.find_compiler() is None:
             reason = cbackend.NO_COMPILER
             if backend == "auto" and reason not in _NOTED:

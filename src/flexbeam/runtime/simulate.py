@@ -644,7 +644,7 @@ class _Run:
         lib = cbackend.library(mdl.module.__name__)
         LD = fast.loads(self.scene, mdl)
         Mst, k1 = lib.model(mdl)
-        Lst, k2 = lib.loads(LD)
+        Lst, k2 = lib.loads(LD, mdl)
         Tst, k3 = lib.tableau()
         tipphi = np.ascontiguousarray(self.tip.phi, dtype=np.float64)
         self.first_samples(y0)

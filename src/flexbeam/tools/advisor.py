@@ -734,11 +734,10 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                             pred = math.inf if diverges else float(np.max(tot))
                             if red and not red_nb.get(nb, False):
                                 continue
-                            on_numba = compiled and not rel_on  # relief: NumPy backend only
-                            if red:
-                                cost = REDUCED_EVAL_FACTOR * predicted_cpu(scene, 0, nb, on_numba, thd_max)
+                            if red:  # (relief has C kernels too: every candidate on the compiled backend)
+                                cost = REDUCED_EVAL_FACTOR * predicted_cpu(scene, 0, nb, compiled, thd_max)
                             else:
-                                cost = predicted_cpu(scene, na, nb, on_numba, thd_max)
+                                cost = predicted_cpu(scene, na, nb, compiled, thd_max)
                             cands.append((pred, cost, frozenset(eff), na, nb, okin, parts, diverges, red))
     global LAST_CHANNELS
     LAST_CHANNELS = {"rotation (coupling)": float(rot_c.max()), "frequency (coupling)": float(fr_c.max()),

@@ -4,7 +4,8 @@ For every case of :data:`CASES` — the four built-in scenes and varied ones (sp
 2 ω_1, free spin with modal perturbations, load durations from 0.5 s to 50 s, transverse and axial
 pulses, dead and body-frame forces, a stiffer and a softer beam, a shorter and a longer one) — the
 advised configuration is run and compared with the reference (F, REFERENCE_AXIAL axial and
-REFERENCE_BENDING bending modes) on the tracked points. Writes ``docs/data/advisor_validation.json``
+REFERENCE_BENDING bending modes; F + relief on the towed and pushed cases of :data:`RELIEF_CASES`)
+on the tracked points. Writes ``docs/data/advisor_validation.json``
 and the table between the markers of ``docs/advisor.md``.
 """
 
@@ -50,12 +51,14 @@ CASES = [
     ("endpulse, L=100 m", lambda: builtin_scene("endpulse", **{"beam.length": 100.0, "beam.mass": 300.0})),
     ("freespin fac=0.8, L=400 m", lambda: builtin_scene("freespin", fac=0.8, **{"beam.length": 400.0, "beam.mass": 1200.0})),
 ]
-#: cases of the inertial relief (issue 22), validated against the new reference FR (F + relief): a
-#: towed and a pushed beam (constant end force along the axis); not in the committed table yet
+#: cases of the inertial relief (issue 22), validated against the reference FR (F + relief): a towed
+#: and a pushed beam (constant end force along the axis), where the paper's F is the wrong physics
 RELIEF_CASES = [
     ("towed 2 kN, 10 s", lambda: builtin_scene("towed", force=2000.0, t_end=10.0)),
     ("pushed 2 kN from behind, 10 s", lambda: builtin_scene("towed", force=2000.0, push=1.0, t_end=10.0)),
 ]
+#: the committed table: (label, builder, reference) -- the cases against F, then the relief cases against FR
+VALIDATION = [(label, build, "F") for label, build in CASES] + [(label, build, "FR") for label, build in RELIEF_CASES]
 #: a quick subset (the default test run): cheap cases that still exercise different choices
 QUICK = ("endpulse", "freespin fac=0.3", "axial pull 5 kN, 0.5 s")
 
@@ -83,7 +86,7 @@ def run_case(label, scene, tol_rel=TOL_REL, tol_abs=TOL_ABS, reference="F") -> d
         "advised_cpu": run.cpu_time, "predicted_cpu": adv.predicted_cpu, "reference_cpu": ref.cpu_time,
         "cpu_ratio": run.cpu_time / ref.cpu_time if ref.cpu_time > 0 else math.nan,
         "advised_status": run.status, "reference_status": ref.status,
-        "peak_deflection": adv.peak_deflection,
+        "peak_deflection": adv.peak_deflection, "reference": reference,
     }
 
 
@@ -97,10 +100,10 @@ def _short(row) -> str:
 
 
 def table(rows, first_advice_cpu=None) -> str:
-    out = ["| case | advice | predicted error [m] | actual error [m] | tolerance [m] | within | CPU advised / reference | advice CPU [s] |",
-           "|---|---|---|---|---|---|---|---|"]
+    out = ["| case | reference | advice | predicted error [m] | actual error [m] | tolerance [m] | within | CPU advised / reference | advice CPU [s] |",
+           "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
-        out.append(f"| {r['case']} | {_short(r)} | {r['predicted_error']:.3g} | {r['actual_error']:.3g} | "
+        out.append(f"| {r['case']} | {r.get('reference', 'F')} | {_short(r)} | {r['predicted_error']:.3g} | {r['actual_error']:.3g} | "
                    f"{r['tolerance']:.3g} | {'yes' if r['within'] else '**NO**'} | "
                    f"{r['advised_cpu']:.3g} s / {r['reference_cpu']:.3g} s = {r['cpu_ratio']:.2g} | {r['advice_cpu']:.3g} |")
     n_ok = sum(r["within"] for r in rows)
@@ -115,8 +118,8 @@ def table(rows, first_advice_cpu=None) -> str:
                f"median {np.median(cpu):.2g}, range {min(cpu):.2g}-{max(cpu):.2g}. Advice within max(0.1 x the "
                f"advised run, 0.2 s): {sum(budget)} of {len(rows)} cases"
                + (f"; the first advice in a fresh process costs {first_advice_cpu:.2g} s more or less at once, since "
-                  "it imports numba and loads the pilot's compiled kernels (which the advised run in the same process "
-                  "then does not pay again)" if first_advice_cpu is not None else "")
+                  "it loads the pilot's compiled library (which the advised run in the same process then does not pay "
+                  "again)" if first_advice_cpu is not None else "")
                + f". Measured / predicted CPU of the advised run: median {np.median(pc):.2g}, range "
                f"{min(pc):.2g}-{max(pc):.2g}.")
     return "\n".join(out)
@@ -131,9 +134,11 @@ def promise(rows) -> str:
     n_ok = sum(r["within"] for r in rows)
     cpu = [r["cpu_ratio"] for r in rows if math.isfinite(r["cpu_ratio"])]
     ratios = [r["actual_error"] / r["predicted_error"] for r in rows if r["predicted_error"] > 0]
+    nfr = sum(r.get("reference", "F") == "FR" for r in rows)
     return (f"`--model auto` promises that the tracked points (ends, midpoint, the scene's `[[point]]`s) stay within "
             f"max({TOL_REL:g} × their peak deflection, {TOL_ABS:g} m) of the first-order model with converged modes "
-            f"(`--tol-rel`, `--tol-abs` to change it). On the {len(rows)} validation scenes of "
+            f"(`--tol-rel`, `--tol-abs` to change it; `advise(..., reference='FR')` measures against F + relief, as "
+            f"{nfr} of the cases do). On the {len(rows)} validation scenes of "
             f"[docs/advisor.md](docs/advisor.md) it held in {n_ok} of {len(rows)}; the measured error was at most "
             f"{max(ratios):.2g} × the predicted one, and the advised run cost a median {np.median(cpu):.2g} × the "
             f"reference's CPU (from docs/data/advisor_validation.json, written by `python -m flexbeam.tools.advisor_check`).")
@@ -167,13 +172,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rows = []
     t0 = time.perf_counter()
-    c0 = time.process_time()  # the first advice in this process: imports numba, loads the pilot's kernels
+    c0 = time.process_time()  # the first advice in this process: loads the pilot's compiled library
     advise(builtin_scene("endpulse", t_end=1.0))
     first = time.process_time() - c0
-    for label, build in CASES:
+    for label, build, reference in VALIDATION:
         if args.cases and label not in args.cases:
             continue
-        row = run_case(label, build())
+        row = run_case(label, build(), reference=reference)
         rows.append(row)
         print(f"[{time.perf_counter() - t0:6.0f} s] {label}: {_short(row)} predicted {row['predicted_error']:.3g} "
               f"actual {row['actual_error']:.3g} tol {row['tolerance']:.3g} {'ok' if row['within'] else 'OUTSIDE'}",

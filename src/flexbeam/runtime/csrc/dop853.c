@@ -22,7 +22,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define FB_ABI 4
+#define FB_ABI 5
+#ifndef FB_RELIEF
+#define FB_RELIEF 0  /* the generated file defines it as 1 for a model with the mean of w_c (effect relief) */
+#endif
 
 typedef struct {
     long na, nb, n;
@@ -34,6 +37,7 @@ typedef struct {  /* flexbeam.fast.compile_loads, integer arrays as int64 */
     long nf, npts, ngen;
     const long *point_of, *is_body, *gen_dof, *ch_start, *kind;
     const double *par, *tab_t, *tab_v, *xP, *psiP, *phiP, *CP;
+    const double *Cbar;  /* relief (FB_RELIEF): C̄ = (1/M_b) ∫γ C dV (nb x nb); unused otherwise */
 } fb_loads;
 
 typedef struct {  /* SciPy's DOP853 tableau: A (12x12), B (12), C (12), E3, E5 (13), D (4x16), AX (3x16), CX (3) */
@@ -135,7 +139,12 @@ static void body_components(double tl, const double *nu, const fb_loads *L, doub
 
 static void load_into(const fb_model *P, const fb_loads *L, const double *nu, const double *bx, const double *by,
                       double *F) {
+#if FB_RELIEF
+    fb_load_projection_body_into((int)P->na, (int)P->nb, (int)L->npts, nu, L->xP, L->psiP, L->phiP, L->CP, L->Cbar, bx, by,
+                                 F);
+#else
     fb_load_projection_body_into((int)P->na, (int)P->nb, (int)L->npts, nu, L->xP, L->psiP, L->phiP, L->CP, bx, by, F);
+#endif
 }
 
 static void generalized_into(double tl, const fb_loads *L, double *F) {
@@ -321,7 +330,7 @@ long fb_reduced_full_many(const fb_model *P, const fb_loads *L, long k, const do
  * points (xP, psiP, phiP, CP; npt of them), energy T + U (k) and angular momentum about the centroid
  * (row θ of M times ν̇) into H (k). Returns 0 or 7 (memory). */
 long fb_samples(const fb_model *P, long k, const double *Y, long npt, const double *xP, const double *psiP,
-                const double *phiP, const double *CP, double *pos, double *energy, double *H) {
+                const double *phiP, const double *CP, const double *Cbar, double *pos, double *energy, double *H) {
     long n = P->n, np1 = npt > 1 ? npt : 1;
     double *M = calloc((size_t)(n * n), sizeof(double)), *f = calloc((size_t)n, sizeof(double));
     double *u = calloc((size_t)np1, sizeof(double)), *v = calloc((size_t)np1, sizeof(double));
@@ -339,7 +348,12 @@ long fb_samples(const fb_model *P, long k, const double *Y, long npt, const doub
         H[i] = h;
         fb_energy_into((int)P->na, (int)P->nb, nu, nud, FB_I(P), E);
         energy[i] = E[0] + E[1];
+#if FB_RELIEF
+        fb_point_uv_into((int)P->na, (int)P->nb, (int)npt, nu, xP, psiP, phiP, CP, Cbar, u, v);
+#else
+        (void)Cbar;
         fb_point_uv_into((int)P->na, (int)P->nb, (int)npt, nu, xP, psiP, phiP, CP, u, v);
+#endif
         double c = cos(nu[2]), s = sin(nu[2]);
         for (long j = 0; j < npt; ++j) {
             pos[(i * npt + j) * 2] = nu[0] + c * u[j] - s * v[j];

@@ -4,7 +4,7 @@
  * the hub integrals). flexbeam.hub.HubModel assembles the appendages (θ + α_k) in Python and hands
  * the assembled system to SciPy's solvers: only the per-appendage M and f are computed here.
  */
-#define FB_ABI 4
+#define FB_ABI 5
 
 typedef struct {
     long na, nb, n;
