@@ -86,8 +86,10 @@ def test_free_bus_with_two_damped_arms_linearised_equals_the_member_description(
 
 def test_hub_linearisation_refuses_what_it_cannot_do():
     m = load_hub_model(Hub(0.0, 50.0, 20.0), EFF, n_bending=3, appendages=(Appendage(kane_beam()),))
-    with pytest.raises(OptionError, match="time-periodic"):
-        linearize(m, 1.0, prescribed=False)
+    spun = linearize(m, 1.0, prescribed=False)  # a free spin: the hub centre in the rotating frame
+    assert spun.states[:2] == ("xi_x", "xi_y") and "theta_dot" in spun.states
+    with pytest.raises(OptionError, match="input 'point"):
+        linearize(m, 1.0, prescribed=False, inputs=["point_force"])
     with pytest.raises(OptionError, match="input 'torque'"):
         linearize(m, 1.0, inputs=["torque"])
     with pytest.raises(OptionError, match="appendages 0 to 0"):
@@ -185,3 +187,96 @@ def test_a_tapered_boom_on_a_hub_has_the_frequencies_of_an_independent_ritz(tmp_
     # and the scene runs (a spin-up of the tapered boom on the C kernels equals NumPy where a compiler exists)
     res = flexbeam.simulate(sc, EFF, n_bending=4)
     assert res.ok
+
+
+@pytest.mark.parametrize("beta", [None, 0.002])
+def test_free_hub_about_a_spin_equals_the_member_description(beta):
+    """A free bus with two arms at 0 and π spinning freely at Ω = 1.5 rad/s, linearised in the hub's
+    rotating frame (the relative equilibrium found by Newton), has the eigenvalues of the 20 m free-free
+    beam with the bus as a central body linearised about the same spin by the free-beam path (another
+    generated model, finite-element modes of the member, no rotating-frame transformation): the first
+    three elastic ones within 1e-6, undamped and damped. The rotating frame adds the rigid translation
+    of the structure, seen there at ±iΩ, which the free beam leaves out (its centroid is cyclic)."""
+    w = 1.5
+    b = kane_beam()
+    kw = {} if beta is None else {"damping": beta}
+    arm = Beam(length=b.length, mass=b.mass, area=b.area, inertia=b.inertia, youngs_modulus=b.youngs_modulus, **kw)
+    hub = load_hub_model(Hub(0.0, 50.0, 20.0), EFF, n_bending=8,
+                         appendages=(Appendage(arm, 0.0), Appendage(arm, math.pi)))
+    lh = np.linalg.eigvals(linearize(hub, w, prescribed=False).A)
+    whole = Beam(length=20.0, mass=24.0, area=b.area, inertia=b.inertia, youngs_modulus=b.youngs_modulus, **kw)
+    mem = Member.uniform(whole, bodies=(LumpedBody(10.0, 50.0, 20.0),),
+                         damping=Damping(beta=beta) if beta else None)
+    free = flexbeam.load_model(effects=EFF | {"relief"}, n_bending=12, beam=whole, member=mem)
+    lf = np.linalg.eigvals(linearize(free, w, inputs=[], outputs=[]).A)
+
+    def elastic(lam):
+        lam = lam[(lam.imag > 1e-6) & (np.abs(lam - 1j * w) > 1e-3)]
+        return lam[np.argsort(np.abs(lam))][:3]
+
+    a, c = elastic(lh), elastic(lf)
+    assert np.max(np.abs(a - c) / np.abs(c)) < 1e-6, (a, c)
+    assert np.sum(np.abs(lh - 1j * w) < 1e-4) == 2  # the rigid translation in the rotating frame
+    lr = np.linalg.eigvals(linearize(hub, 0.0, prescribed=False).A)
+    assert np.max(np.abs(elastic(lr) - a) / np.abs(a)) > 1e-3  # the spin does stiffen the arms
+
+
+def test_an_asymmetric_free_bus_spins_about_its_centre_of_mass_as_the_linearisation_predicts():
+    """Arms at 0 and π/2 on a free bus spinning at 1 rad/s: neither arm's axis passes through the centre
+    of mass, so the relative equilibrium has the hub centre off the spin axis and the arms bent. Checked
+    against the full nonlinear equations integrated in the inertial coordinates of the hub centre (no
+    rotating frame): started there, the structure stays there (the rotating-frame state within 1e-7 of
+    it over 10 s), and a small perturbation of the first mode of arm a follows the linearised model's
+    exp(A t) to 1 % of its amplitude."""
+    import scipy.integrate
+    import scipy.linalg
+
+    from flexbeam.tools.linear_hub import _J, _rot, free_spin_equilibrium
+
+    w = 1.0
+    b = kane_beam()
+    m = load_hub_model(Hub(0.0, 50.0, 20.0), EFF, n_bending=4,
+                       appendages=(Appendage(b, 0.0, "a"), Appendage(b, 0.5 * math.pi, "b")))
+    n = m.n
+    z0, res = free_spin_equilibrium(m, w)
+    assert res < 1e-10
+    assert np.hypot(*z0[:2]) > 0.1 and np.abs(z0[3:n]).max() > 1e-4  # off-centre and bent
+    # the centre of mass at rest at the origin: zero linear momentum at the equilibrium
+    nu = np.concatenate([z0[:2], [0.0], z0[3:n]])
+    nud = np.concatenate([w * (_J @ z0[:2]), [w], np.zeros(n - 3)])
+    M = m.mass_matrix(nu)
+    assert np.abs(M[:2] @ nud).max() < 1e-9 * np.abs(M[2] @ nud)
+
+    def inertial(t, y):
+        Mi, f = m.rhs(y[:n], y[n:])
+        return np.concatenate([y[n:], np.linalg.solve(Mi, f)])
+
+    def rotating(y, t):
+        th = y[2]
+        R = _rot(th)
+        xi = R.T @ y[:2]
+        thd = y[n + 2]
+        xid = R.T @ y[n:n + 2] - thd * (_J @ xi)
+        return np.concatenate([xi, [th - w * t], y[3:n], xid, [thd - w], y[n + 3:]])
+
+    ts = np.linspace(0.0, 10.0, 21)
+    sol = scipy.integrate.solve_ivp(inertial, (0, 10), np.concatenate([nu, nud]), t_eval=ts, rtol=1e-11, atol=1e-12)
+    drift = max(np.abs(rotating(sol.y[:, i], t) - z0).max() for i, t in enumerate(ts))
+    assert drift < 1e-7, drift
+    # a small perturbation of arm a's first mode against the linearised model (states without φ)
+    lin = linearize(m, w, prescribed=False, outputs=["theta"])
+    assert lin.states[:3] == ("xi_x", "xi_y", "phi")
+    eps = 1e-4
+    k = m.coordinate_names().index("eta1_1")
+    y1 = np.concatenate([nu, nud])
+    y1[k] += eps
+    sol = scipy.integrate.solve_ivp(inertial, (0, 5), y1, t_eval=ts[:11], rtol=1e-11, atol=1e-13)
+    dz0 = np.zeros(lin.A.shape[0])
+    dz0[lin.states.index("eta1_1")] = eps
+    worst = 0.0
+    for i, t in enumerate(ts[:11]):
+        lin_z = scipy.linalg.expm(lin.A * t) @ dz0
+        dz = rotating(sol.y[:, i], t) - z0
+        full = np.concatenate([dz[:n], dz[n:]])  # (ξ, φ, d, ξ̇, φ̇, ḋ): the linear states are the same order
+        worst = max(worst, np.abs(full - lin_z).max())
+    assert worst < 1e-2 * eps, worst

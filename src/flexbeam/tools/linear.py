@@ -241,9 +241,11 @@ def linearize(model="Sz", spin_rate: float = 0.0, inputs=_DEFAULT_IN, outputs=_D
     model: a :class:`flexbeam.Model` or a preset name / effect set (then n_axial, n_bending, beam
     as in :func:`flexbeam.load_model`), or a hub model (flexbeam.runtime.hub.HubModel: every
     appendage's modes, the hub's rows; ``prescribed`` True (default: the drive holds the spin) or False
-    (a free hub, at rest), flexbeam.tools.linear_hub); inputs, outputs: see the module docstring.
+    (a free hub: at rest, or about a free spin in the hub's rotating frame), flexbeam.tools.linear_hub);
+    inputs, outputs: see the module docstring.
     Returns a :class:`LinearModel` whose A, B come from the generated ``residual_jacobians`` and load
-    projection (no finite differences) and C from the mode shapes at the stations.
+    projection (no finite differences; a free hub about a spin: central differences of the generated
+    right-hand side in the rotating frame) and C from the mode shapes at the stations.
     """
     mdl = _as_model(model, n_axial, n_bending, beam)
     w = _check_spin_rate(spin_rate)

@@ -9,9 +9,15 @@ Two hub motions, as in a hub scene:
   Southwell and Kane literature.
 - ``prescribed=False`` (a free hub): the hub's velocities ẋ_b, ẏ_b, θ̇ are states too (the positions
   x_b, y_b, θ are cyclic and left out, θ kept as an integrator state when the output ``"theta"`` is
-  asked for). In inertial coordinates of the hub centre the rows depend on θ once the structure spins,
-  so the linearisation about a spin is time-periodic, not a state-space model: a free hub is
-  linearised at rest (Ω = 0) only.
+  asked for). At rest (Ω = 0) in the inertial coordinates of the hub centre. About a free spin
+  (Ω ≠ 0) those coordinates make the rows depend on θ (time-periodic), so the hub centre is taken in
+  the rotating frame, r_b = R(θ) ξ with θ = Ω t + φ: the free structure is invariant under rotations,
+  so its equations in (ξ, φ, deformation) are autonomous (φ cyclic). The relative equilibrium — the
+  structure spinning about its centre of mass, ξ* the hub centre's offset from it, each appendage at
+  its stretch and, off its axis, its static bending — is found by Newton, and the equations are
+  linearised about it by central differences of the generated right-hand side
+  (:func:`_linearize_free_spin`; states ξ, deformation, their rates and φ̇; tested against the
+  free-free member description spinning freely, tests/test_hub_linear.py).
 
 Inputs (free hub): ``"torque"`` (a torque on the hub [N m]). Outputs: ``("tip", k)`` (the transverse
 tip deflection of appendage k [m] in its mount frame; ``"tip"`` alone is appendage 0), ``"theta"``,
@@ -64,10 +70,7 @@ def linearize_hub(mdl, spin_rate: float, inputs, outputs, prescribed: bool = Tru
     flexbeam.tools.linear.LinearModel of the hub model ``mdl`` about its steady spin (module docstring)."""
     w = float(spin_rate)
     if not prescribed and w != 0.0:
-        raise OptionError(f"spin_rate = {w:g} rad/s on a free hub: in the inertial coordinates of the hub centre the "
-                          "linearised equations about a spin are time-periodic (the rows depend on θ), not a "
-                          "state-space model; linearise the free hub at rest (spin_rate = 0) or the spinning one with "
-                          "its spin held (prescribed=True)")
+        return _linearize_free_spin(mdl, w, inputs, outputs)
     n = mdl.n
     names = mdl.coordinate_names()
     nu0, nud0 = hub_equilibrium(mdl, w)
@@ -149,3 +152,146 @@ def linearize_hub(mdl, spin_rate: float, inputs, outputs, prescribed: bool = Tru
         raise OptionError(f"an output is given twice: {out_names}")
     D = np.zeros((len(outs), len(G)))
     return A, B, C, D, tuple(states), tuple(ins), tuple(out_names), w, mdl, nu0, nud0
+
+
+# --------------------------------------------------------------------------------------------
+# a free hub about a spin: the hub centre in the rotating frame
+# --------------------------------------------------------------------------------------------
+_J = np.array([[0.0, -1.0], [1.0, 0.0]])
+
+
+def _rot(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s], [s, c]])
+
+
+def _rotating_field(mdl, w, z, tau=0.0):
+    """ż of the free hub in rotating coordinates z = (ξ (2), φ, d, ξ̇ (2), φ̇, ḋ), θ = Ω t + φ evaluated
+    at t = 0 (the equations do not depend on t: rotational invariance), a hub torque ``tau``."""
+    n = mdl.n
+    nd = n - 3
+    xi, phi, d = z[0:2], z[2], z[3:n]
+    xid, phid, dd = z[n:n + 2], z[n + 2], z[n + 3:]
+    th, thd = phi, w + phid
+    R = _rot(th)
+    nu = np.concatenate([R @ xi, [th], d])
+    nud = np.concatenate([R @ (xid + thd * (_J @ xi)), [thd], dd])
+    M, f = mdl.rhs(nu, nud)
+    f = f.copy()
+    f[2] += tau
+    a = np.linalg.solve(M, f)
+    thdd = a[2]
+    xidd = R.T @ a[:2] - 2.0 * thd * (_J @ xid) - thdd * (_J @ xi) + thd * thd * xi
+    out = np.empty(2 * n)
+    out[:n] = z[n:]
+    out[n:n + 2] = xidd
+    out[n + 2] = thdd
+    out[n + 3:] = a[3:3 + nd]
+    return out
+
+
+def free_spin_equilibrium(mdl, spin_rate: float):
+    """The relative equilibrium of a free hub spinning at Ω: z* = (ξ*, 0, d*, 0, 0, 0) with ξ̈ = 0 and
+    d̈ = 0 (Newton with a finite-difference Jacobian, from the prescribed spin's stretch and the rigid
+    centre of mass); returns (z*, residual)."""
+    n = mdl.n
+    w = float(spin_rate)
+    nu0, _ = hub_equilibrium(mdl, w)  # the stretch about the hub centre: the start
+    z = np.zeros(2 * n)
+    z[3:n] = nu0[3:]
+    # the rigid centre of mass of the structure, from the mass matrix's translation-rotation block
+    M0, _ = mdl.rhs(np.zeros(n), np.zeros(n))
+    mt = M0[0, 0]
+    # M[0:2, 2] = m_t J r_c at θ = 0 (r_c the centre of mass in the hub frame): the hub centre sits at −r_c
+    z[0:2] = np.array([-M0[1, 2], M0[0, 2]]) / mt
+    unknown = np.r_[0:2, 3:n]
+    rows = np.r_[n:n + 2, n + 3:2 * n]
+    scale = max(1.0, w * w)
+    for _ in range(30):
+        g = _rotating_field(mdl, w, z)[rows]
+        if np.abs(g).max() <= 1e-12 * scale * max(1.0, np.abs(z).max()):
+            break
+        Jm = np.empty((len(rows), len(unknown)))
+        for j, k in enumerate(unknown):
+            h = 1e-7 * max(1.0, abs(z[k]))
+            zp, zm = z.copy(), z.copy()
+            zp[k] += h
+            zm[k] -= h
+            Jm[:, j] = (_rotating_field(mdl, w, zp)[rows] - _rotating_field(mdl, w, zm)[rows]) / (2 * h)
+        try:
+            dz = np.linalg.solve(Jm, g)
+        except np.linalg.LinAlgError:
+            raise SolverError(f"free hub at spin_rate = {w:g} rad/s: the relative equilibrium's Jacobian is singular "
+                              "(a deformation frequency at a multiple of the spin rate): choose another rate") from None
+        z[unknown] -= dz
+    res = _rotating_field(mdl, w, z)
+    return z, float(np.abs(res[n:]).max())
+
+
+def _linearize_free_spin(mdl, w, inputs, outputs) -> tuple:
+    """LinearModel fields of a free hub about its free spin at Ω (module docstring): states ξ (2), the
+    deformation d, their rates, φ̇ (and φ with the output 'theta'); input 'torque'."""
+    n = mdl.n
+    names = mdl.coordinate_names()
+    z0, res = free_spin_equilibrium(mdl, w)
+    if res > 1e-8 * max(1.0, w * w):
+        raise SolverError(f"free hub at spin_rate = {w:g} rad/s: no relative equilibrium found (residual "
+                          f"acceleration {res:.3g}): the structure may not have a steady free spin there")
+    outs = [] if outputs is None else ([outputs] if isinstance(outputs, str) else list(outputs))
+    with_theta = "theta" in outs
+    keep = [0, 1] + ([2] if with_theta else []) + list(range(3, n)) + list(range(n, 2 * n))
+    Af = np.empty((2 * n, len(keep)))
+    for j, k in enumerate(keep):
+        h = 1e-6 * max(1.0, abs(z0[k]))
+        zp, zm = z0.copy(), z0.copy()
+        zp[k] += h
+        zm[k] -= h
+        Af[:, j] = (_rotating_field(mdl, w, zp) - _rotating_field(mdl, w, zm)) / (2 * h)
+    A = Af[keep]
+    ins = [] if inputs is None else ([inputs] if isinstance(inputs, str) else list(inputs))
+    cols = []
+    for spec in ins:
+        if spec != "torque":
+            raise OptionError(f"input {spec!r} on a free hub: the input is 'torque' on the hub (point loads on "
+                              "appendages are not linearised yet)")
+        h = 1e-3
+        cols.append((_rotating_field(mdl, w, z0, h) - _rotating_field(mdl, w, z0, -h))[keep] / (2 * h))
+    B = np.array(cols).T if cols else np.zeros((len(keep), 0))
+    sname = {0: "xi_x", 1: "xi_y", 2: "phi"}
+    state_names = [sname.get(k, names[k] if k < n else None) for k in keep[:len(keep) - n]]
+    state_names += ["xi_x_dot", "xi_y_dot", "theta_dot"] + [nm + "_dot" for nm in names[3:]]
+    T = mdl.tip_matrix()
+    pos = {k: j for j, k in enumerate(keep)}
+    C = np.zeros((len(outs), len(keep)))
+    out_names = []
+    for row, spec in enumerate(outs):
+        if spec == "tip" or (isinstance(spec, tuple) and len(spec) == 2 and spec[0] == "tip"):
+            k = 0 if spec == "tip" else spec[1]
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(mdl.appendages):
+                raise OptionError(f"output {spec!r}: the hub has appendages 0 to {len(mdl.appendages) - 1}")
+            for i in range(3, n):
+                C[row, pos[i]] = T[k, i]
+            out_names.append(f"tip@{int(k)}")
+        elif spec == "theta":
+            C[row, pos[2]] = 1.0
+            out_names.append("theta")
+        elif spec == "theta_dot":
+            C[row, pos[n + 2]] = 1.0
+            out_names.append("theta_dot")
+        elif isinstance(spec, str) and spec in names[3:]:
+            C[row, pos[names.index(spec)]] = 1.0
+            out_names.append(spec)
+        elif isinstance(spec, str) and spec.endswith("_dot") and spec[:-4] in names[3:]:
+            C[row, pos[n + names.index(spec[:-4])]] = 1.0
+            out_names.append(spec)
+        else:
+            raise OptionError(f"unknown output {spec!r} on a hub model: outputs are ('tip', k), 'theta' and 'theta_dot', "
+                              f"and the coordinates {', '.join(names[3:])} (with '_dot' for rates)")
+    if len(set(out_names)) != len(out_names):
+        raise OptionError(f"an output is given twice: {out_names}")
+    D = np.zeros((len(outs), len(ins)))
+    R = _rot(0.0)
+    nu0 = np.concatenate([R @ z0[0:2], [0.0], z0[3:n]])
+    nud0 = np.concatenate([w * (_J @ z0[0:2]), [w], np.zeros(n - 3)])
+    return A, B, C, D, tuple(state_names), tuple(ins), tuple(out_names), w, mdl, nu0, nud0
+
