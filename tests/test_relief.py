@@ -133,9 +133,17 @@ def test_figure_is_drawn_from_the_committed_data(tmp_path):
     data = json.loads((ROOT / relief.DATA).read_text())
     out = relief.render_figure(data, tmp_path / "relief.png")
     assert out.stat().st_size > 10_000
-    assert (ROOT / relief.FIGURE).is_file()
-    rel = relief.FIGURE.relative_to(relief.DOC.parent).as_posix()
-    assert f"]({rel})" in (ROOT / relief.DOC).read_text()
+    series = relief.render_series(data, tmp_path / "series.png")
+    assert series.stat().st_size > 10_000
+    for fig in (relief.FIGURE, relief.SERIES_FIGURE):
+        assert (ROOT / fig).is_file()
+        rel = fig.relative_to(relief.DOC.parent).as_posix()
+        assert f"]({rel})" in (ROOT / relief.DOC).read_text()
+    # every towed or pushed case keeps its time series: ANCF, F and FR, as long as the time axis
+    for name, c in data["towed"].items():
+        sr = c["series"]
+        assert {"t", "ANCF"} <= set(sr) and any(k.startswith("FR,") for k in sr) and any(k.startswith("F,") for k in sr)
+        assert all(len(v) == len(sr["t"]) for v in sr.values()), name
 
 
 def test_chord_offset_and_frequency_helpers():
@@ -235,3 +243,17 @@ def test_paper_presets_equal_the_generated_code_before_relief(preset):
                         ("forces", (nu, nud, m.integrals)), ("load_projection_body", (nu, P, b)),
                         ("load_jacobian_body", (nu, P, b)), ("point_positions", (nu, P))):
             assert np.array_equal(getattr(new, f)(*args), getattr(old, f)(*args)), f
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fac", [0.8, 1.2])
+def test_spinup_along_axis_offset_against_ancf_falls_below_1_cm(fac):
+    """Must-show (issue 22): on the spin-ups the points' along-axis offset from ANCF (the uncompensated
+    mean of w_c of the paper's F: 4-8 cm) falls below 1 cm with relief. Recomputed here (ANCF 32
+    elements, 30 s; F and FR with 12 bending modes)."""
+    pytest.importorskip("exudyn")
+    from flexbeam.reports import relief
+    c = relief.spinup_case(fac, log=lambda *a: None)
+    fr = c["models"][f"FR, n_bending = {relief.SPINUP_BENDING[0]}"]["axial_offset"]
+    f = c["models"][f"F, n_bending = {relief.SPINUP_BENDING[0]}"]["axial_offset"]
+    assert fr < 0.01 and f > 0.03, (fr, f)

@@ -33,6 +33,10 @@ DATA = Path("docs/data/relief.json")
 DOC = Path("docs/crosscheck.md")
 #: the figure of the relief section, drawn from DATA by ``--figure``
 FIGURE = Path("docs/figures/relief_errors.png")
+#: the time series of the towed and pushed cases (the midpoint chord offset of ANCF, F and FR)
+SERIES_FIGURE = Path("docs/figures/relief_series.png")
+#: samples of the stored time series (every SERIES_STRIDE-th output sample, 5 significant digits)
+SERIES_STRIDE = 2
 BEGIN, END = "<!-- relief:begin (python -m flexbeam.reports.relief --update-doc) -->", "<!-- relief:end -->"
 ELEMENTS = 32
 MODELS = ("F", "FR")
@@ -112,6 +116,7 @@ def towed_case(params: dict, bending=(4, 8), log=print) -> dict:
     w_ref = frequency(ref["t"], d_ref)
     out = {"params": params, "description": scene.description, "ancf": {"peak": peak, "omega": w_ref, "cpu": cpu},
            "models": {}}
+    series = {"t": _short(ref["t"][::SERIES_STRIDE]), "ANCF": _short(d_ref[::SERIES_STRIDE])}
     for nb in bending:
         for m in MODELS:
             cols, mcpu = _model(scene, m, n_bending=nb)
@@ -127,7 +132,15 @@ def towed_case(params: dict, bending=(4, 8), log=print) -> dict:
             }
             log(f"[relief] {scene.description}: {key} offset error {out['models'][key]['offset_error']:.3g} of the "
                 f"peak {peak:.3g} m, omega {w:.5g} vs ANCF {w_ref:.5g} rad/s")
+            if nb == max(bending):
+                series[key] = _short(d[::SERIES_STRIDE])
+    out["series"] = series
     return out
+
+
+def _short(a) -> list:
+    """A time series for the data file: 5 significant digits (a figure's resolution)."""
+    return [float(f"{v:.5g}") for v in np.asarray(a, dtype=float)]
 
 
 def spinup_case(fac: float, log=print) -> dict:
@@ -184,8 +197,8 @@ def render_markdown(data: dict) -> str:
 
 def render_figure(data: dict, path: Path = FIGURE) -> Path:
     """Bar chart of the towed/pushed cases of ``data`` (docs/data/relief.json): each model's midpoint
-    chord-offset error and frequency error against ANCF (log scale). The data holds no time series
-    (only the errors over the run), so this is what the figure shows."""
+    chord-offset error and frequency error against ANCF (log scale); the time series are
+    :func:`render_series`'s."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -216,14 +229,57 @@ def render_figure(data: dict, path: Path = FIGURE) -> Path:
     return path
 
 
+def render_series(data: dict, path: Path = SERIES_FIGURE) -> Path:
+    """The midpoint's offset from the chord through the ends against time, one panel per towed or
+    pushed case of ``data``: ANCF, F and FR with the most bending modes of the case (the stored
+    series). Cases of an older data file without series are left out."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    cases = {k: c for k, c in data["towed"].items() if "series" in c}
+    if not cases:
+        raise ValueError(f"{DATA} has no time series: rerun python -m flexbeam.reports.relief")
+    ncol = 2
+    nrow = (len(cases) + ncol - 1) // ncol
+    fig, axes = plt.subplots(nrow, ncol, figsize=(11, 3.2 * nrow), squeeze=False)
+    styles = {"ANCF": dict(color="k", lw=2.2, alpha=0.45)}
+    for ax, (name, c) in zip(axes.flat, cases.items()):
+        sr = c["series"]
+        t = np.asarray(sr["t"])
+        for key, y in sr.items():
+            if key == "t":
+                continue
+            st = styles.get(key, dict(lw=1.0, ls="--" if key.startswith("F,") else "-",
+                                      color="C3" if key.startswith("F,") else "C0"))
+            ax.plot(t[:len(y)], y, label=key, **st)
+        ax.set_title(name, fontsize=10)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("midpoint offset from the chord [m]")
+        ax.legend(fontsize=7, loc="upper right")
+    for ax in list(axes.flat)[len(cases):]:
+        ax.axis("off")
+    fig.suptitle(f"The towed and pushed paper beam: F (mean of w_c neglected) and FR (F + relief) against ANCF "
+                 f"({data['elements']} elements), {DATA}", fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
 def doc_section(text: str) -> str:
     i, j = text.index(BEGIN), text.index(END)
     return text[i:j + len(END)]
 
 
 def update_doc(data: dict, doc: Path = DOC) -> None:
+    from flexbeam.io import atomic_write_text
+
     text = doc.read_text()
-    doc.write_text(text.replace(doc_section(text), render_markdown(data)))
+    atomic_write_text(doc, text.replace(doc_section(text), render_markdown(data)))
 
 
 def main(argv=None) -> int:
@@ -232,18 +288,22 @@ def main(argv=None) -> int:
     ap.add_argument("--update-doc", action="store_true", help=f"rewrite the section of {DOC} from the data")
     ap.add_argument("--from-data", action="store_true", help="do not measure: render the existing --out file")
     ap.add_argument("--figure", type=Path, nargs="?", const=FIGURE, default=None,
-                    help=f"draw the bar chart of the errors from the data (default {FIGURE})")
+                    help=f"draw the bar chart of the errors (default {FIGURE}) and the time series "
+                    f"({SERIES_FIGURE.name} beside it) from the data")
     args = ap.parse_args(argv)
     if args.from_data:
         data = json.loads(args.out.read_text())
     else:
+        from flexbeam.io import atomic_write_text
+
         data = measure()
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(data, indent=1) + "\n")
+        atomic_write_text(args.out, json.dumps(data, indent=1) + "\n")
     if args.update_doc:
         update_doc(data)
     if args.figure is not None:
         render_figure(data, args.figure)
+        render_series(data, SERIES_FIGURE if args.figure == FIGURE else Path(args.figure).with_name("relief_series.png"))
     return 0
 
 
