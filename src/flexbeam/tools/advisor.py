@@ -79,6 +79,9 @@ COUPLING = ("inertial", "centrifugal", "coriolis")
 #: are first order in each omitted term (summed over the channels); docs/advisor.md reports the
 #: measured/predicted ratios of the validation cases
 SAFETY = 1.25
+#: the scale of every predicted error (1: the estimates as derived). Only the mutation tests change it
+#: (tests/test_advisor_validation.py: the validation must fail with the predictions halved or inflated)
+PREDICTION_SCALE = 1.0
 #: the largest value of each error channel in the last advice (diagnostics, docs/advisor.md)
 LAST_CHANNELS: dict = {}
 
@@ -731,7 +734,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                             err = err + v
                         for nb in nb_choices:
                             tot = err + trunc[:, :, nb]
-                            pred = math.inf if diverges else float(np.max(tot))
+                            pred = math.inf if diverges else PREDICTION_SCALE * float(np.max(tot))
                             if red and not red_nb.get(nb, False):
                                 continue
                             if red:  # (relief has C kernels too: every candidate on the compiled backend)
