@@ -243,6 +243,17 @@ def test_generated_c_kernels_exist_and_are_stamped():
             assert ("fb_reduced_system_into" in text) == ("FB_AXIAL 1" in text)
 
 
+def test_hub_default_backend_is_the_c_kernels_where_a_compiler_exists(monkeypatch):
+    sc = builtin_scene("kane", t_end=1.0)
+    monkeypatch.delenv("FLEXBEAM_BACKEND", raising=False)
+    assert flexbeam.simulate(sc, "Sz", n_bending=3).backend == "c"
+    monkeypatch.setenv("FLEXBEAM_BACKEND", "numpy")
+    assert flexbeam.simulate(sc, "Sz", n_bending=3).backend == "numpy"
+    monkeypatch.delenv("FLEXBEAM_BACKEND")
+    monkeypatch.setattr(cbackend, "find_compiler", lambda: None)
+    assert flexbeam.simulate(sc, "Sz", n_bending=3).backend == "numpy"
+
+
 @pytest.mark.parametrize("model,kw", [("F", {"n_axial": 2}), ("Sz", {})], ids=["F", "Sz"])
 def test_hub_run_on_c_kernels_equals_numpy(model, kw):
     """A hub scene (Kane's spin-up) with the appendage kernel in C (generated eom_hub_*.c, csrc/hub.c)

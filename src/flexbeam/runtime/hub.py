@@ -445,7 +445,19 @@ def prepare_hub_run(scene, model, n_axial, n_bending, effects, basis, axial, bac
     if backend not in ("auto", "numpy", "c"):
         raise OptionError(f"backend {backend!r} is not available for hub scenes: choose 'numpy' or 'c' (the C kernels "
                           "of the appendages with SciPy's solvers)")
-    backend = "c" if backend == "c" else "numpy"  # 'auto' stays on NumPy: the C integrator is the free beam's
+    if backend == "auto":  # $FLEXBEAM_BACKEND, else the appendages' C kernels where a compiler exists
+        import os
+
+        env = os.environ.get("FLEXBEAM_BACKEND", "auto") or "auto"
+        backend = env if env in ("numpy", "c") else "auto"
+    if backend == "auto":
+        from flexbeam.runtime import cbackend
+
+        try:
+            cbackend.kernel_source(mdl.module.__name__)
+            backend = "c" if cbackend.find_compiler() is not None else "numpy"
+        except cbackend.fast.NotCompilable:
+            backend = "numpy"
     if method is None and mdl.n_axial:
         method, reason = "Radau", ("default with axial dofs: the clamped-free axial modes make the system stiff "
                                    "(Radau against DOP853 on kane: docs/hub.md)")
