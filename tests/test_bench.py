@@ -193,3 +193,30 @@ def test_end_to_end_sections(bench_out):
     assert t2["pass_accuracy"] == bool(t2["reference_converged"] and e_c <= e_o <= 3 * e_c)
     report = (out / "REPORT.md").read_text()
     assert "## What a run costs end to end" in report and "1c: the CLI run end to end" in report
+
+
+def test_kernelops_solve_is_the_drivers_elimination():
+    """The operation count of target 3 needs no numba: kernelops.solve_into is the numba driver's (and
+    csrc/dop853.c's) elimination, operation for operation."""
+    import numpy as np
+
+    pytest.importorskip("numba")
+    from flexbeam.bench import kernelops
+    from flexbeam.runtime import fast
+    from flexbeam.runtime.model import load_model
+
+    m = load_model("Sz", n_bending=4)
+    drv = fast.driver(m.module.__name__)
+    rng = np.random.default_rng(1)
+    A = rng.normal(size=(m.n, m.n)) + 5 * np.eye(m.n)
+    b = rng.normal(size=m.n)
+    xs, counts = [], []
+    for solve in (kernelops.solve_into, drv.solve_into.py_func):
+        M, f = kernelops._obj(A), kernelops._obj(b)
+        x = np.empty(m.n, dtype=object)
+        kernelops.Counted.n = 0
+        solve(M, f, x)
+        counts.append(kernelops.Counted.n)
+        xs.append(np.array([float(v) for v in x]))
+    assert counts[0] == counts[1] > 0
+    assert np.allclose(xs[0], xs[1], rtol=0, atol=0) and np.allclose(A @ xs[0], b)

@@ -66,6 +66,12 @@ def run(mode: str, out: Path, sections=SECTIONS, log: Log | None = None, overrid
         if not fast.HAVE_NUMBA:
             notes.append("numba is not installed: the sweeps run on the NumPy backend")
             cfg.backend = "numpy"
+    elif cfg.backend == "c":
+        from flexbeam.runtime import cbackend
+        if cbackend.find_compiler() is None:
+            notes.append("no C compiler found: the sweeps run on the NumPy backend")
+            cfg.backend = "numpy"
+    results["config"]["backend"] = cfg.backend
     t0 = time.perf_counter()
     data = out / "data"
 

@@ -50,6 +50,7 @@ def _err(a, b):
 def measure(cases=CASES, repeats=3, t_end=None, n_axial=3, n_bending=6, rtol=1e-9, backend="auto", log=None):
     """Rows of the comparison (see the module docstring)."""
     import flexbeam
+    from flexbeam.bench.common import run_backend
     from flexbeam.structure.modes import axial_frequencies
 
     rows = []
@@ -57,6 +58,8 @@ def measure(cases=CASES, repeats=3, t_end=None, n_axial=3, n_bending=6, rtol=1e-
         sc = _scene(name, fac, es, t_end)
         common = dict(n_bending=n_bending, rtol=rtol, backend=backend)
         kws = {lab: dict(common, **kw, **({"n_axial": n_axial} if kw["model"] == "F" else {})) for lab, kw in VARIANTS}
+        for kw in kws.values():  # the C backend has no static condensation: that variant runs on numba (or NumPy)
+            kw["backend"] = run_backend(None, backend, axial=kw.get("axial"))
         for kw in kws.values():  # compile / warm
             flexbeam.simulate(sc, t_end=min(0.5, sc.t_end), **kw)
         cpu = {lab: [] for lab in kws}
@@ -73,7 +76,8 @@ def measure(cases=CASES, repeats=3, t_end=None, n_axial=3, n_bending=6, rtol=1e-
                "n_bending": n_bending, "rtol": rtol, "omega_axial_1": wa, "theta_dot_max": thd,
                "epsilon": thd / wa, "variants": {}}
         for lab, r in res.items():
-            row["variants"][lab] = {"status": r.status, "nfev": int(r.nfev), "cpu_s": statistics.median(cpu[lab]),
+            row["variants"][lab] = {"status": r.status, "backend": r.backend, "nfev": int(r.nfev),
+                                    "cpu_s": statistics.median(cpu[lab]),
                                     "cpu_runs": cpu[lab], "err_m": 0.0 if lab == "integrated" else _err(r, ref)}
         v = row["variants"]
         row["ratio_reduced_to_noaxial"] = v["reduced"]["cpu_s"] / v["no axial dofs"]["cpu_s"]
@@ -124,8 +128,29 @@ def section(data) -> list[str]:
              f"{worst_r:.2f}x that of F without axial dofs (target ≤ {TARGET_RATIO:g}x), a median {med_s:.0f}x faster "
              "than integrating the axial dofs. Errors: the largest distance of the tracked points (ends, midpoint) "
              "from F with integrated axial dofs over the horizon; CPU: medians of interleaved runs in the same process "
-             f"(compiled backend, DOP853, n_a = {rows[0]['n_axial']}, n_b = {rows[0]['n_bending']}, rtol {rows[0]['rtol']:g}).")
+             f"({_backends(rows)}, DOP853, n_a = {rows[0]['n_axial']}, n_b = {rows[0]['n_bending']}, rtol {rows[0]['rtol']:g}).")
     return L
+
+
+def _backends(rows) -> str:
+    """'compiled backend' (data without backends), or which backend the variants ran on."""
+    by = {}
+    for r in rows:
+        for lab, v in r["variants"].items():
+            if v.get("backend"):
+                by.setdefault(v["backend"], [])
+                if lab not in by[v["backend"]]:
+                    by[v["backend"]].append(lab)
+    if not by:
+        return "compiled backend"
+    from flexbeam.bench.common import backend_name
+
+    if len(by) == 1:
+        return f"{backend_name(next(iter(by)))} backend"
+    main = max(by, key=lambda b: len(by[b]))
+    return f"{backend_name(main)} backend" + "".join(
+        f", {' and '.join(labs)} on {backend_name(b)}" + (" (no C form)" if main == "c" and "quasistatic" in labs else "")
+        for b, labs in by.items() if b != main)
 
 
 ANCF_CASES = (("freespin", 0.8, 20.0), ("freespin", 1.2, 20.0), ("spinup", 0.8, 60.0))

@@ -2,11 +2,14 @@
 
 (a) the naive SymPy route (:mod:`flexbeam.bench.naive_sympy`, child process with a timeout);
 (b) a hand-written NumPy implementation of (25)–(26) with solve_ivp (:mod:`.handwritten`);
-(b′) the hand-written right-hand side of (b) compiled with numba in flexbeam's compiled DOP853
-(:mod:`.handwritten_numba`): what the generation buys beyond compilation;
+(b′) the hand-written right-hand side of (b) compiled with numba in flexbeam's numba DOP853
+(:mod:`.handwritten_numba`) against ours on the numba backend, in the same step loop: what the
+generation buys beyond compilation (numba installed only; when ours is C, ours is run once more
+on numba for this comparison alone);
 (c) flexbeam's own Radau with a finite-difference Jacobian on the NumPy backend, at the tolerance
 that gives the same integration error as ours (against the same model converged beyond both), and
-(c2) Radau with the compiled right-hand side and the generated Jacobian, likewise.
+(c2) Radau with the generated Jacobian and a compiled right-hand side (numba's: SciPy's Radau has
+no C right-hand side; NumPy's when numba is not installed), likewise.
 
 Targets (issue 5):
 1. ``transport``, Sz, n_b = 4, rtol 1e-8: ≥ 30× faster than (b) and < 1 s of CPU;
@@ -26,7 +29,7 @@ import time
 
 import numpy as np
 
-from flexbeam.bench.common import ModelSpec, SceneSpec, end_error, ends, median, run_sim
+from flexbeam.bench.common import ModelSpec, SceneSpec, end_error, ends, median, no_c_form_backend, run_sim
 from flexbeam.bench.context import Context
 from flexbeam.bench.handwritten import simulate_handwritten
 
@@ -57,11 +60,15 @@ def target_transport(ctx: Context) -> dict:
         h = simulate_handwritten(scene, 4, 0, False, rtol=1e-8)
         hand.append(h["cpu_s"])
         hand_res = hand_res or h
-        log("baselines", f"target 1 ({i + 1}/{n}): ours Sz DOP853 {ours_res.backend} {r.cpu_time:.3f} s, "
+        log("baselines", f"target 1 ({i + 1}/{n}): ours Sz DOP853 {r.backend} {r.cpu_time:.3f} s, "
                          f"(b) hand-written NumPy + solve_ivp {h['cpu_s']:.2f} s")
+    from flexbeam.runtime import fast
+
+    compiled = ours_res.backend in ("c", "numba")
     bp = bp_res = None
-    if ours_res.backend == "numba":  # (b′) the hand-written rhs compiled, in the same compiled DOP853
-        from flexbeam.runtime import fast
+    bp_ours, bp_ours_res = [], None  # ours in the numba DOP853, the other side of (b′)
+    bprime_note = None
+    if compiled and fast.HAVE_NUMBA:  # (b′) the hand-written rhs compiled, in the same (numba) DOP853 as ours
         from flexbeam.bench import handwritten_numba
 
         bp = []
@@ -69,10 +76,16 @@ def target_transport(ctx: Context) -> dict:
             h2 = handwritten_numba.simulate(scene, 4, 1e-8, fast.cache_dir() / "bench")
             bp.append(h2["cpu_s"])
             bp_res = bp_res or h2
-            r = run_sim(scene, SZ, 4, 0, rtol=1e-8, backend=cfg.backend)
-            ours.append(r.cpu_time)
-        log("baselines", f"target 1: (b') hand-written rhs compiled with numba in the compiled DOP853: "
-                         f"{median(bp):.3f} s, nfev {bp_res['nfev']}")
+            r = run_sim(scene, SZ, 4, 0, rtol=1e-8, backend="numba")
+            if ours_res.backend == "numba":
+                ours.append(r.cpu_time)
+            bp_ours.append(r.cpu_time)
+            bp_ours_res = bp_ours_res or r
+        log("baselines", f"target 1: (b') hand-written rhs compiled with numba in the numba DOP853: "
+                         f"{median(bp):.3f} s, nfev {bp_res['nfev']}; ours on numba {median(bp_ours):.3f} s")
+    elif compiled:
+        bprime_note = ("numba is not installed: baseline (b'), the hand-written right-hand side compiled with numba "
+                       "in the numba DOP853 against ours on numba, is not measured")
     r_np = run_sim(scene, SZ, 4, 0, rtol=1e-8, backend="numpy")
     log("baselines", f"target 1: ours on the NumPy backend {r_np.cpu_time:.2f} s")
     out = dict(scene=spec.key, scene_label=spec.label, ours_cpu_s=median(ours), ours_runs=ours,
@@ -83,7 +96,7 @@ def target_transport(ctx: Context) -> dict:
                hand_vs_ours_m=end_error(hand_res, ends(ours_res))[0])
     out["ratio"] = out["hand_cpu_s"] / out["ours_cpu_s"]
     out["ours_us_per_eval"] = out["ours_cpu_s"] / ours_res.nfev * 1e6
-    if ours_res.backend == "numba":  # point 3: how far from the arithmetic limit
+    if compiled:  # point 3: how far from the arithmetic limit (the count does not depend on the backend)
         from flexbeam.runtime.model import load_model
 
         from flexbeam.bench import kernelops
@@ -97,12 +110,20 @@ def target_transport(ctx: Context) -> dict:
             out["ops_per_cycle"] = out["ops_per_us"] / mhz
         out["pass_per_eval"] = out["ours_us_per_eval"] <= 0.5
     if bp:
+        # ours on numba: the same runs as `ours` when ours is numba (as in earlier reports), else its own
+        ob = ours if ours_res.backend == "numba" else bp_ours
+        ob_res = ours_res if ours_res.backend == "numba" else bp_ours_res
         out.update(bprime_cpu_s=median(bp), bprime_runs=bp, bprime_nfev=bp_res["nfev"], bprime_status=bp_res["status"],
-                   bprime_vs_ours_m=end_error(bp_res, ends(ours_res))[0])
+                   bprime_vs_ours_m=end_error(bp_res, ends(ob_res))[0],
+                   bprime_ours_backend="numba", bprime_ours_cpu_s=median(ob), bprime_ours_runs=ob,
+                   bprime_ours_nfev=ob_res.nfev)
         out["bprime_us_per_eval"] = out["bprime_cpu_s"] / bp_res["nfev"] * 1e6
-        out["ratio_bprime"] = out["bprime_cpu_s"] / out["ours_cpu_s"]
-        out["ratio_bprime_per_eval"] = out["bprime_us_per_eval"] / out["ours_us_per_eval"]
+        out["bprime_ours_us_per_eval"] = out["bprime_ours_cpu_s"] / ob_res.nfev * 1e6
+        out["ratio_bprime"] = out["bprime_cpu_s"] / out["bprime_ours_cpu_s"]
+        out["ratio_bprime_per_eval"] = out["bprime_us_per_eval"] / out["bprime_ours_us_per_eval"]
         out["pass_bprime"] = out["ratio_bprime_per_eval"] >= 1.0
+    if bprime_note:
+        out["bprime_note"] = bprime_note
     if _same_as_wp(ctx, spec) or cfg.mode == "tiny":
         ref = ctx.reference(spec)
         out["ours_error_m"] = end_error(ends(ours_res), ref)[0]
@@ -175,24 +196,26 @@ def target_freespin(ctx: Context) -> dict:
     for i in range(max(1, cfg.baseline_c_repeats) - 1):
         cs.append(run_sim(scene, F, 4, 3, rtol=c_row["rtol"], method="Radau", backend="numpy", jacobian="fd").cpu_time)
         one_ours()
-    (g_res, g_row), g_tried = matched("(c2) Radau + compiled right-hand side + generated Jacobian",
-                                      dict(backend=cfg.backend, jacobian="analytic"), grid_c)
+    # (c2): SciPy's Radau calls a compiled right-hand side on the numba backend only (on 'c' it calls the NumPy one)
+    c2_backend = cfg.backend if cfg.backend != "c" else no_c_form_backend()
+    (g_res, g_row), g_tried = matched(f"(c2) Radau + {c2_backend} right-hand side + generated Jacobian",
+                                      dict(backend=c2_backend, jacobian="analytic"), grid_c)
     # the runtime's default for F on this scene, for information
     d = run_sim(scene, F, 4, 3, rtol=1e-8, method=None, backend="auto")
     log("baselines", f"target 2: default method {d.method}: {d.cpu_time:.2f} s")
     e_ours = end_error(ends(ours_res), ref)[0]
     e_c = end_error(ends(c_res), ref)[0]
     out = dict(scene=spec.key, scene_label=spec.label, ours_cpu_s=median(ours), ours_runs=ours,
-               ours_method=ours_res.method, ours_nfev=ours_res.nfev, ours_nsteps=ours_res.nsteps,
-               c_cpu_s=median(cs), c_runs=cs, c_rtol=c_row["rtol"], c_nfev=c_res.nfev, c_njev=c_res.njev,
+               ours_method=ours_res.method, ours_backend=ours_res.backend, ours_nfev=ours_res.nfev,
+               ours_nsteps=ours_res.nsteps, c_cpu_s=median(cs), c_runs=cs, c_rtol=c_row["rtol"], c_nfev=c_res.nfev, c_njev=c_res.njev,
                c_nlu=c_res.nlu, c_nsteps=c_res.nsteps, c_status=c_res.status, c_tried=c_tried,
-               c2_cpu_s=g_row["cpu_s"], c2_rtol=g_row["rtol"], c2_nfev=g_res.nfev, c2_njev=g_res.njev,
+               c2_cpu_s=g_row["cpu_s"], c2_rtol=g_row["rtol"], c2_backend=g_res.backend, c2_nfev=g_res.nfev, c2_njev=g_res.njev,
                c2_nsteps=g_res.nsteps, c2_integration_error_m=g_row["integration_error_m"], c2_tried=g_tried,
                ours_error_m=e_ours, c_error_m=e_c,
                ours_integration_error_m=e_ours_int,
                c_integration_error_m=c_row["integration_error_m"],
                reference_self_error_m=ref_conv,
-               default_method=d.method, default_cpu_s=d.cpu_time, default_nfev=d.nfev, default_njev=d.njev,
+               default_method=d.method, default_backend=d.backend, default_cpu_s=d.cpu_time, default_nfev=d.nfev, default_njev=d.njev,
                default_nsteps=d.nsteps, default_error_m=end_error(ends(d), ref)[0],
                default_integration_error_m=end_error(ends(d), same)[0], tight_cpu_s=tight.cpu_time)
     out["ratio"] = out["c_cpu_s"] / out["ours_cpu_s"]
@@ -247,7 +270,8 @@ def naive(ctx: Context, derive_s=None) -> dict:
         # ours on the same scene and model
         r = run_sim(scene, SZ, nb, 0, rtol=1e-8, backend=cfg.backend)
         rn = run_sim(scene, SZ, nb, 0, rtol=1e-8, backend="numpy")
-        row.update(ours_sim_cpu_s=r.cpu_time, ours_sim_nfev=r.nfev, ours_numpy_sim_cpu_s=rn.cpu_time)
+        row.update(ours_sim_cpu_s=r.cpu_time, ours_sim_nfev=r.nfev, ours_sim_backend=r.backend,
+                   ours_numpy_sim_cpu_s=rn.cpu_time)
         from flexbeam.runtime.model import load_model
 
         m = load_model("Sz", n_bending=nb)

@@ -108,11 +108,13 @@ class Config:
     nb_fixed: int = 4
     na_fixed: int = 2
     na_values: list = field(default_factory=lambda: [0, 1, 2, 3, 4])  # F only, n_b = nb_fixed, rtol_tight
-    ref: tuple = (12, 4, 1e-11)  # (n_b, n_a, rtol) of the reference (F, DOP853 numba)
+    ref: tuple = (12, 4, 1e-11)  # (n_b, n_a, rtol) of the reference (F, DOP853 on `backend`)
     ref2: tuple = (14, 6, 1e-12)  # a second, finer reference (convergence check)
     repeats: int = 3
     long_run: float = 3.0  # s of CPU: runs longer than this are not repeated
-    backend: str = "numba"
+    #: the backend measured as "ours": the runtime's default compiled backend, C (generated C kernels and
+    #: csrc/dop853.c); "numba" (optional) and "numpy" (the tiny smoke test) are also accepted
+    backend: str = "c"
     default_method_run: bool = True
     radau_always: bool = True  # also run Radau when the runtime's default for the scene is DOP853
     percall_presets: list = field(default_factory=lambda: ["Un", "Z", "Sz", "F"])
@@ -173,7 +175,7 @@ def config(mode: str) -> Config:
             naive_nbs=[1, 2], naive_timeout=240.0, naive_t_end=20.0, radau_always=False, baseline_b_repeats=3, freespin_target_t_end=5.0,
             baseline_c_repeats=1,
         )
-    if mode == "tiny":  # the smoke test: seconds, NumPy backend (no numba compile)
+    if mode == "tiny":  # the smoke test: seconds, NumPy backend (no C build, no numba compile)
         return Config(
             mode="tiny",
             scenes=[SceneSpec("freespin08", "freespin", (("fac", 0.8), ("t_end", 2.0), ("dt_out", 0.2)),
@@ -218,12 +220,41 @@ class Log:
 # ---------------------------------------------------------------------------------------------
 # runs
 # ---------------------------------------------------------------------------------------------
-def run_sim(scene, spec: ModelSpec, n_bending, n_axial, *, rtol, method="DOP853", backend="numba", **kw):
-    """One flexbeam.simulate run with the model warnings silenced (they are recorded in the result)."""
+BACKEND_NAMES = {"c": "C", "numba": "numba", "numpy": "NumPy", "auto": "auto"}
+
+
+def backend_name(backend) -> str:
+    """How the report names a backend ("C", "numba", "NumPy")."""
+    return BACKEND_NAMES.get(backend, str(backend))
+
+
+def no_c_form_backend() -> str:
+    """The backend of the runs that have no C form (static condensation, axial='quasistatic'), when
+    "ours" is C: the compiled numba DOP853 where numba is installed, else NumPy + SciPy."""
+    from flexbeam.runtime import fast
+
+    return "numba" if fast.HAVE_NUMBA else "numpy"
+
+
+def run_backend(spec: ModelSpec | None, backend: str, **kw) -> str:
+    """The backend a run of `spec` uses when `backend` is asked: the C backend has no form of the
+    quasi-static axial dofs (simulate raises), so those runs fall back to no_c_form_backend()."""
+    axial = kw.get("axial", dict(spec.extra).get("axial") if spec is not None else None)
+    if backend == "c" and axial == "quasistatic":
+        return no_c_form_backend()
+    return backend
+
+
+def run_sim(scene, spec: ModelSpec, n_bending, n_axial, *, rtol, method="DOP853", backend="c", **kw):
+    """One flexbeam.simulate run with the model warnings silenced (they are recorded in the result).
+
+    backend 'c' on a run without a C form (F-qs) runs on run_backend()'s fallback (the result's
+    `backend` says which)."""
     from flexbeam.runtime.simulate import simulate
 
     args = spec.kwargs(n_bending, n_axial)
     args.update(kw)
+    backend = run_backend(spec, backend, **args)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return simulate(scene, spec.model, method=method, rtol=rtol, backend=backend, **args)
@@ -389,6 +420,13 @@ def machine_info() -> dict:
         info["numba"] = numba.__version__
     except ImportError:  # pragma: no cover
         info["numba"] = None
+    try:
+        from flexbeam.runtime import cbackend
+
+        cc = cbackend.find_compiler()
+        info["c_compiler"] = os.path.basename(cc) if cc else None
+    except Exception:  # pragma: no cover
+        info["c_compiler"] = None
     try:
         info["loadavg_start"] = os.getloadavg()
     except OSError:  # pragma: no cover

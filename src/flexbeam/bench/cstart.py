@@ -98,7 +98,8 @@ def run(ctx: Context) -> dict:
                                beyond_runs_s=beyond, beyond_s=median(beyond), pass_fixed=median(beyond) <= 0.15)
             log("cbackend", f"warm CLI {label}: {median(beyond):.3f} s CPU beyond start-up")
         out["warm"] = warm
-    out["per_eval"] = per_eval(repeats=repeats, log=log, numba=cfg.backend == "numba")  # no numba compile in tiny runs
+    # C against numba wherever a compiled backend is measured (not in the NumPy tiny runs: no numba compile)
+    out["per_eval"] = per_eval(repeats=repeats, log=log, numba=cfg.backend != "numpy")
     return out
 
 

@@ -1,10 +1,11 @@
 """What a run costs end to end: the command a user types, and repeated runs in one process.
 
 * CLI: ``flexbeam simulate transport --model Sz --n-bending 4 --rtol 1e-8 --atol 1e-8`` in a fresh
-  process (warm caches), its CPU time (user + system of the child) against
+  process (warm caches; ``$FLEXBEAM_BACKEND`` = the measured backend, so 'auto' is ours), its CPU time (user + system of the child) against
   ``python -c "import numpy, scipy.integrate"`` (the start-up every SciPy user pays), and the
   hand-written NumPy baseline (b) as a script, against its own imports. Interleaved, medians.
-* Phases of that run, measured in a child process (what the fixed cost is made of).
+* Phases of that run on the measured backend (C: the cached library's load; numba: its import and
+  first cache loads), measured in a child process (what the fixed cost is made of).
 * In one process: the second and later runs of the same scene and model, whole ``simulate`` call
   against its integration time.
 """
@@ -30,7 +31,8 @@ HAND = (HAND_IMPORTS + "; from flexbeam.scenes import builtin_scene; "
         "r = simulate_handwritten(builtin_scene('transport'{params}), 4, 0, False, rtol=1e-8); "
         "assert r['status'] == 'success', r['status']")
 
-PHASES = r'''
+#: the phases of the CLI run on the numba backend (numba's import and first cache loads)
+PHASES_NUMBA = r'''
 import json, sys, time
 T = time.process_time
 out = {}
@@ -68,6 +70,38 @@ write_result(r, sys.argv[1])
 out["write CSV + meta"] = T() - t
 print(json.dumps(out))
 '''
+PHASES = PHASES_NUMBA  # the name of earlier versions
+
+#: the phases of the CLI run on the C backend (the model's library is cached: loaded with ctypes)
+PHASES_C = r'''
+import json, sys, time
+T = time.process_time
+out = {}
+t = T()
+import numpy, scipy.integrate
+out["numpy + scipy.integrate"] = T() - t; t = T()
+import flexbeam, flexbeam.cli, flexbeam.io
+out["import flexbeam (CLI modules)"] = T() - t; t = T()
+from flexbeam.scenes import builtin_scene
+from flexbeam.runtime.model import load_model
+from flexbeam.runtime import fast
+sc = builtin_scene("transport"{params})
+m = load_model("Sz", n_bending=4)
+out["scene and model (modal integrals)"] = T() - t; t = T()
+from flexbeam.runtime import cbackend
+cbackend.library(m.module.__name__)
+out["C: load of the cached library (ctypes)"] = T() - t; t = T()
+LD = fast.loads(sc, m)
+out["loads as data"] = T() - t; t = T()
+r = flexbeam.simulate(sc, m, rtol=1e-8, atol=1e-8, backend="c")
+out["simulate (integration {integ:.3f} s)"] = T() - t
+out["integration"] = r.cpu_time
+t = T()
+from flexbeam.io import write_result
+write_result(r, sys.argv[1])
+out["write CSV + meta"] = T() - t
+print(json.dumps(out))
+'''
 
 
 def _child_cpu(cmd, env=None) -> float:
@@ -93,8 +127,7 @@ def run(ctx: Context) -> dict:
     from flexbeam.bench.common import warm_env
 
     env = warm_env()
-    if cfg.backend == "numpy":
-        env["FLEXBEAM_BACKEND"] = "numpy"
+    env["FLEXBEAM_BACKEND"] = cfg.backend  # the CLI's backend 'auto' is then ours
     with tempfile.TemporaryDirectory(prefix="flexbeam-fixed-") as tmp:
         csv = os.path.join(tmp, "run.csv")
         cli = [sys.executable, "-m", "flexbeam.cli"] + CLI_ARGS + ["--out", csv, "--no-progress"]
@@ -112,15 +145,19 @@ def run(ctx: Context) -> dict:
                               f"hand-written script {hand[-1]:.2f} s (its imports {hand_imp[-1]:.2f} s)")
         script = os.path.join(tmp, "phases.py")
         with open(script, "w") as fh:
-            fh.write(PHASES.replace("{params}", params))
-        p = subprocess.run([sys.executable, script, csv], capture_output=True, text=True, env=env)
-        phases = json.loads(p.stdout) if p.returncode == 0 else {"error": p.stderr[-800:]}
+            phases_src = {"numba": PHASES_NUMBA, "c": PHASES_C}.get(cfg.backend)
+            fh.write((phases_src or "").replace("{params}", params))
+        if phases_src:
+            p = subprocess.run([sys.executable, script, csv], capture_output=True, text=True, env=env)
+            phases = json.loads(p.stdout) if p.returncode == 0 else {"error": p.stderr[-800:]}
+        else:  # the NumPy backend (tiny runs): no compiled phases to measure
+            phases = {}
     integ = phases.pop("integration", None)
     phases = {k.replace("{integ:.3f}", f"{integ:.3f}" if integ is not None else "?"): v for k, v in phases.items()}
     out = dict(cli=" ".join(["flexbeam"] + CLI_ARGS), base_cpu_s=median(base), base_runs=base,
                cli_cpu_s=median(ours), cli_runs=ours, hand_cpu_s=median(hand), hand_runs=hand,
                hand_imports_cpu_s=median(hand_imp), hand_imports_runs=hand_imp, phases=phases,
-               phases_integration_s=integ)
+               phases_integration_s=integ, backend=cfg.backend)
     out["cli_beyond_start_s"] = out["cli_cpu_s"] - out["base_cpu_s"]
     out["hand_beyond_imports_s"] = out["hand_cpu_s"] - out["hand_imports_cpu_s"]
     out["ratio_e2e"] = out["hand_beyond_imports_s"] / max(out["cli_beyond_start_s"], 1e-9)

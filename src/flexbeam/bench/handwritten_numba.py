@@ -20,8 +20,11 @@ import numpy as np
 MODULE = "eom_ickr"  # Sz: the driver whose step loop is reused
 
 
-def _rhs_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, M, f):
-    """Sz (inertial, centrifugal, Coriolis, rotary; no axial dofs) as in HandwrittenBeam.rhs."""
+def _rhs_into(nu, nud, Mb, J0, Sxpsi, Sxphi, Mpsipsi, Mpsiphi, Mphiphi, Rphiphi, G, Kpsi, Kphi, Dpsi, Dphi, Jphi,
+              Jphiphi, M, f):
+    """Sz (inertial, centrifugal, Coriolis, rotary; no axial dofs) as in HandwrittenBeam.rhs. The
+    damping (Dpsi, Dphi) and attached-body (Jphi, Jphiphi) integrals of the generated kernels'
+    signature are zero for the plain undamped beam of (b) and not used."""
     nb = Mphiphi.shape[0]
     eta = np.ascontiguousarray(nu[3:3 + nb])
     etad = np.ascontiguousarray(nud[3:3 + nb])
@@ -111,7 +114,7 @@ def simulate(scene, n_bending, rtol, cache: Path) -> dict:
     z = np.zeros((0, 0))
     I = (float(hb.Mb), float(hb.J0), np.zeros(0), np.ascontiguousarray(hb.Sxphi, float), z, np.zeros((0, nb)),
          np.ascontiguousarray(hb.Mphiphi), np.ascontiguousarray(hb.Rphiphi), np.ascontiguousarray(hb.G), z,
-         np.ascontiguousarray(hb.Kphi))
+         np.ascontiguousarray(hb.Kphi), z, np.zeros((nb, nb)), np.zeros(nb), np.zeros((nb, nb)))
     m = load_model("Sz", n_bending=nb, beam=scene.beam)
     LD = list(fast.load_tuple(fast.compile_loads(scene, m)))
     xs = np.ascontiguousarray(LD[11])

@@ -35,13 +35,19 @@ def render(results: dict) -> str:
     if t1:
         pairs = [h / o for h, o in zip(t1["hand_runs"], t1["ours_runs"]) if o > 0]
         s = (f"- `transport` with Sz, n_b = 4, rtol 1e-8: the integration takes {fmt_s(t1['ours_cpu_s'])} of CPU "
-             f"with the compiled backend, **{_x(t1['ratio'])}** less than a straightforward hand-written NumPy "
+             f"with the compiled {'C ' if t1.get('ours_backend') == 'c' else ''}backend, **{_x(t1['ratio'])}** less than a straightforward hand-written NumPy "
              f"implementation with `solve_ivp` (target ≥ 30×"
              + (f"; interleaved pairs {min(pairs):.0f}–{max(pairs):.0f}×" if len(pairs) > 1 else "") + "). "
              f"Both need about the same evaluations ({t1['ours_nfev']} and {t1['hand_nfev']}): ours cost "
              f"{t1['ours_cpu_s'] / t1['ours_nfev'] * 1e6:.2f} µs each, the baseline's {t1['hand_cpu_s'] / t1['hand_nfev'] * 1e6:.0f} µs.")
         L.append(s)
-        if "bprime_us_per_eval" in t1:
+        if "bprime_us_per_eval" in t1 and t1.get("ours_backend", "numba") != "numba":
+            L.append(f"- The same hand-written right-hand side compiled with numba and run by the numba DOP853 costs "
+                     f"{t1['bprime_us_per_eval']:.2f} µs per evaluation against {t1['bprime_ours_us_per_eval']:.2f} µs "
+                     f"for ours on numba in the same step loop: the generated loop kernels are "
+                     f"**{t1['ratio_bprime_per_eval']:.1f}×** faster than compiled hand-written NumPy code "
+                     f"(target ≥ 1×).")
+        elif "bprime_us_per_eval" in t1:
             L.append(f"- The same hand-written right-hand side compiled with numba and run by our compiled DOP853 costs "
                      f"{t1['bprime_us_per_eval']:.2f} µs per evaluation: the generated loop kernels are "
                      f"**{t1['ratio_bprime_per_eval']:.1f}×** faster than compiled hand-written NumPy code "
@@ -57,8 +63,10 @@ def render(results: dict) -> str:
         L.append(f"- End to end, the command `{fx['cli']}` costs {fmt_s(fx['cli_beyond_start_s'])} of CPU beyond "
                  f"Python's `import numpy, scipy.integrate`, **{_x(fx['ratio_e2e'], '.1f')}** less than the "
                  f"hand-written script beyond its imports (target ≥ 30×: {'met' if fx['pass_e2e'] else 'not met'}; "
-                 f"≤ 0.15 s: {'met' if fx['pass_fixed'] else 'not met'} — numba's import and first cache load are "
-                 f"most of it). In one process, a second run of a scene costs "
+                 f"≤ 0.15 s: {'met' if fx['pass_fixed'] else 'not met'}"
+                 + (" — numba's import and first cache load are most of it" if fx.get("backend", "numba") == "numba"
+                    else "")
+                 + f"). In one process, a second run of a scene costs "
                  f"{fx['inproc_ratio']:.2f}× its integration (target ≤ 1.3×).")
     cb = results.get("cbackend")
     if cb:
@@ -91,14 +99,22 @@ def render(results: dict) -> str:
                      f"with a finite-difference Jacobian (target ≥ 30×).")
     if wp and wp.get("default_method"):
         rows = wp["default_method"]
-        ratios = []
+        ratios, rb = [], set()
         for r in rows:
             if r["model"] == "F" and not r["is_default"] and r["method"] == "Radau" and r.get("dop853_cpu_s"):
                 ratios.append(r["cpu_s"] / r["dop853_cpu_s"])
-        if ratios:
+                rb.add(r.get("backend", "numba"))
+        dop_b = rows[0].get("dop853_backend", "numba")
+        if ratios and dop_b == "numba":
             L.append(f"- With integrated axial dofs, the default integrator for F on the compiled backend (DOP853) is "
                      f"{min(ratios):.0f}–{max(ratios):.0f}× faster than Radau with the generated Jacobian on the "
                      "standard scenes.")
+        elif ratios:
+            rhs = " / ".join("compiled with numba" if b == "numba" else "NumPy" for b in sorted(rb))
+            L.append(f"- With integrated axial dofs, the default integrator for F on the compiled "
+                     f"{'C ' if dop_b == 'c' else ''}backend (DOP853) is "
+                     f"{min(ratios):.0f}–{max(ratios):.0f}× faster than Radau with the generated Jacobian (right-hand "
+                     f"side {rhs}) on the standard scenes.")
         red = [r for r in rows if r["model"] == "F" and r["is_default"] and r.get("axial") == "reduced"
                and r.get("dop853_cpu_s")]
         if red:

@@ -1,9 +1,13 @@
 """Arithmetic per evaluation of the compiled right-hand side, counted by running the kernels.
 
-The generated loop kernels (``_rhs_into``, ``_load_projection_body_into``) and the driver's dense
-solve (``solve_into``) are plain Python functions (numba compiles them as they are): run here on
-arrays of :class:`Counted` numbers, every floating-point +, −, ×, ÷ and the sin/cos they execute
-is counted, for the actual mode count and load points. The DOP853 step's own arithmetic per
+The generated loop kernels (``_rhs_into``, ``_load_projection_body_into``) are plain Python
+functions (numba compiles them as they are; their C twins ``fb_rhs_into``,
+``fb_load_projection_body_into`` in ``generated/eom_*.c`` have the same CSE'd coefficients, loop
+nests and term order, derive/ckernels.py), and the dense solve is the elimination
+with partial pivoting of both compiled backends (``solve_into`` of the numba driver and of
+``csrc/dop853.c``, transcribed below): run here on arrays of :class:`Counted` numbers, every
+floating-point +, −, ×, ÷ and the sin/cos they execute is counted, for the actual mode count and
+load points. The count is therefore the same for the C and the numba backend. The DOP853 step's own arithmetic per
 evaluation (stage sums, error norm) is counted from its loops: per step of m state components,
 Σ_{s=1}^{11} (2s + 2) m for the stages, 25 m for the solution, 56 m for the error norms; divided by
 the 12 evaluations of a step.
@@ -105,10 +109,40 @@ def _obj(a):
     return out
 
 
+def solve_into(M, f, x):
+    """M x = f into x: the in-place Gaussian elimination with partial pivoting of the compiled
+    backends (numba driver ``solve_into``, ``csrc/dop853.c`` ``solve_into``), line by line."""
+    n = f.shape[0]
+    for c in range(n):
+        p = c
+        big = abs(M[c, c])
+        for r in range(c + 1, n):
+            if abs(M[r, c]) > big:
+                big = abs(M[r, c])
+                p = r
+        if big == 0.0:
+            raise np.linalg.LinAlgError("singular mass matrix")
+        if p != c:
+            for j in range(c, n):
+                M[c, j], M[p, j] = M[p, j], M[c, j]
+            f[c], f[p] = f[p], f[c]
+        for r in range(c + 1, n):
+            w = M[r, c] / M[c, c]
+            if w != 0.0:
+                for j in range(c + 1, n):
+                    M[r, j] -= w * M[c, j]
+                f[r] -= w * f[c]
+    for r in range(n - 1, -1, -1):
+        acc = f[r]
+        for j in range(r + 1, n):
+            acc -= M[r, j] * x[j]
+        x[r] = acc / M[r, r]
+
+
 def count(model, scene, seed=3) -> dict:
-    """Operations per evaluation of the compiled right-hand side of `model` on `scene`'s loads."""
+    """Operations per evaluation of the compiled right-hand side of `model` on `scene`'s loads
+    (C or numba: the same kernels' loop form and the same solve; numba is not needed)."""
     from flexbeam.runtime import fast
-    drv = fast.driver(model.module.__name__)
     mod = model.module
     n = model.n
     rng = np.random.default_rng(seed)
@@ -136,7 +170,7 @@ def count(model, scene, seed=3) -> dict:
     ff = np.array([Counted(float(v)) for v in f], dtype=object)
     x = np.empty(n, dtype=object)
     Counted.n = 0
-    drv.solve_into.py_func(Mf, ff, x)
+    solve_into(Mf, ff, x)
     ops_solve = Counted.n
     m = 2 * n
     ops_step = sum(2 * s + 2 for s in range(1, 12)) * m + 25 * m + 56 * m

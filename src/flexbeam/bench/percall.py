@@ -72,7 +72,8 @@ def _loops():
     def loop_mass(f, nu, I, N):
         acc = 0.0
         for _ in range(N):
-            M = f(nu, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8], I[9], I[10])
+            M = f(nu, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8], I[9], I[10],
+                  I[11], I[12], I[13], I[14])
             acc += M[2, 2]
         return acc
 
@@ -80,7 +81,8 @@ def _loops():
     def loop_rhs(f, nu, nud, I, N):
         acc = 0.0
         for _ in range(N):
-            M, g = f(nu, nud, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8], I[9], I[10])
+            M, g = f(nu, nud, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8], I[9], I[10],
+                  I[11], I[12], I[13], I[14])
             acc += M[2, 2] + g[2]
         return acc
 
@@ -88,7 +90,8 @@ def _loops():
     def loop_rjac(f, nu, nud, nudd, I, N):
         acc = 0.0
         for _ in range(N):
-            Jp, Jv = f(nu, nud, nudd, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8], I[9], I[10])
+            Jp, Jv = f(nu, nud, nudd, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8], I[9], I[10],
+                  I[11], I[12], I[13], I[14])
             acc += Jp[2, 2] + Jv[2, 2]
         return acc
 
@@ -112,7 +115,8 @@ def _loops():
     def loop_rhs_into(f, nu, nud, I, M, g, N):
         acc = 0.0
         for _ in range(N):
-            f(nu, nud, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8], I[9], I[10], M, g)
+            f(nu, nud, I[0], I[1], I[2], I[3], I[4], I[5], I[6], I[7], I[8], I[9], I[10],
+                  I[11], I[12], I[13], I[14], M, g)
             acc += M[2, 2] + g[2]
         return acc
 

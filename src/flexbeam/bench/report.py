@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from flexbeam.bench.common import MODEL_HELP, fmt_m, fmt_s, save_figure, write_csv
+from flexbeam.bench.common import MODEL_HELP, backend_name, fmt_m, fmt_s, save_figure, write_csv
 from flexbeam.bench.workprecision import cheapest
 
 COLORS = {"Un": "tab:gray", "Z": "tab:orange", "Sz": "tab:green", "F": "tab:blue", "F-ax": "tab:purple",
@@ -42,12 +42,52 @@ def _setting(r):
     return s + f", rtol={r['rtol']:.0e}"
 
 
+def _excluded(backend) -> str:
+    """What result.cpu_time leaves out on `backend` (reported as compile_s / compile_time)."""
+    return {"c": "the build (or cached load) of the model's C library",
+            "numba": "numba's compile (or cached load)"}.get(backend, "nothing compiled")
+
+
+def wp_backends(wp) -> tuple:
+    """(backend of most sweep runs, {model: backend} of the models run on another backend).
+
+    Rows without a backend (none so far) count as numba, the backend of the reports before C."""
+    rows = (wp or {}).get("rows", [])
+    count = {}
+    for r in rows:
+        count[r.get("backend", "numba")] = count.get(r.get("backend", "numba"), 0) + 1
+    if not count:
+        return None, {}
+    main = max(count, key=count.get)
+    other = {}
+    for r in rows:
+        b = r.get("backend", "numba")
+        if b != main:
+            other.setdefault(r["model"], b)
+    return main, other
+
+
+def ours_backend(results) -> str:
+    """The backend measured as "ours": the targets' run, else the configuration (numba before C)."""
+    t1 = ((results.get("baselines") or {}).get("target_transport")) or {}
+    return t1.get("ours_backend") or results.get("config", {}).get("backend") or "numba"
+
+
+def _rhs_label(d) -> str:
+    """'method (backend)' of a default-method row, saying when SciPy's solver calls the NumPy rhs on 'c'."""
+    b = d.get("backend", "")
+    if b == "c" and d.get("method") != "DOP853":
+        return f"{d['method']} (c: NumPy rhs, SciPy has no C rhs)"
+    return f"{d['method']} ({b})"
+
+
 # ---------------------------------------------------------------------------------------------
 # figures
 # ---------------------------------------------------------------------------------------------
 def fig_workprecision(wp, scene, label, path: Path, ref_floor=None):
     plt = _mpl()
     rows = [r for r in wp["rows"] if r["scene"] == scene]
+    main_backend = wp_backends(wp)[0]
     fig, axes = plt.subplots(1, 3, figsize=(17, 5.2), sharey=True)
     panels = [("nb", "n_b sweep (rtol fixed, labels: n_b)"), ("rtol", "rtol sweep (n_b = 4, labels: log10 rtol)"),
               ("na", "F: n_a sweep (labels: n_a); defaults")]
@@ -81,7 +121,7 @@ def fig_workprecision(wp, scene, label, path: Path, ref_floor=None):
             if ds:
                 d = ds[0]
                 ax.plot([d["dop853_cpu_s"]], [d["dop853_error_m"]], "*", color="tab:blue", ms=12,
-                        label="DOP853 numba, same setting")
+                        label=f"DOP853 {backend_name(d.get('dop853_backend', 'numba'))}, same setting")
         if ref_floor and math.isfinite(ref_floor) and ref_floor > 0:
             ax.axhline(ref_floor, color="k", ls=":", lw=0.8)
             ax.annotate("reference vs finer reference", (ax.get_xlim()[0], ref_floor), fontsize=7,
@@ -90,7 +130,7 @@ def fig_workprecision(wp, scene, label, path: Path, ref_floor=None):
         ax.set_yscale("log")
         _plain_log_ticks(ax)
         ax.set_title(title, fontsize=10)
-        ax.set_xlabel("CPU time [s] (median; numba compile excluded)")
+        ax.set_xlabel(f"CPU time [s] (median; {_excluded(main_backend)} excluded)")
         ax.grid(True, which="both", alpha=0.25)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="best")
@@ -212,7 +252,8 @@ def fig_baselines(bl, path: Path):
     t1, t2 = bl.get("target_transport"), bl.get("target_freespin")
     if t1:
         ax = axes[0]
-        names = ["ours (numba)", "ours (NumPy backend)", "(b) hand-written\nNumPy + solve_ivp"]
+        names = [f"ours ({backend_name(t1.get('ours_backend', 'numba'))})", "ours (NumPy backend)",
+                 "(b) hand-written\nNumPy + solve_ivp"]
         vals = [t1["ours_cpu_s"], t1["ours_numpy_cpu_s"], t1["hand_cpu_s"]]
         ax.bar(names, vals, color=["tab:green", "tab:olive", "tab:gray"])
         for i, v in enumerate(vals):
@@ -222,7 +263,8 @@ def fig_baselines(bl, path: Path):
         ax.set_title(f"target 1: {t1['scene_label']}, Sz, n_b=4, rtol 1e-8", fontsize=9)
     if t2:
         ax = axes[1]
-        names = ["ours DOP853\n(numba)", f"default\n{t2['default_method']}", "(c) Radau + FD\nJacobian, NumPy"]
+        names = [f"ours DOP853\n({backend_name(t2.get('ours_backend', 'numba'))})", f"default\n{t2['default_method']}",
+                 "(c) Radau + FD\nJacobian, NumPy"]
         vals = [t2["ours_cpu_s"], t2["default_cpu_s"], t2["c_cpu_s"]]
         ax.bar(names, vals, color=["tab:blue", "tab:cyan", "tab:gray"])
         for i, v in enumerate(vals):
@@ -262,9 +304,10 @@ def targets_rows(bl, fx=None):
                          required="<= 1.3x", ours="", baseline="", measured=f"{fx['inproc_ratio']:.2f}x",
                          result=_pf(fx["pass_inproc"])))
     if t1 and "ratio_bprime_per_eval" in t1:
-        rows.append(dict(target="2c: (b') hand-written rhs compiled with numba in the same compiled DOP853: "
-                                "its time per evaluation / ours", required=">= 1x",
-                         ours=f"{t1['ours_us_per_eval']:.2f} µs", baseline=f"{t1['bprime_us_per_eval']:.2f} µs",
+        rows.append(dict(target="2c: (b') hand-written rhs compiled with numba vs ours on numba, both in the numba "
+                                "DOP853: its time per evaluation / ours", required=">= 1x",
+                         ours=f"{t1.get('bprime_ours_us_per_eval', t1['ours_us_per_eval']):.2f} µs",
+                         baseline=f"{t1['bprime_us_per_eval']:.2f} µs",
                          measured=f"{t1['ratio_bprime_per_eval']:.2f}x", result=_pf(t1["pass_bprime"])))
     if t2:
         rows.append(dict(target=f"2a: {t2['scene_label']}, F, n_a=3, n_b=4, rtol 1e-8 vs (c) at the same "
@@ -278,7 +321,7 @@ def targets_rows(bl, fx=None):
                              baseline=fmt_m(t2["c_integration_error_m"]),
                              measured=f"{t2['ours_integration_error_m'] / t2['c_integration_error_m']:.2f}"
                              if t2["c_integration_error_m"] else "n/a", result=_pf(t2["pass_accuracy"])))
-            rows.append(dict(target=f"2d: (c2) Radau, compiled rhs + generated Jacobian, same integration error "
+            rows.append(dict(target=f"2d: (c2) Radau, {_c2_rhs(t2)} rhs + generated Jacobian, same integration error "
                                     f"(rtol {t2['c2_rtol']:g})", required="(ratio reported)",
                              ours=fmt_s(t2["ours_cpu_s"]), baseline=fmt_s(t2["c2_cpu_s"]),
                              measured=f"{t2['ratio_c2']:.1f}x", result=_pf(t2["pass_accuracy_c2"]) + " (accuracy)"))
@@ -288,11 +331,18 @@ def targets_rows(bl, fx=None):
                              measured=f"{t2['ours_error_m'] / t2['c_error_m']:.4f}" if t2["c_error_m"] else "n/a",
                              result=_pf(t2["pass_accuracy"])))
     if t1 and "kernel_ops_per_eval" in t1:
-        rows.append(dict(target="3: Sz, n_b=4: time per evaluation (everything in the compiled run)",
+        rows.append(dict(target=f"3: Sz, n_b=4: time per evaluation (everything in the compiled "
+                                f"{backend_name(t1.get('ours_backend', 'numba'))} run)",
                          required="<= 0.5 µs", ours=f"{t1['ours_us_per_eval']:.2f} µs", baseline="",
                          measured=f"{t1['ours_us_per_eval']:.2f} µs ({t1['kernel_ops_per_eval']:.0f} flops)",
                          result=_pf(t1["pass_per_eval"])))
     return rows
+
+
+def _c2_rhs(t2) -> str:
+    """The right-hand side of (c2): compiled with numba, or NumPy's (SciPy's Radau has no C one)."""
+    b = t2.get("c2_backend", "numba")
+    return "compiled (numba)" if b == "numba" else "NumPy"
 
 
 def _table(header, rows):
@@ -403,7 +453,11 @@ def render(results: dict) -> str:
       f"({'`make bench`' if cfg.get('mode') == 'full' else '`make bench-quick`' if cfg.get('mode') == 'quick' else 'test'}); "
       f"total wall time {fmt_s(results.get('elapsed_s', math.nan))}. Raw data in `data/`, figures in `figures/`.\n")
     a(f"Machine: {info.get('cpu', '?')}, {info.get('cpus', '?')} CPUs, Python {info.get('python')}, NumPy "
-      f"{info.get('numpy')}, SciPy {info.get('scipy')}, numba {info.get('numba')}. Load average at start "
+      f"{info.get('numpy')}, SciPy {info.get('scipy')}, numba {info.get('numba')}"
+      + (f", C compiler {info['c_compiler']}" if info.get("c_compiler") else "") + ". "
+      + f"Ours: flexbeam on the {backend_name(ours_backend(results))} backend"
+      + (" (generated C kernels and the C DOP853, `src/flexbeam/runtime/csrc/dop853.c`)"
+         if ours_backend(results) == "c" else "") + ". Load average at start "
       f"{_loadavg(info.get('loadavg_start'))}, at end {_loadavg(results.get('loadavg_end'))}. "
       "The machine is shared: CPU times are medians and every ratio below is measured in the same run "
       "(interleaved runs for the targets). The number of right-hand-side evaluations (nfev) is given as a "
@@ -427,16 +481,21 @@ def render(results: dict) -> str:
 
     # ---- work-precision
     if wp:
+        wp_main, wp_other = wp_backends(wp)
         a("## Work-precision\n")
         a("Error: the largest distance over the output samples (0.1 s) of the left and right beam ends from "
           "those of the reference, in metres. Reference: F with n_b = {0}, n_a = {1}, rtol = {2:g} (DOP853, "
-          "compiled). CPU time: `result.cpu_time`, median of up to {3} runs (runs longer than {4:g} s are run once); "
-          "numba's compile time is excluded (reported as `compile_s` in the data). All sweep runs use DOP853 on "
-          "the numba backend with atol = rtol. Sweeps: n_b = {5} at rtol = {6:g} (n_a = {7} for models with axial "
+          "{11} backend). CPU time: `result.cpu_time`, median of up to {3} runs (runs longer than {4:g} s are run "
+          "once); {12} is excluded (reported as `compile_s` in the data). All sweep runs use DOP853 on "
+          "the {11} backend with atol = rtol{13}. Sweeps: n_b = {5} at rtol = {6:g} (n_a = {7} for models with axial "
           "dofs); rtol = {8} at n_b = {9}; for F, n_a = {10} at n_b = {9}, rtol = {6:g}.\n".format(
               *cfg.get("ref", ("?", "?", math.nan)), cfg.get("repeats"), cfg.get("long_run", math.nan),
               cfg.get("nb_values"), cfg.get("rtol_tight", math.nan), cfg.get("na_fixed"),
-              [f"{x:.0e}" for x in cfg.get("rtol_values", [])], cfg.get("nb_fixed"), cfg.get("na_values")))
+              [f"{x:.0e}" for x in cfg.get("rtol_values", [])], cfg.get("nb_fixed"), cfg.get("na_values"),
+              backend_name(wp_main), _excluded(wp_main),
+              "".join(f", except {m} on the {backend_name(b)} backend"
+                      + (" (quasi-static axial dofs have no C form)" if wp_main == "c" and m == "F-qs" else "")
+                      for m, b in wp_other.items())))
         a("Models: " + "; ".join(f"**{m}** {MODEL_HELP.get(m, '')}" for m in cfg.get("models", [])) + ".\n")
         if "F-qs" in cfg.get("models", []):
             a("F-qs keeps its axial dofs at their quasi-static equilibrium at all times, so in `freespin` it starts "
@@ -487,17 +546,25 @@ def render(results: dict) -> str:
                 "dropped while the stretch grows during the spin-up, and the phase error accumulates afterwards.\n")
         if wp.get("default_method"):
             a("### Default method vs DOP853 (F, n_b = {0}, n_a = {1}, rtol 1e-8)\n".format(cfg.get("nb_fixed"), cfg.get("na_fixed")))
+            dms = wp["default_method"]
+            radau = sorted({d.get("backend", "numba") for d in dms if not d.get("is_default", True)})
+            radau_txt = ("compiled right-hand side" if radau == ["numba"] and dms[0].get("backend", "numba") == "numba"
+                         else "right-hand side " + " / ".join(
+                             {"numba": "compiled with numba", "numpy": "NumPy", "c": "NumPy"}.get(b, b) for b in radau)
+                         + " (SciPy's Radau has no C right-hand side)")
             a("The runtime's defaults for F (`method=None`, `axial='auto'`, backend 'auto'): the axial dofs are reduced "
               "to the slow manifold where `simulate.axial_reduction_check` says the error bound holds (then DOP853 "
               "has no stiff modes left; the column 'axial' says which), else integrated with `simulate.default_method`: "
-              "DOP853 when the initial spin excites the axial dofs; when they start at rest, the compiled DOP853 on "
-              "the numba backend (up to a ratio of 100 between the highest axial and bending frequencies) and Radau "
-              "with the generated analytic Jacobian on the NumPy backend. Where the default is not Radau, a Radau "
-              "run (generated Jacobian, compiled right-hand side) is added for comparison: the previous default, "
-              "and the reason for the present one.\n")
+              "DOP853 when the initial spin excites the axial dofs; when they start at rest, DOP853 on a compiled "
+              "backend (C or numba; up to a ratio of 100 between the highest axial and bending frequencies) and Radau "
+              "with the generated analytic Jacobian on the NumPy backend."
+              + (" Where the default is not Radau, a Radau "
+                 f"run (generated Jacobian, {radau_txt}) is added for comparison: the previous default, "
+                 "and the reason for the present one." if radau else "") + "\n")
+            dop_b = backend_name(dms[0].get("dop853_backend", "numba")) if dms else "?"
             a(_table(["scene", "axial", "method (backend)", "default?", "CPU", "nfev / njev / steps", "error",
-                      "DOP853 (numba) CPU", "nfev", "error"],
-                     [[d["scene"], d.get("axial", "dynamic"), f"{d['method']} ({d.get('backend', '')})",
+                      f"DOP853 ({dop_b}) CPU", "nfev", "error"],
+                     [[d["scene"], d.get("axial", "dynamic"), _rhs_label(d),
                        "yes" if d.get("is_default", True) else "no",
                        fmt_s(d["cpu_s"]), f"{d['nfev']} / {d['njev']} / {d['nsteps']}", fmt_m(d["error_m"]),
                        fmt_s(d["dop853_cpu_s"]), d["dop853_nfev"], fmt_m(d["dop853_error_m"])]
@@ -523,14 +590,20 @@ def render(results: dict) -> str:
     # ---- per call
     if pc:
         a("## Per-call costs (µs, median of many calls)\n")
-        a("NumPy: the model methods as the NumPy engine calls them (shape-checking wrapper + kernel). numba: the "
-          "compiled kernels called N times from compiled code (what the compiled integrator pays); in brackets "
-          "the same kernel called from Python (includes numba's argument boxing). For `rhs`, `load projection` "
-          "and `ODE rhs` the compiled integrator uses the generated loop kernels (`_rhs_into`, "
-          "`_load_projection_body_into`: explicit loops writing into work arrays allocated once per run); the "
-          "`array form` columns are the NumPy-form kernels compiled as they are (every operation allocates a "
-          "temporary). `ODE rhs` is the whole right-hand side (M, f, two end-point loads, solve); `solve` is the "
-          "linear solve alone (NumPy: `np.linalg.solve`; compiled: in-place elimination, with the copy of M, f).\n")
+        a("NumPy: the model methods as the NumPy engine calls them (shape-checking wrapper + kernel)."
+          + (" numba: the "
+             "compiled kernels called N times from compiled code (what the numba integrator pays); in brackets "
+             "the same kernel called from Python (includes numba's argument boxing). For `rhs`, `load projection` "
+             "and `ODE rhs` the numba integrator uses the generated loop kernels (`_rhs_into`, "
+             "`_load_projection_body_into`: explicit loops writing into work arrays allocated once per run); the "
+             "`array form` columns are the NumPy-form kernels compiled as they are (every operation allocates a "
+             "temporary)." if pc.get("numba") else "")
+          + " `ODE rhs` is the whole right-hand side (M, f, two end-point loads, solve); `solve` is the "
+          "linear solve alone (NumPy: `np.linalg.solve`"
+          + ("; numba: in-place elimination, with the copy of M, f" if pc.get("numba") else "") + ")."
+          + (" Ours runs on the C backend, whose kernels are not timed call by call here: their cost per "
+             "evaluation inside the C step loop is under Targets and in the C backend section."
+             if ours_backend(results) == "c" else "") + "\n")
         hdr = ["model", "n_b", "n_a", "n"]
         funcs = [("mass_matrix", "M"), ("rhs", "rhs (M, f)"), ("rhs_array", "rhs array form"),
                  ("residual_jacobians", "residual Jacobian"), ("load_projection", "load projection"),
@@ -569,7 +642,7 @@ def render(results: dict) -> str:
         else:
             a("Derivation timing skipped in this mode.\n")
         a("The derivation works on the modal matrices as symbols (Mφφ, G, Kφ, …) and the generated code is "
-          "matrix–vector NumPy over them (and, for the compiled backend, loops bounded by n_a, n_b), so **neither the derivation time nor the generated code depends on "
+          "matrix–vector NumPy over them (and, for the compiled backends, C and numba, loops bounded by n_a, n_b), so **neither the derivation time nor the generated code depends on "
           "n_a or n_b**: one derivation serves every mode count. The size of the code grows with the number of "
           "derived terms, i.e. with the effect set (table and figure below); the per-call time grows with n through "
           "the matrix–vector products only (per-call table above).\n")
@@ -593,6 +666,7 @@ def render(results: dict) -> str:
         a("## Baselines\n")
         nv = bl.get("naive")
         if nv:
+            nv_b = backend_name(next((r["ours_sim_backend"] for r in nv["rows"] if r.get("ours_sim_backend")), "numba"))
             a(f"### (a) the naive SymPy route (Sz, {nv['scene']})\n")
             a("A fully symbolic EOM as a typical `sympy.physics.mechanics` user writes it: frames and points, "
               "the printed mode shapes (21) with numerical β_i, T = ½∫∫γ v·v dA dx and U = ½∫EI w''² dx by "
@@ -600,7 +674,7 @@ def render(results: dict) -> str:
               "`solve_ivp(DOP853, rtol 1e-8)`; one child process per n_b with a timeout of "
               f"{nv['timeout_s']:g} s (`flexbeam/bench/naive_sympy.py`). Ours: the derivation once for all models "
               "and mode counts; rhs = the NumPy path (M, f, solve); simulation = flexbeam Sz with the same n_b, "
-              "DOP853 numba (NumPy backend in brackets).\n")
+              f"DOP853 {nv_b} (NumPy backend in brackets).\n")
             rows = []
             for r in nv["rows"]:
                 if r.get("timed_out"):
@@ -621,7 +695,7 @@ def render(results: dict) -> str:
                              fmt_m(r.get("naive_vs_ours_m"))])
             a(_table(["n_b", "naive derivation (wall)", "ours: python -m derive (naive/ours)", "naive forcing_full ops",
                       "naive rhs µs", "ours rhs µs, NumPy (naive/ours)", "naive simulation CPU",
-                      "ours numba [NumPy] (naive/ours numba)", "naive vs ours end points"], rows))
+                      f"ours {nv_b} [NumPy] (naive/ours {nv_b})", "naive vs ours end points"], rows))
             a("\n" + _naive_notes(nv) + "\n")
         t1 = bl.get("target_transport")
         if t1:
@@ -637,17 +711,30 @@ def render(results: dict) -> str:
                        f"{t1['ours_numpy_cpu_s'] / t1['ours_numpy_nfev'] * 1e6:.1f}"],
                       ["(b) hand-written", fmt_s(t1["hand_cpu_s"]), ", ".join(f"{x:.2f}" for x in t1["hand_runs"]),
                        t1["hand_nfev"], f"{t1['hand_cpu_s'] / t1['hand_nfev'] * 1e6:.1f}"]]
-                     + ([["(b') hand-written rhs, numba, in our compiled DOP853", fmt_s(t1["bprime_cpu_s"]),
+                     + ([["ours, DOP853 numba (the other side of (b'))", fmt_s(t1["bprime_ours_cpu_s"]),
+                          ", ".join(f"{x:.3f}" for x in t1["bprime_ours_runs"]), t1["bprime_ours_nfev"],
+                          f"{t1['bprime_ours_us_per_eval']:.2f}"]]
+                        if "bprime_ours_cpu_s" in t1 and t1["ours_backend"] != "numba" else [])
+                     + ([["(b') hand-written rhs, numba, in the numba DOP853", fmt_s(t1["bprime_cpu_s"]),
                           ", ".join(f"{x:.3f}" for x in t1["bprime_runs"]), t1["bprime_nfev"],
                           f"{t1['bprime_us_per_eval']:.2f}"]] if "bprime_cpu_s" in t1 else [])))
             if "bprime_cpu_s" in t1:
-                a(f"\n(b') is the right-hand side of (b) (Sz part and point loads, NumPy array operations as a user "
-                  "writes them, its own modal data and mode shapes) compiled with numba and run by the same compiled "
-                  "DOP853 step loop as ours (the generated driver with the two kernels swapped, "
-                  "`flexbeam/bench/handwritten_numba.py`); it agrees with ours to "
-                  f"{fmt_m(t1['bprime_vs_ours_m'])}. Per evaluation it costs {t1['bprime_us_per_eval']:.2f} µs against "
-                  f"{t1['ours_us_per_eval']:.2f} µs: what the generation (allocation-free scalar loops of the derived "
+                on_c = t1["ours_backend"] != "numba"
+                a("\n(b') is the right-hand side of (b) (Sz part and point loads, NumPy array operations as a user "
+                  "writes them, its own modal data and mode shapes) compiled with numba and run by the numba "
+                  "DOP853 step loop (the generated numba driver with the two kernels swapped, "
+                  "`flexbeam/bench/handwritten_numba.py`)"
+                  + (f", against ours on the numba backend in that same step loop, run for this comparison only "
+                     f"(interleaved with (b'); ours proper is on the {backend_name(t1['ours_backend'])} backend)"
+                     if on_c else ", the step loop of ours")
+                  + f"; it agrees with ours to {fmt_m(t1['bprime_vs_ours_m'])}. Per evaluation it costs "
+                  f"{t1['bprime_us_per_eval']:.2f} µs against "
+                  f"{t1.get('bprime_ours_us_per_eval', t1['ours_us_per_eval']):.2f} µs"
+                  + (" (ours on numba)" if on_c else "")
+                  + ": what the generation (allocation-free scalar loops of the derived "
                   f"terms) buys beyond compilation is {t1['ratio_bprime_per_eval']:.2f}x.\n")
+            elif t1.get("bprime_note"):
+                a(f"\n*Note:* {t1['bprime_note']} (target 2c omitted).\n")
             a(f"\nThe two implementations of Sz agree to {fmt_m(t1['hand_vs_ours_m'])} on the end points"
               + (f"; errors vs the reference: ours {fmt_m(t1['ours_error_m'])}, (b) {fmt_m(t1['hand_error_m'])}"
                  if "ours_error_m" in t1 else "") + ".\n")
@@ -658,18 +745,23 @@ def render(results: dict) -> str:
                 a("`flexbeam.simulate(scene, 'F', n_axial=3, n_bending=4, method='Radau', jacobian='fd', backend='numpy')` "
                   "at the loosest rtol of a half-decade grid whose **integration error** (against the same model at "
                   "rtol 1e-12) is at most ours, so that it is neither over- nor under-resolved; (c2) the same with the "
-                  "compiled right-hand side and the generated analytic Jacobian. The same-model reference is checked "
+                  + ("compiled right-hand side" if t2.get("c2_backend", "numba") == "numba" and
+                     t2.get("ours_backend", "numba") == "numba" else
+                     f"right-hand side {_c2_rhs(t2)} (backend '{t2.get('c2_backend', 'numba')}': SciPy's Radau has no "
+                     "C right-hand side)")
+                  + " and the generated analytic Jacobian. The same-model reference is checked "
                   f"against a run at rtol 1e-11: they differ by {fmt_m(t2['reference_self_error_m'])}, "
                   + ("less than a tenth of both errors compared." if t2["reference_converged"] else
                      "**not** less than a tenth of the errors compared: the accuracy check fails.") + "\n")
                 a(_table(["", "rtol", "CPU (median)", "nfev", "steps", "error vs reference", "integration error"],
-                         [["ours " + t2["ours_method"], "1e-08", fmt_s(t2["ours_cpu_s"]), t2["ours_nfev"], t2["ours_nsteps"],
+                         [[f"ours {t2['ours_method']} ({t2.get('ours_backend', 'numba')})", "1e-08", fmt_s(t2["ours_cpu_s"]), t2["ours_nfev"], t2["ours_nsteps"],
                            fmt_m(t2["ours_error_m"]), fmt_m(t2["ours_integration_error_m"])],
-                          ["default " + t2["default_method"], "1e-08", fmt_s(t2["default_cpu_s"]), t2["default_nfev"],
+                          [f"default {t2['default_method']}" + (f" ({t2['default_backend']})" if t2.get("default_backend")
+                                                                else ""), "1e-08", fmt_s(t2["default_cpu_s"]), t2["default_nfev"],
                            t2["default_nsteps"], fmt_m(t2["default_error_m"]), fmt_m(t2["default_integration_error_m"])],
                           ["(c) Radau, FD Jacobian, NumPy", f"{t2['c_rtol']:g}", fmt_s(t2["c_cpu_s"]), t2["c_nfev"],
                            t2["c_nsteps"], fmt_m(t2["c_error_m"]), fmt_m(t2["c_integration_error_m"])],
-                          ["(c2) Radau, compiled rhs, generated Jacobian", f"{t2['c2_rtol']:g}", fmt_s(t2["c2_cpu_s"]),
+                          [f"(c2) Radau, {_c2_rhs(t2)} rhs, generated Jacobian", f"{t2['c2_rtol']:g}", fmt_s(t2["c2_cpu_s"]),
                            t2["c2_nfev"], t2["c2_nsteps"], "", fmt_m(t2["c2_integration_error_m"])]]))
                 a("\nThe tolerance search (each run once):\n")
                 a(_table(["baseline", "rtol", "CPU", "integration error", "steps", "status"],
@@ -684,9 +776,12 @@ def render(results: dict) -> str:
             a("")
         if t1 and "kernel_ops_per_eval" in t1:
             a("### Per evaluation: arithmetic and time (Sz, n_b = 4, transport)\n")
+            ob = t1.get("ours_backend", "numba")
             a("Floating-point operations executed per evaluation, counted by running the generated loop kernels and "
-              "the driver's solve on counting numbers (`flexbeam/bench/kernelops.py`), plus the DOP853 step's own "
-              "arithmetic per evaluation; time = the compiled run's CPU time / nfev.\n")
+              "the driver's solve on counting numbers (`flexbeam/bench/kernelops.py`"
+              + ("; the C kernels have the same CSE'd terms and loops, and csrc/dop853.c the same solve" if ob == "c"
+                 else "") + "), plus the DOP853 step's own "
+              f"arithmetic per evaluation; time = the {backend_name(ob)} run's CPU time / nfev.\n")
             rate = t1.get("ops_per_cycle")
             a(_table(["generated (M, f)", "load projection", "solve (n = %d)" % t1["kernel_n"], "DOP853 per evaluation",
                       "total", "time per evaluation", "rate"],
@@ -698,13 +793,19 @@ def render(results: dict) -> str:
             a("\nA core of this machine can retire 2 fused multiply-adds per cycle (4 flop/cycle, scalar; 16 with "
               "AVX2), so the run is far from the arithmetic limit: what bounds it is latency, not arithmetic — each "
               "generated sum is one serial accumulator (`acc += ...`, about 4 cycles per addition), the elimination of "
-              "the solve is a chain of dependent divisions and updates on a 7×7 matrix with pivot search, and the "
-              "stage loops of DOP853 are short (m = 14 components) with loop overhead and branches per stage. "
-              "0.5 µs per evaluation would need about twice the current rate.\n")
+              f"the solve is a chain of dependent divisions and updates on a {t1['kernel_n']}×{t1['kernel_n']} matrix "
+              f"with pivot search, and the stage loops of DOP853 are short (m = {2 * t1['kernel_n']} components) with "
+              "loop overhead and branches per stage. "
+              + (f"0.5 µs per evaluation would need {t1['ours_us_per_eval'] / 0.5:.1f} times the current rate.\n"
+                 if t1["ours_us_per_eval"] > 0.5 else "0.5 µs per evaluation is met.\n"))
     fx = results.get("fixed")
     if fx:
         a("## What a run costs end to end\n")
-        a(f"`{fx['cli']}` in a fresh process (warm caches: compiled drivers on disk, `.pyc` files), CPU time of the "
+        fxb = fx.get("backend", "numba")  # reports before C: the CLI's 'auto' was numba
+        a(f"`{fx['cli']}`" + (f" on the {backend_name(fxb)} backend (`FLEXBEAM_BACKEND={fxb}`)" if "backend" in fx else "")
+          + " in a fresh process (warm caches: "
+          + {"c": "the model's C library built and cached", "numba": "compiled drivers on disk"}.get(fxb, "nothing compiled")
+          + ", `.pyc` files), CPU time of the "
           "child (user + system), against `python -c \"import numpy, scipy.integrate\"` (the start-up any SciPy user "
           "pays); the hand-written baseline (b) as a script (`flexbeam/bench/fixedcost.py`) against its own imports. "
           "Interleaved, medians.\n")
@@ -724,13 +825,18 @@ def render(results: dict) -> str:
             a("Where the CPU time of such a run goes (one child process, phase by phase):\n")
             a(_table(["phase", "CPU"], [[k, fmt_s(v)] for k, v in ph.items()]))
             nb_fixed = sum(v for k, v in ph.items() if k.startswith("import numba") or k.startswith("numba:"))
+            c_load = sum(v for k, v in ph.items() if k.startswith("C:"))
+            if c_load:
+                a(f"\nThe C backend's own fixed cost is the load of the model's cached library with ctypes: "
+                  f"{fmt_s(c_load)}.\n")
             if nb_fixed:
                 a(f"\nnumba's import and its first loads of cached code (the first builds numba's typing and target "
                   f"context, whatever the function) cost {fmt_s(nb_fixed)} once per process"
                   + ("; that alone exceeds 0.15 s, so the target is out of reach for numba-cached code and would "
                      "need ahead-of-time compiled drivers (an extension module per model)." if nb_fixed > 0.15 else ".")
                   + "\n")
-        a("In one process, the same scene and model run again (`flexbeam.simulate(transport, 'Sz', n_bending=4)`), "
+        a(f"In one process, the same scene and model run again (`flexbeam.simulate(transport, 'Sz', n_bending=4, "
+          f"backend='{fxb}')`), "
           "whole call against its integration time:\n")
         a(_table(["run", "whole simulate()", "integration", "ratio"],
                  [[r["run"], fmt_s(r["total_s"]), fmt_s(r["integration_s"]), f"{r['ratio']:.2f}x"] for r in fx["inproc"]]))
@@ -775,7 +881,7 @@ def _target_notes(bl, pc):
         per_b = t1["hand_cpu_s"] / max(t1["hand_nfev"], 1) * 1e6
         s = (f"Target 1: both integrate Sz with DOP853 at the same tolerance and need about the same number of "
              f"right-hand-side evaluations (ours {t1['ours_nfev']}, (b) {t1['hand_nfev']}), so the ratio is the ratio "
-             f"of the cost per evaluation: {per_o:.2f} µs (ours, {t1['ours_method']}, everything in the run "
+             f"of the cost per evaluation: {per_o:.2f} µs (ours, {t1['ours_method']} {backend_name(t1['ours_backend'])}, everything in the run "
              f"included) vs {per_b:.1f} µs (NumPy building M, K, Q + solve_ivp's Python step loop).")
         pairs = [h / o for h, o in zip(t1["hand_runs"], t1["ours_runs"]) if o > 0]
         if pairs:
@@ -787,7 +893,7 @@ def _target_notes(bl, pc):
         else:
             s += (f" 30x needs ≤ {per_b / 30:.2f} µs per evaluation for everything (right-hand side, DOP853 stages, "
                   f"step control, dense output, checks); ours is {per_o:.2f} µs.")
-        if row and row.get("numba_ode_rhs_us") is not None:
+        if row and row.get("numba_ode_rhs_us") is not None and t1.get("ours_backend", "numba") == "numba":
             parts = {"generated (M, f)": row.get("numba_rhs_us"), "load projection": row.get("numba_load_projection_us"),
                      "solve": row.get("numba_solve_us")}
             known = sum(v for v in parts.values() if v is not None and math.isfinite(v))
@@ -804,6 +910,14 @@ def _target_notes(bl, pc):
                       f"(each operation allocating a temporary) the same (M, f) costs {ra:.2f} µs instead of "
                       f"{row['numba_rhs_us']:.2f} µs ({ra / row['numba_rhs_us']:.1f}x) and the load projection "
                       f"{la:.2f} µs instead of {row['numba_load_projection_us']:.2f} µs.")
+        elif row and row.get("numba_rhs_array_us") is not None and row.get("numba_rhs_us"):
+            ra, la = row.get("numba_rhs_array_us"), row.get("numba_load_projection_array_us")
+            s += (f" The generated loop kernels are what makes the difference (per-call table, kernels compiled with "
+                  f"numba): compiled as NumPy array code (each operation allocating a temporary) the same (M, f) costs "
+                  f"{ra:.2f} µs instead of {row['numba_rhs_us']:.2f} µs ({ra / row['numba_rhs_us']:.1f}x)"
+                  + (f" and the load projection {la:.2f} µs instead of {row['numba_load_projection_us']:.2f} µs"
+                     if la is not None and row.get("numba_load_projection_us") else "")
+                  + "; the C backend runs the C twins of the loop kernels.")
         per_np = t1["ours_numpy_cpu_s"] / max(t1["ours_numpy_nfev"], 1) * 1e6
         s += (f" (b) is not a straw man: per evaluation it costs {per_b:.0f} µs against {per_np:.0f} µs for the "
               "runtime's own NumPy backend on the same run (table under Baselines).")
@@ -813,7 +927,8 @@ def _target_notes(bl, pc):
              f"Jacobians) at rtol {t2.get('c_rtol', 1e-8):g}: the axial vibration excited by the spin is undamped and has to "
              f"be resolved, "
              f"so the implicit method gains nothing from its stability and pays Newton iterations at every step. "
-             f"Ours takes {t2['ours_nsteps']} DOP853 steps ({t2['ours_nfev']} evaluations) in compiled code. "
+             f"Ours takes {t2['ours_nsteps']} DOP853 steps ({t2['ours_nfev']} evaluations) in compiled code"
+             + (f" ({backend_name(t2['ours_backend'])})" if t2.get("ours_backend") else "") + ". "
              f"Both carry the same truncation error of F(3, 4) against the reference "
              f"(ours {fmt_m(t2['ours_error_m'])}, (c) {fmt_m(t2['c_error_m'])}); their integration errors proper are "
              f"{fmt_m(t2['ours_integration_error_m'])} and {fmt_m(t2['c_integration_error_m'])}"
@@ -862,7 +977,7 @@ def _percall_notes(pc):
     s.append(f"For {r['model']} with n_b = {r['n_b']}: the NumPy ODE right-hand side costs "
              f"{r['numpy_ode_rhs_us']:.0f} µs per call, mostly Python and NumPy call overhead on tiny arrays "
              "(the generated code is a few dozen small matrix–vector products)" +
-             (f"; the compiled one {r['numba_ode_rhs_us']:.1f} µs (generated loop kernels, no allocation), of which "
+             (f"; compiled with numba {r['numba_ode_rhs_us']:.1f} µs (generated loop kernels, no allocation), of which "
               f"the linear solve is {r.get('numba_solve_us', math.nan):.1f} µs" if pc.get("numba") else "") + ".")
     return " ".join(s) + "\n"
 

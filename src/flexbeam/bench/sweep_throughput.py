@@ -12,8 +12,8 @@ The same N runs (scene ``spinup`` with the Sz model, n_b = 4, t_end = 60 s, the 
 
 Reported: wall time and runs/s of the whole job (for the sweeps including the start of the
 cluster and the kernel load in each worker), and for the sweeps the steady rate between the first
-and the last finished run.  The compiled kernels are warmed up (compiled into numba's disk cache)
-before anything is timed.  Writes ``bench/data/sweep_throughput.csv`` and the Markdown fragment
+and the last finished run.  The compiled kernels are warmed up (the C library built, or numba's
+disk cache filled, for the default backend) before anything is timed.  Writes ``bench/data/sweep_throughput.csv`` and the Markdown fragment
 ``bench/SWEEP.md``.  The machine's other load is recorded (load average): on a shared machine the
 ratios mean more than the seconds.
 """
@@ -116,7 +116,8 @@ def main(argv=None) -> int:
         "",
         f"The same runs made four ways: scene `spinup`, model Sz, n_b = 4, t_end = 60 s, `fac` from "
         f"0.2 to 1.4 ({len(points)} runs; {a.cli_runs} for the CLI), backend `{backend}`, kernels "
-        "already in numba's disk cache. Wall times of the whole job; for the sweeps including the "
+        + {"c": "already built (the model's C library cached on disk)", "numba": "already in numba's disk cache"}.get(
+            backend, "(NumPy: nothing compiled)") + ". Wall times of the whole job; for the sweeps including the "
         "start of the local Dask cluster (and the kernel load in each worker), and the steady rate "
         "between the first and the last finished run. "
         f"Machine: {info.get('cpus')} cores, load average {info.get('loadavg_start', ('?',))[0]:.2f} "

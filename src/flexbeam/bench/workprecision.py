@@ -8,18 +8,19 @@ sweeps, not the cartesian product:
 * ``rtol`` -- rtol over ``cfg.rtol_values`` at n_b = ``cfg.nb_fixed``;
 * ``na``   -- F only, n_a over ``cfg.na_values`` at n_b = ``cfg.nb_fixed``, ``cfg.rtol_tight``;
 
-all with DOP853 on the compiled (numba) backend (atol = rtol), plus one run of the runtime's
-default method (Radau with the generated Jacobian for axial models) for comparison. The error of
-a run is the largest distance, over the output samples, of the left and right ends from those of
-the reference; the CPU time is the median of ``cfg.repeats`` runs (``result.cpu_time``: numba's
-compile time is excluded and reported separately as ``compile_time``).
+all with DOP853 on ``cfg.backend`` (the C backend; atol = rtol; F-qs, which has no C form, on
+numba when installed, else NumPy: every row records its backend), plus one run of the runtime's
+defaults (and Radau with the generated Jacobian) for comparison. The error of a run is the largest
+distance, over the output samples, of the left and right ends from those of the reference; the CPU
+time is the median of ``cfg.repeats`` runs (``result.cpu_time``: the build or cached load of the C
+library, or numba's compile, is excluded and reported separately as ``compile_time``).
 """
 
 from __future__ import annotations
 
 import math
 
-from flexbeam.bench.common import ModelSpec, end_error, ends, median, run_sim, timed_repeats
+from flexbeam.bench.common import ModelSpec, end_error, ends, median, no_c_form_backend, run_sim, timed_repeats
 from flexbeam.bench.context import Context
 
 
@@ -77,10 +78,13 @@ def run(ctx: Context) -> dict:
             if dop is None:
                 r2 = run_sim(scene, fspec, cfg.nb_fixed, cfg.na_fixed, rtol=1e-8, backend=cfg.backend)
                 e2, _ = end_error(ends(r2), ref)
-                dop = dict(cpu_s=r2.cpu_time, error_m=e2, nfev=r2.nfev, method=r2.method)
+                dop = dict(cpu_s=r2.cpu_time, error_m=e2, nfev=r2.nfev, method=r2.method, backend=r2.backend)
             runs = [res]
             if cfg.radau_always and res.method != "Radau":
-                runs.append(run_sim(scene, fspec, cfg.nb_fixed, cfg.na_fixed, rtol=1e-8, method="Radau", backend="auto"))
+                # Radau with the generated Jacobian and a compiled right-hand side: SciPy's Radau has no C
+                # right-hand side (on 'c' it calls the NumPy one), so numba's where installed
+                rb = cfg.backend if cfg.backend != "c" else no_c_form_backend()
+                runs.append(run_sim(scene, fspec, cfg.nb_fixed, cfg.na_fixed, rtol=1e-8, method="Radau", backend=rb))
             for i, rr in enumerate(runs):
                 e_r, _ = end_error(ends(rr), ref)
                 defaults.append(dict(
@@ -89,7 +93,8 @@ def run(ctx: Context) -> dict:
                     backend=rr.backend, is_default=i == 0, reason=rr.method_reason, status=rr.status, error_m=e_r,
                     cpu_s=rr.cpu_time, nfev=rr.nfev, njev=rr.njev, nlu=rr.nlu, nsteps=rr.nsteps,
                     dop853_cpu_s=dop["cpu_s"], dop853_error_m=dop["error_m"], dop853_nfev=dop["nfev"],
-                    dop853_method=dop["method"],
+                    dop853_method=dop["method"], dop853_backend=dop.get("backend", cfg.backend),
+                    rhs=rhs_kind(rr.backend, rr.method),
                 ))
                 log("work-precision", f"{sspec.key}: {'default method' if i == 0 else 'also'} {rr.method} "
                                       f"({rr.backend}): cpu {rr.cpu_time:.3g} s, err {e_r:.3g} m "
@@ -97,6 +102,17 @@ def run(ctx: Context) -> dict:
     qs = qs_check(ctx)
     return {"rows": rows, "default_method": defaults, "references": [ctx.references[s.key] for s in cfg.scenes],
             "qs_check": qs}
+
+
+def rhs_kind(backend, method) -> str:
+    """What evaluates the right-hand side of a run: "C" (the C DOP853), "numba" (compiled, in the
+    numba DOP853 or called by SciPy's solvers) or "NumPy" (SciPy's solvers on the NumPy backend and,
+    since SciPy's solvers have no C right-hand side, on the C backend too)."""
+    if backend == "numba":
+        return "numba"
+    if backend == "c" and method == "DOP853":
+        return "C"
+    return "NumPy"
 
 
 def qs_check(ctx: Context) -> list:
