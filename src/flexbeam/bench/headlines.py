@@ -90,8 +90,11 @@ def render(results: dict) -> str:
                         f"{fmt_m(t2['c_integration_error_m'])}, Radau at rtol {t2['c_rtol']:g})" if same else
                         f"(Radau at rtol {t2['c_rtol']:g}; the equal-accuracy check failed: integration errors "
                         f"{fmt_m(t2['ours_integration_error_m'])} and {fmt_m(t2['c_integration_error_m'])})")
-                     + f" (target ≥ 30×); {_x(t2['ratio_c2'])} faster than Radau with the compiled right-hand side "
-                     f"and the generated Jacobian"
+                     + f" (target ≥ 30×); {_x(t2['ratio_c2'])} faster than Radau with the "
+                     + ({"numba": "right-hand side compiled with numba", "numpy": "NumPy right-hand side"}.get(
+                         t2.get("c2_backend"), "compiled right-hand side") if t2.get("ours_backend") == "c"
+                        else "compiled right-hand side")
+                     + " and the generated Jacobian"
                      + (" at the same integration error." if t2.get("pass_accuracy_c2") else
                         f" (equal-accuracy check failed for that one, rtol {t2['c2_rtol']:g})."))
         else:

@@ -130,7 +130,8 @@ def fig_workprecision(wp, scene, label, path: Path, ref_floor=None):
         ax.set_yscale("log")
         _plain_log_ticks(ax)
         ax.set_title(title, fontsize=10)
-        ax.set_xlabel(f"CPU time [s] (median; {_excluded(main_backend)} excluded)")
+        ax.set_xlabel("CPU time [s] (median" + {"c": "; C library build excluded", "numba": "; numba compile excluded"}.get(
+            main_backend, "") + ")")
         ax.grid(True, which="both", alpha=0.25)
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="best")
@@ -704,7 +705,7 @@ def render(results: dict) -> str:
               "side that builds M, K, Q with NumPy at every call, loads from the scene's Python profiles, "
               "`solve_ivp(DOP853, rtol = atol = 1e-8)` over the whole horizon.\n")
             a(_table(["", "CPU (median)", "runs", "nfev", "µs per evaluation"],
-                     [["ours, DOP853 " + t1["ours_backend"], fmt_s(t1["ours_cpu_s"]),
+                     [["ours, DOP853 " + backend_name(t1["ours_backend"]), fmt_s(t1["ours_cpu_s"]),
                        ", ".join(f"{x:.3f}" for x in t1["ours_runs"]), t1["ours_nfev"],
                        f"{t1['ours_cpu_s'] / t1['ours_nfev'] * 1e6:.2f}"],
                       ["ours, NumPy backend", fmt_s(t1["ours_numpy_cpu_s"]), "1", t1["ours_numpy_nfev"],
@@ -747,8 +748,9 @@ def render(results: dict) -> str:
                   "rtol 1e-12) is at most ours, so that it is neither over- nor under-resolved; (c2) the same with the "
                   + ("compiled right-hand side" if t2.get("c2_backend", "numba") == "numba" and
                      t2.get("ours_backend", "numba") == "numba" else
-                     f"right-hand side {_c2_rhs(t2)} (backend '{t2.get('c2_backend', 'numba')}': SciPy's Radau has no "
-                     "C right-hand side)")
+                     ("right-hand side compiled with numba" if t2.get("c2_backend", "numba") == "numba" else
+                      "NumPy right-hand side (numba is not installed)")
+                     + " (SciPy's Radau has no C right-hand side: on the C backend it calls the NumPy one)")
                   + " and the generated analytic Jacobian. The same-model reference is checked "
                   f"against a run at rtol 1e-11: they differ by {fmt_m(t2['reference_self_error_m'])}, "
                   + ("less than a tenth of both errors compared." if t2["reference_converged"] else
