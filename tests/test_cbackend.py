@@ -99,6 +99,27 @@ def test_c_equals_numpy_with_relief_on_the_towed_beam(kw):
     assert np.max(np.abs(c.nu[:, 3:] - b.nu[:, 3:])) > 1e3 * np.max(np.abs(a.nu[:, 3:] - b.nu[:, 3:]))
 
 
+@pytest.mark.parametrize("method,kw", [("Radau", {"n_axial": 2, "axial": "dynamic"}), ("RK45", {}),
+                                       ("BDF", {"n_axial": 2, "axial": "reduced"})], ids=["Radau", "RK45", "BDF-reduced"])
+def test_scipy_solvers_on_the_c_backend_use_the_c_right_hand_side(method, kw, monkeypatch):
+    """backend='c' with one of SciPy's solvers: the right-hand side is the C one (fb_deriv, spied on
+    here), the Jacobian of the implicit methods the generated one, and the run equals NumPy's."""
+    calls = []
+    real = cbackend.Library.deriv_fn
+
+    def spy(self, *a, **k):
+        calls.append(a)
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(cbackend.Library, "deriv_fn", spy)
+    sc = builtin_scene("transport", t_end=20.0)
+    a = flexbeam.simulate(sc, "F" if kw else "Sz", method=method, backend="numpy", rtol=1e-9, n_bending=3, **kw)
+    b = flexbeam.simulate(sc, "F" if kw else "Sz", method=method, backend="c", rtol=1e-9, n_bending=3, **kw)
+    assert b.backend == "c" and len(calls) == 1
+    assert a.nfev == b.nfev or abs(a.nfev - b.nfev) <= 0.02 * a.nfev  # the same steps up to round-off
+    _close(a, b, tol=1e-7)
+
+
 def test_c_closed_loop_slew_equals_numpy():
     """Closed loop: the C run stops at every sample instant, Python updates the held command (the
     placeholder loads of the load table are rewritten in place) and the C run goes on."""

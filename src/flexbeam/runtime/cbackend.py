@@ -233,6 +233,29 @@ class Library:
             raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
         return out
 
+    def deriv_fn(self, mdl, LD, reduced=False):
+        """f(t, y, t_hi) -> (ν̇, ν̈) from the C kernels, the structs made once (the load table by pointer:
+        a rewritten held command is seen): the right-hand side of SciPy's solvers on the C backend."""
+        M, k1 = self.model(mdl)
+        L, k2 = self.loads(LD, mdl)
+        fn, pM, pL, red = self.lib.fb_deriv, ctypes.byref(M), ctypes.byref(L), int(reduced)
+        buf = {}
+
+        def f(t, y, t_hi=1e300):
+            _ = (k1, k2, M, L)  # keep the arrays and structs alive
+            y = np.asarray(y, dtype=np.float64)
+            if y.shape not in buf:
+                b, o = np.empty(y.shape), np.empty(y.shape)
+                buf[y.shape] = (b, o, b.ctypes.data_as(_P), o.ctypes.data_as(_P))
+            b, o, pb, po = buf[y.shape]
+            b[...] = y
+            st = fn(pM, pL, red, ctypes.c_double(t), pb, po, ctypes.c_double(t_hi))
+            if st:
+                raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
+            return o.copy()
+
+        return f
+
     def samples(self, mdl, Y, k, P):
         """Outputs of the first k full samples Y[i] = (ν, ν̇): positions (k, n_points, 2) of the points
         P (a flexbeam.structure.modes point set), energy T + U (k,) and angular momentum about the centroid (k,)."""

@@ -288,6 +288,29 @@ class _ReducedRHS:
         return np.concatenate([y[self.nr:], nudd[self.r]])
 
 
+class _CRHS:
+    """f(t, y) from the C kernels (flexbeam.runtime.cbackend, fb_deriv) for SciPy's solvers, with the
+    analytic Jacobian of the NumPy model (the generated residual Jacobians and load Jacobians)."""
+
+    def __init__(self, scene, model: Model, loads, qs: int = 0, reduced: bool = False):
+        from flexbeam.runtime import cbackend, fast
+
+        self.f = cbackend.library(model.module.__name__).deriv_fn(model, fast.loads(scene, model), reduced)
+        self.np_rhs = None if qs else _RHS(model, loads)
+        self.nfev = 0
+        self.njev = 0
+        self.t_hi = math.inf
+
+    def __call__(self, t, y):
+        self.nfev += 1
+        return self.f(t, y, min(self.t_hi, 1e300))
+
+    def jac(self, t, y):
+        self.njev += 1
+        self.np_rhs.t_hi = self.t_hi
+        return self.np_rhs.jac(t, y)
+
+
 class _CompiledRHS:
     """f(t, y) and its analytic Jacobian from the numba-compiled kernels (for SciPy's solvers)."""
 

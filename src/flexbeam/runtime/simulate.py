@@ -34,7 +34,7 @@ from flexbeam.runtime.result import (  # noqa: F401
     Result, dissipated_work, run_record,
 )
 from flexbeam.runtime.rhs import (  # noqa: F401
-    _CompiledRHS, _Loads, _QSRHS, _RHS, _ReducedRHS, initial_state,
+    _CompiledRHS, _CRHS, _Loads, _QSRHS, _RHS, _ReducedRHS, initial_state,
 )
 
 
@@ -259,8 +259,8 @@ def simulate(
         run.integrate_numba(y0)
     elif backend_used == "c" and method == "DOP853":
         run.integrate_c(y0)
-    else:  # SciPy's solvers: the numba right-hand side and Jacobian, or the NumPy ones (also for "c")
-        run.integrate_scipy(y0, jacobian, compiled=backend_used == "numba")
+    else:  # SciPy's solvers: the numba or C right-hand side (Jacobians: numba's, or the NumPy model's), or NumPy's
+        run.integrate_scipy(y0, jacobian, compiled=backend_used if backend_used in COMPILED else False)
     run.check_stiffness()
     run.expand(backend=backend_used)
     reason += run.method_note
@@ -583,7 +583,9 @@ class _Run:
     # -- engine 1: SciPy's solvers step by step (any method; analytic Jacobian for implicit ones) -------
     def integrate_scipy(self, y0, jacobian, compiled=False):
         mdl = self.mdl
-        if compiled:
+        if compiled == "c":
+            rhs = _CRHS(self.scene, mdl, self.loads, self.qs, self.reduced)
+        elif compiled:
             rhs = _CompiledRHS(self.scene, mdl, self.qs, self.reduced)
         elif self.reduced:
             rhs = _ReducedRHS(mdl, self.loads, self.qs)
