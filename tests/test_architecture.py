@@ -212,3 +212,15 @@ def test_the_checker_sees_a_circle_and_an_upward_import(tmp_path):
     assert layer_of("flexbeam.runtime.a") > layer_of("flexbeam.structure.m")
     assert "flexbeam.runtime.a" in g["flexbeam.structure.m"]
     assert g["flexbeam.structure.t"] == set()
+
+
+def test_every_package_folder_is_installed():
+    """pyproject.toml lists its packages one by one: a package folder missing there works in the
+    editable install and is absent from a wheel (flexbeam.cli was, until this test)."""
+    import tomllib
+
+    root = SRC.parent
+    listed = set(tomllib.loads((root.parent / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.relative_to(root).parts) for p in SRC.rglob("__init__.py") for p in [p.parent]
+             if "__pycache__" not in p.parts}
+    assert found <= listed, sorted(found - listed)
