@@ -123,33 +123,11 @@ def linearize_hub(mdl, spin_rate: float, inputs, outputs, prescribed: bool = Tru
     if G:
         B[npos:] = np.linalg.solve(Mr, np.array(G).T[r])
     states = (["theta"] if with_theta else []) + [names[i] for i in d] + [names[i] + "_dot" for i in r]
-    T = mdl.tip_matrix()
-    C = np.zeros((len(outs), nx))
-    out_names = []
-    for row, spec in enumerate(outs):
-        if spec == "tip" or (isinstance(spec, tuple) and len(spec) == 2 and spec[0] == "tip"):
-            k = 0 if spec == "tip" else spec[1]
-            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(mdl.appendages):
-                raise OptionError(f"output {spec!r}: the hub has appendages 0 to {len(mdl.appendages) - 1}")
-            C[row, o:npos] = T[k, d]
-            out_names.append(f"tip@{int(k)}")
-        elif spec == "theta":
-            C[row, 0] = 1.0
-            out_names.append("theta")
-        elif spec == "theta_dot" and not prescribed:
-            C[row, vel_of[2]] = 1.0
-            out_names.append("theta_dot")
-        elif isinstance(spec, str) and spec in names[3:]:
-            C[row, o + names.index(spec) - 3] = 1.0
-            out_names.append(spec)
-        elif isinstance(spec, str) and spec.endswith("_dot") and spec[:-4] in names[3:]:
-            C[row, vel_of[names.index(spec[:-4])]] = 1.0
-            out_names.append(spec)
-        else:
-            raise OptionError(f"unknown output {spec!r} on a hub model: outputs are ('tip', k), 'theta' and 'theta_dot' "
-                              f"(free hub), and the coordinates {', '.join(names[3:])} (with '_dot' for rates)")
-    if len(set(out_names)) != len(out_names):
-        raise OptionError(f"an output is given twice: {out_names}")
+    pos_col = {int(i): o + k for k, i in enumerate(d)}
+    if with_theta:
+        pos_col[2] = 0
+    C, out_names = _output_matrix(mdl, outs, nx, pos_col, vel_of if not prescribed else
+                                  {i: c for i, c in vel_of.items() if i >= 3})
     D = np.zeros((len(outs), len(G)))
     return A, B, C, D, tuple(states), tuple(ins), tuple(out_names), w, mdl, nu0, nud0
 
@@ -260,38 +238,48 @@ def _linearize_free_spin(mdl, w, inputs, outputs) -> tuple:
     sname = {0: "xi_x", 1: "xi_y", 2: "phi"}
     state_names = [sname.get(k, names[k] if k < n else None) for k in keep[:len(keep) - n]]
     state_names += ["xi_x_dot", "xi_y_dot", "theta_dot"] + [nm + "_dot" for nm in names[3:]]
-    T = mdl.tip_matrix()
     pos = {k: j for j, k in enumerate(keep)}
-    C = np.zeros((len(outs), len(keep)))
-    out_names = []
-    for row, spec in enumerate(outs):
-        if spec == "tip" or (isinstance(spec, tuple) and len(spec) == 2 and spec[0] == "tip"):
-            k = 0 if spec == "tip" else spec[1]
-            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(mdl.appendages):
-                raise OptionError(f"output {spec!r}: the hub has appendages 0 to {len(mdl.appendages) - 1}")
-            for i in range(3, n):
-                C[row, pos[i]] = T[k, i]
-            out_names.append(f"tip@{int(k)}")
-        elif spec == "theta":
-            C[row, pos[2]] = 1.0
-            out_names.append("theta")
-        elif spec == "theta_dot":
-            C[row, pos[n + 2]] = 1.0
-            out_names.append("theta_dot")
-        elif isinstance(spec, str) and spec in names[3:]:
-            C[row, pos[names.index(spec)]] = 1.0
-            out_names.append(spec)
-        elif isinstance(spec, str) and spec.endswith("_dot") and spec[:-4] in names[3:]:
-            C[row, pos[n + names.index(spec[:-4])]] = 1.0
-            out_names.append(spec)
-        else:
-            raise OptionError(f"unknown output {spec!r} on a hub model: outputs are ('tip', k), 'theta' and 'theta_dot', "
-                              f"and the coordinates {', '.join(names[3:])} (with '_dot' for rates)")
-    if len(set(out_names)) != len(out_names):
-        raise OptionError(f"an output is given twice: {out_names}")
+    pos_col = ({2: pos[2]} if 2 in pos else {}) | {i: pos[i] for i in range(3, n)}
+    C, out_names = _output_matrix(mdl, outs, len(keep), pos_col, {i: pos[n + i] for i in range(2, n)})
     D = np.zeros((len(outs), len(ins)))
     R = _rot(0.0)
     nu0 = np.concatenate([R @ z0[0:2], [0.0], z0[3:n]])
     nud0 = np.concatenate([w * (_J @ z0[0:2]), [w], np.zeros(n - 3)])
     return A, B, C, D, tuple(state_names), tuple(ins), tuple(out_names), w, mdl, nu0, nud0
 
+
+def _output_matrix(mdl, outs, nx: int, pos_col: dict, vel_col: dict) -> tuple:
+    """(C, names) of the outputs ``outs`` of a hub model's linearisation: ``pos_col`` / ``vel_col`` map a
+    coordinate index of ν to the column of its position / rate state (absent: not a state): ('tip', k)
+    (appendage k's transverse tip deflection, from the tip matrix), 'theta', 'theta_dot', and the
+    deformation coordinates by name, with '_dot' for their rates."""
+    names = mdl.coordinate_names()
+    T = mdl.tip_matrix()
+    C = np.zeros((len(outs), nx))
+    out_names = []
+    for row, spec in enumerate(outs):
+        if spec == "tip" or (isinstance(spec, tuple) and len(spec) == 2 and spec[0] == "tip"):
+            k = 0 if spec == "tip" else spec[1]
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(mdl.appendages):
+                raise OptionError(f"output {spec!r}: the hub has appendages 0 to {len(mdl.appendages) - 1}")
+            for i in range(3, mdl.n):
+                C[row, pos_col[i]] = T[k, i]
+            out_names.append(f"tip@{int(k)}")
+        elif spec == "theta" and 2 in pos_col:
+            C[row, pos_col[2]] = 1.0
+            out_names.append("theta")
+        elif spec == "theta_dot" and 2 in vel_col:
+            C[row, vel_col[2]] = 1.0
+            out_names.append("theta_dot")
+        elif isinstance(spec, str) and spec in names[3:]:
+            C[row, pos_col[names.index(spec)]] = 1.0
+            out_names.append(spec)
+        elif isinstance(spec, str) and spec.endswith("_dot") and spec[:-4] in names[3:]:
+            C[row, vel_col[names.index(spec[:-4])]] = 1.0
+            out_names.append(spec)
+        else:
+            raise OptionError(f"unknown output {spec!r} on a hub model: outputs are ('tip', k), 'theta' and 'theta_dot' "
+                              f"(free hub), and the coordinates {', '.join(names[3:])} (with '_dot' for rates)")
+    if len(set(out_names)) != len(out_names):
+        raise OptionError(f"an output is given twice: {out_names}")
+    return C, out_names
