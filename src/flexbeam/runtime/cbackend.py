@@ -182,6 +182,29 @@ def _i(a, keep):
     return a.ctypes.data_as(_L)
 
 
+class _Staging:
+    """A float64 buffer per shape and its ctypes pointer, made once: the per-call arrays of the
+    repeated entry points (fb_deriv for SciPy's solvers, fb_reduced_full per sample) without a cast
+    per call."""
+
+    def __init__(self):
+        self._buf = {}
+
+    def get(self, shape):
+        """(buffer, pointer) of ``shape``."""
+        shape = tuple(shape)
+        if shape not in self._buf:
+            b = np.empty(shape)
+            self._buf[shape] = (b, b.ctypes.data_as(_P))
+        return self._buf[shape]
+
+    def put(self, a):
+        """Copy ``a`` into its buffer; its pointer."""
+        b, p = self.get(np.shape(a))
+        b[...] = a
+        return p
+
+
 class Library:
     """A model's built library with its ctypes entry points and the structs of its arguments."""
 
@@ -223,15 +246,7 @@ class Library:
 
     def deriv(self, mdl, LD, t, y, reduced=False, t_hi=1e300):
         """(ν̇, ν̈) at y from the C kernels (reduced: the reduced axial dofs)."""
-        M, k1 = self.model(mdl)
-        L, k2 = self.loads(LD, mdl)
-        y = np.ascontiguousarray(y, dtype=np.float64)
-        out = np.empty_like(y)
-        st = self.lib.fb_deriv(ctypes.byref(M), ctypes.byref(L), int(reduced), ctypes.c_double(t), y.ctypes.data_as(_P),
-                               out.ctypes.data_as(_P), ctypes.c_double(t_hi))
-        if st:
-            raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
-        return out
+        return self.deriv_fn(mdl, LD, reduced)(t, y, t_hi)
 
     def deriv_fn(self, mdl, LD, reduced=False):
         """f(t, y, t_hi) -> (ν̇, ν̈) from the C kernels, the structs made once (the load table by pointer:
@@ -239,16 +254,12 @@ class Library:
         M, k1 = self.model(mdl)
         L, k2 = self.loads(LD, mdl)
         fn, pM, pL, red = self.lib.fb_deriv, ctypes.byref(M), ctypes.byref(L), int(reduced)
-        buf = {}
+        y_in, out = _Staging(), _Staging()
 
         def f(t, y, t_hi=1e300):
             _ = (k1, k2, M, L)  # keep the arrays and structs alive
-            y = np.asarray(y, dtype=np.float64)
-            if y.shape not in buf:
-                b, o = np.empty(y.shape), np.empty(y.shape)
-                buf[y.shape] = (b, o, b.ctypes.data_as(_P), o.ctypes.data_as(_P))
-            b, o, pb, po = buf[y.shape]
-            b[...] = y
+            pb = y_in.put(y)
+            o, po = out.get(np.shape(y))
             st = fn(pM, pL, red, ctypes.c_double(t), pb, po, ctypes.c_double(t_hi))
             if st:
                 raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
@@ -280,16 +291,11 @@ class Library:
 
         nu, nud = np.empty(n), np.empty(n)
         p_nu, p_nud = nu.ctypes.data_as(_P), nud.ctypes.data_as(_P)
-        buf = {}  # yr's buffer and pointer, made on the first call (one per length): no casts per sample
+        yr_in = _Staging()
 
         def full(t, yr):
             _ = (k1, k2, M, L)  # keep the arrays and structs alive
-            yr = np.asarray(yr, dtype=np.float64)
-            if yr.shape not in buf:
-                b = np.empty(yr.shape)
-                buf[yr.shape] = (b, b.ctypes.data_as(_P))
-            b, pb = buf[yr.shape]
-            b[...] = yr
+            pb = yr_in.put(yr)
             st = fn(pM, pL, ctypes.c_double(t), pb, p_nu, p_nud, th)
             if st:
                 raise np.linalg.LinAlgError(STATUS.get(st, f"status {st}"))
