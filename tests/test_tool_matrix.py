@@ -65,10 +65,7 @@ def configurations(damped: bool) -> dict:
 
 
 #: (configuration, tool) -> a phrase of the refusal that docs/ARCHITECTURE.md lists
-REFUSED = {
-    ("bus with prescribed motion", "crosscheck"): "flexbeam crosscheck",
-    ("free bus, two arrays, loads, controller", "crosscheck"): "flexbeam crosscheck",
-}
+REFUSED: dict = {}
 TOOLS = ("linearize", "campbell", "crosscheck", "sweep", "animate", "plot")
 
 

@@ -336,7 +336,7 @@ def _add_crosscheck_parser(sub: Any) -> None:
     c = sub.add_parser(
         "crosscheck", help="compare a model with a geometrically exact ANCF beam (Exudyn)",
         description="Run SCENE with a model and with a free-free beam of Exudyn ANCF cable "
-        "elements (optional extra: pip install 'flexbeam[crosscheck]'), and write "
+        "elements (a hub scene: a rigid bus with clamped ANCF cable appendages) (optional extra: pip install 'flexbeam[crosscheck]'), and write "
         "DIR/model.csv, DIR/ancf.csv, DIR/ancf_refined.csv, DIR/report.md (distances, "
         "energy and angular-momentum balance, timings, convergence of the reference) and "
         "DIR/overlay.png.  See docs/crosscheck.md.")
@@ -358,9 +358,9 @@ def _add_crosscheck_parser(sub: Any) -> None:
     c.add_argument("--atol", type=_positive_float("--atol"), metavar="X",
                    help="absolute tolerance of the model run")
     c.add_argument("--elements", type=_count("--elements"), default=None, metavar="N",
-                   help="ANCF cable elements (default 32)")
+                   help="ANCF cable elements (default 32; a hub scene: per appendage, default 16)")
     c.add_argument("--step", type=_positive_float("--step"), default=None, metavar="H",
-                   help="RK4 step of the ANCF run [s] (default: just under its stability "
+                   help="RK4 step of the ANCF run [s] (a hub scene: its generalized-alpha step) (default: just under its stability "
                    "limit, a whole fraction of dt_out)")
     c.add_argument("--no-refine", dest="refine", action="store_false",
                    help="skip the refined ANCF run (2x elements, half the step) that estimates "
@@ -381,9 +381,6 @@ def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
 
     overrides = parse_set_options(args.overrides)
     scene = load_scene(args.scene, overrides)
-    from flexbeam.scenes.hub import free_beam_only
-
-    free_beam_only(scene, "flexbeam crosscheck")
     effects = parse_effects(args.effects) if args.effects is not None else None
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -438,7 +435,15 @@ def _cmd_crosscheck(args: argparse.Namespace, err: TextIO) -> int:
         for bar in bars.values():
             bar.close("done")
     files = xc.write_crosscheck(cc, out)
-    if not args.quiet:
+    if not args.quiet and hasattr(scene, "appendages"):
+        worst = cc.worst_tip()
+        d = cc.distance["tips"][worst]
+        acc = (f"{cc.convergence['tips'][worst]['position']['max']:.2g} m" if cc.convergence is not None
+               else "not estimated (--no-refine)")
+        _note(err, f"crosscheck {scene.name}: model {cc.model.name} ({cc.model.status}) vs {cc.ancf.name} "
+              f"({cc.ancf.status}): max distance {d['position']['max']:.3g} m at {worst}, reference accuracy {acc}; "
+              f"model CPU {cc.model.cpu_time:.3g} s, ANCF CPU {cc.ancf.cpu_time:.3g} s -> {files['report']}")
+    elif not args.quiet:
         d = cc.distance["points"]
         worst = max(("l", "m", "r"), key=lambda p: d[p]["position"]["max"])
         acc = (f"{cc.convergence['points'][worst]['position']['max']:.2g} m"

@@ -352,15 +352,21 @@ def crosscheck(scene, model="F", *, n_axial=None, n_bending=None, effects=None, 
     (the accuracy of the reference).  progress: callable(stage, t, t_end) with stage 'model',
     'ancf' or 'refined'.  basis: the model's basis (flexbeam.simulate's: 'load-adapted' for point
     moments). The scene's point moments, controllers (closed on both sides), damping (β), sections and
-    lumped bodies are on both sides.
+    lumped bodies are on both sides. A hub scene (flexbeam.scenes.hub.HubScene) is cross-checked against a
+    rigid bus with ANCF cable appendages (:func:`flexbeam.references.crosscheck_hub.crosscheck_hub`: elements
+    per appendage, default 16; step: the generalized-α step; ``safety`` does not apply) and returns a
+    :class:`flexbeam.references.crosscheck_hub.HubCrosscheck`.
     """
     if isinstance(scene, str):
         from flexbeam.scenes import load_scene
 
         scene = load_scene(scene)
-    from flexbeam.scenes.hub import free_beam_only
+    if hasattr(scene, "appendages"):  # a hub scene: the bus with cable appendages (references.crosscheck_hub)
+        from flexbeam.references.crosscheck_hub import crosscheck_hub
 
-    free_beam_only(scene, "the ANCF cross-check")
+        return crosscheck_hub(scene, model, n_axial=n_axial, n_bending=n_bending, effects=effects, method=method,
+                              rtol=rtol, atol=atol, elements=elements, step=step, refine=refine, progress=progress,
+                              basis=basis)
     _exudyn()  # fail before the model run when Exudyn is missing
     elements = DEFAULT_ELEMENTS if elements is None else elements
     member = getattr(scene, "member", None)
@@ -392,6 +398,10 @@ def crosscheck(scene, model="F", *, n_axial=None, n_bending=None, effects=None, 
 def write_crosscheck(cc: "Crosscheck", out_dir) -> dict:
     """Write model.csv, ancf.csv (+ .meta.json sidecars), ancf_refined.csv, report.md and
     overlay.png into ``out_dir`` (created if missing); returns {name: path}."""
+    if not isinstance(cc, Crosscheck):  # a hub scene's (references.crosscheck_hub.HubCrosscheck)
+        from flexbeam.references.crosscheck_hub import write_hub_crosscheck
+
+        return write_hub_crosscheck(cc, out_dir)
     from flexbeam.references.crosscheck_report import write_crosscheck as _write
 
     return _write(cc, out_dir)
