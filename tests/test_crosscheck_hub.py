@@ -20,7 +20,8 @@ import flexbeam
 from flexbeam.references.ancf import exudyn_available
 from flexbeam.scenes import AttitudeController, GeneralizedLoad, PointForce, PointMoment
 from flexbeam.scenes.hub import Appendage, ConstantRate, Hub, HubScene, kane_beam, kane_scene
-from flexbeam.scenes.profiles import Constant, CosineTorque, Pulse, Slew
+from flexbeam.scenes.profiles import Constant, CosineTorque, Pulse
+from flexbeam.reports.hub_crosscheck import controller_variants, slew_scene
 from flexbeam.structure.modes import Beam
 
 needs_exudyn = pytest.mark.skipif(not exudyn_available(), reason="the crosscheck needs the optional extra "
@@ -32,17 +33,6 @@ def _two_arms(hub=Hub(0.5, 50.0, 20.0), beam=None, **kw) -> HubScene:
     kw.setdefault("t_end", 1.0)
     kw.setdefault("dt_out", 0.05)
     return HubScene("bus", "", hub, (Appendage(arm, 0.0, "north"), Appendage(arm, math.pi, "south")), **kw)
-
-
-def slew_scene(beta: float = 0.0, t_end: float = 12.0) -> HubScene:
-    """A bus (300 kg, 400 kg m²) with two 10 m arrays slews 0.5 rad in 8 s under a 10 Hz PD on its angle,
-    while a thruster at the tip of the array mounted at π pushes across it (2 N peak, cosine in 4 s; its body frame
-    is that array's mount frame, turned by π from the bus's)."""
-    arm = dataclasses.replace(kane_beam(), damping=beta)
-    pd = AttitudeController(Slew(0.5, 0.0, 8.0), kp=600.0, kd=900.0, sample_rate=10.0, label="slew")
-    return HubScene("bus-slew", "", Hub(1.0, 300.0, 400.0),
-                    (Appendage(arm, 0.0, "north"), Appendage(arm, math.pi, "south")), t_end=t_end, dt_out=0.05,
-                    point_forces=(PointForce(10.0, "body", fy=CosineTorque(2.0, 4.0), member=1),), controllers=(pd,))
 
 
 # ============================================================================================
@@ -189,31 +179,19 @@ def test_the_model_follows_the_ancf_bus_and_a_wrong_model_does_not():
     assert dw["deflection"]["max"] > 10 * d["deflection"]["max"], (dw["deflection"]["max"], d["deflection"]["max"])
 
 
-def _controller_variants() -> dict:
-    ref = Slew(0.5, 0.0, 8.0)
-    return {
-        "star tracker at an array tip, bus torque": (AttitudeController(
-            ref, kp=600.0, kd=900.0, sample_rate=10.0, sensor="tangent", sensor_x=10.0, sensor_appendage="south",
-            label="c"), None),
-        "bus angle, wheel on an array (load-adapted basis)": (AttitudeController(
-            ref, kp=600.0, kd=900.0, sample_rate=10.0, actuator="point_moment", actuator_x=3.0,
-            actuator_appendage="south", label="c"), "load-adapted"),
-    }
-
-
 @needs_exudyn
-@pytest.mark.parametrize("case", list(_controller_variants()))
+@pytest.mark.parametrize("case", list(controller_variants()))
 def test_the_controllers_sensors_and_actuators_are_the_same_on_the_ancf_bus(case):
-    """A star tracker on an array (the tangent angle at its tip) and a wheel on an array (a point-moment
+    """A star tracker on an array (the tangent angle 2 m out) and a wheel on an array (a point-moment
     actuator, the model on the load-adapted basis): the loop is closed on both sides, the commands agree within
     1 % and the tips within 1 % of their deflection."""
     from flexbeam.references.crosscheck import crosscheck
 
-    pd, basis = _controller_variants()[case]
+    pd, basis = controller_variants()[case]
     sc = dataclasses.replace(slew_scene(t_end=2.0), controllers=(pd,))
     cc = crosscheck(sc, "F", n_bending=6, n_axial=0, refine=False, basis=basis)
     assert cc.ancf.ok and cc.model.status == "success"
-    u_a, u_m = cc.ancf.control["c"]["command"], cc.model.result.control.signals["c"]["command"]
+    u_a, u_m = cc.ancf.control["slew"]["command"], cc.model.result.control.signals["slew"]["command"]
     assert np.max(np.abs(u_a - u_m)) < 1e-2 * np.max(np.abs(u_m))
     for tip, d in cc.distance["tips"].items():
         assert d["deflection"]["max"] < 1e-2 * d["peak_deflection"], (tip, d)
@@ -253,3 +231,56 @@ def test_a_bus_with_two_arrays_under_a_closed_loop_slew_agrees_with_ancf(beta):
         d0 = compare_hub_runs(undamped.columns(), cc.ancf.columns(), 2)["tips"]
         for tip, d in cc.distance["tips"].items():
             assert d["deflection"]["max"] < 0.25 * d0[tip]["deflection"]["max"], (tip, d, d0[tip])
+
+
+def test_the_doc_section_is_the_rendering_of_the_data():
+    """docs/crosscheck.md's hub section is what flexbeam.reports.hub_crosscheck renders from
+    docs/data/hub_crosscheck.json, and the figure it links is committed and renders from the data."""
+    import json
+    from pathlib import Path
+
+    from flexbeam.reports import hub_crosscheck as hx
+
+    root = Path(__file__).resolve().parents[1]
+    data = json.loads((root / hx.DATA).read_text())
+    assert hx.doc_section((root / hx.DOC).read_text()) == hx.render_markdown(data)
+    assert (root / hx.FIGURE).exists()
+    assert {c["name"] for c in data["cases"]} == {n for n, _, _ in hx.cases()}
+
+
+def test_the_figure_renders_from_the_data(tmp_path):
+    import json
+    from pathlib import Path
+
+    from flexbeam.reports import hub_crosscheck as hx
+
+    data = json.loads((Path(__file__).resolve().parents[1] / hx.DATA).read_text())
+    assert hx.render_figure(data, tmp_path / "f.png").stat().st_size > 10_000
+
+
+@needs_exudyn
+def test_an_array_with_sections_and_a_tip_body_on_the_ancf_bus():
+    """One array a stepped member (two pieces of different mass and stiffness) with a 2 kg tip body (the
+    model on the clamped member's finite-element modes, the reference on cables with the pieces' properties and
+    the body at the tip node): F follows the reference within 1 % of the tip deflection, and the bus turns as
+    the reference's."""
+    from flexbeam.references.crosscheck import crosscheck
+    from flexbeam.structure import LumpedBody, Section
+
+    sc = slew_scene(t_end=2.0)
+    stepped = Appendage(Beam(length=10.0, mass=12.0, area=4e-4, inertia=2e-7, youngs_modulus=7e10), math.pi, "south",
+                        bodies=(LumpedBody(10.0, 2.0, 0.1),),
+                        sections=(Section(0.0, 5.0, 1.5, 2.8e7, 2.0e4), Section(5.0, 10.0, 0.9, 2.8e7, 1.2e4)))
+    sc = dataclasses.replace(sc, appendages=(sc.appendages[0], stepped))
+    cc = crosscheck(sc, "F", n_bending=6, n_axial=0, refine=False)
+    assert cc.ancf.ok and cc.model.status == "success"
+    for tip, d in cc.distance["tips"].items():
+        assert d["deflection"]["max"] < 1e-2 * d["peak_deflection"], (tip, d)
+    assert cc.distance["theta"]["max"] < 1e-3 * np.max(np.abs(cc.ancf.bus[:, 2]))
+    # the reference carries the body: without it the stepped array's tip is elsewhere
+    bare = dataclasses.replace(sc, appendages=(sc.appendages[0], dataclasses.replace(stepped, bodies=())))
+    from flexbeam.references.ancf_bus import simulate_ancf_hub
+    from flexbeam.references.crosscheck_hub import compare_hub_runs
+
+    d_bare = compare_hub_runs(simulate_ancf_hub(bare).columns(), cc.ancf.columns(), 2)["tips"]["tip_2"]
+    assert d_bare["deflection"]["max"] > 10 * cc.distance["tips"]["tip_2"]["deflection"]["max"]
