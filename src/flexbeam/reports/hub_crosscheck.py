@@ -154,6 +154,11 @@ def render_markdown(data: dict) -> str:
             cpu = " / ".join(f"{c['cpu'][k]:.0f}" for k in ("model", "ancf", "refined")) if j == 0 else ""
             lines.append(f"| {head} | {tip} | {_g(v['deflection'])} | {_g(v['refined_deflection'])} | "
                          f"{v['peak_deflection']:.3f} | {_g(v['position'])} | {c['travel']:.2f} | {cmd} | {cpu} |")
+    ratios = [v["deflection"] / v["refined_deflection"] for c in data["cases"] for v in c["tips"].values()]
+    lines += ["", f"The model's distance is {min(ratios):.1f}–{max(ratios):.1f}× the reference's own change on refinement: "
+              "at this mesh F is as close to the reference as the reference's resolution can tell, except where the "
+              "model truncates a load (the figure: the thruster's array while it fires, 0–4 s, where 6 clamped modes "
+              "leave the static deflection of the higher ones)."]
     k = data["kane"]
     lines += ["", f"Kane's spin-up (Ω_s = 6 rad/s, 5 s, {k['elements']} elements, h = {k['step']:g} s) on the driven "
               f"bus equals the ground-clamped reference of docs/hub.md to {_g(k['tip_v'])} m in the tip deflection "
