@@ -125,7 +125,7 @@ def test_slew_flexible_models_expose_what_the_rigid_tuning_misses():
     assert res[1.5][0] < 1e-9 and res[1.5][2] < 1e-9          # symmetric modes not excited
     assert res[1.5][1] > 2.0 * res[0.1][1]                    # high bandwidth: more residual vibration
     # Un and Sz show the same mode-2 vibration (the slew is slow: the coupling effects are small); F's
-    # axial dofs and stiffening change it by about 10 % (measured: 0.300 vs 0.330 mm)
+    # axial dofs and stiffening change it by about 10 % (the numbers: docs/data/control_linearization.json, "slew")
     other = {model: _residual(flexbeam.simulate(builtin_scene("slew", bandwidth=1.5), model, n_bending=4,
                                                  backend=COMPILED, method="DOP853"), 80.0)[1]
              for model in ("Un", "Sz")}
