@@ -7,7 +7,8 @@
 is measured here: the record is the measurement.  tests/test_sweeps_report.py checks doc == render.
 
 Not rendered (the doc says so): the model table and the advisor paragraphs are read from the
-sweep's results.csv / advisor.csv, which are not committed (like the other CSVs of docs/data).
+sweep's results.csv / advisor.csv, which are not committed (like the other CSVs of docs/data); the
+record holds only the spec and the totals (counts, times), no per-run rows to derive them from.
 """
 
 from __future__ import annotations
