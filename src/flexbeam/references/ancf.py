@@ -596,12 +596,13 @@ class _AncfLoop:
     """The scene's [[controller]] tables closed on the ANCF beam: the same PD laws
     (flexbeam.runtime.control.PDController), sampled at the same instants t_k = k / sample_rate (RK4
     step boundaries), their commands held until t_{k+1} as loads of the same kind (a torque, a couple,
-    a point moment at the same station)."""
+    a point moment at the same station). ``appendages``: a hub scene's appendage labels (the stations are then
+    (appendage, x), flexbeam.references.ancf_bus)."""
 
-    def __init__(self, scene, step: float):
+    def __init__(self, scene, step: float, appendages=None):
         from flexbeam.runtime.control import PDController
 
-        self.ctrls = [PDController(sp) for sp in scene.controllers]
+        self.ctrls = [PDController(sp, appendages) for sp in scene.controllers]
         self.every = []
         for sp in scene.controllers:
             n = 1.0 / (sp.sample_rate * step)
@@ -610,7 +611,7 @@ class _AncfLoop:
                 raise OptionError(f"controller {sp.label!r}: its sample period is not a whole number of RK4 steps")
             self.every.append(k)
 
-    def sample(self, k_step: int, t: float, meas, loads: AncfLoads, force: bool = False) -> None:
+    def sample(self, k_step: int, t: float, meas, loads, force: bool = False) -> None:
         due = [i for i, n in enumerate(self.every) if force or k_step % n == 0]
         if not due:
             return

@@ -55,9 +55,9 @@ from typing import Callable
 import numpy as np
 
 from flexbeam.errors import OptionError, ParameterError, SolverError
-from flexbeam.references.ancf import AncfMesh, _add_cable, _exudyn, _rk4_settings, common_step, exudyn_energies, \
+from flexbeam.references.ancf import AncfMesh, _AncfLoop, _add_cable, _exudyn, _rk4_settings, common_step, exudyn_energies, \
     exudyn_version
-from flexbeam.references.ancf_hub import NEWTON_REL_TOL, SPECTRAL_RADIUS
+from flexbeam.references.ancf_hub import NEWTON_REL_TOL, SPECTRAL_RADIUS, _newton_iterations, solve_outcome
 
 __all__ = ["AncfHubResult", "simulate_ancf_hub", "default_hub_step", "DEFAULT_HUB_ELEMENTS"]
 
@@ -262,35 +262,6 @@ class _HubMeasurement:
         return float(r1[0] * v1[1] - r1[1] * v1[0]) / float(r1 @ r1)
 
 
-class _HubLoop:
-    """The scene's [[controller]] tables closed on the ANCF hub (see the module docstring)."""
-
-    def __init__(self, scene, step: float):
-        from flexbeam.runtime.control import PDController
-
-        labels = [a.label for a in scene.appendages]
-        self.ctrls = [PDController(sp, labels) for sp in scene.controllers]
-        self.every = []
-        for sp in scene.controllers:
-            n = 1.0 / (sp.sample_rate * step)
-            k = int(round(n))
-            if k < 1 or abs(n - k) > 1e-6 * n:  # pragma: no cover - the step is chosen to fit (common_step)
-                raise OptionError(f"controller {sp.label!r}: its sample period is not a whole number of steps")
-            self.every.append(k)
-
-    def sample(self, k_step: int, t: float, meas, loads: _HubLoads, force: bool = False) -> None:
-        due = [i for i, n in enumerate(self.every) if force or k_step % n == 0]
-        if not due:
-            return
-        for i in due:
-            self.ctrls[i].last = self.ctrls[i](t, meas)
-        total: dict = {}
-        for c in self.ctrls:
-            for key, u in getattr(c, "last", {}).items():
-                total[key] = total.get(key, 0.0) + float(u)
-        loads.hold(total)
-
-
 @dataclass
 class AncfHubResult:
     """Samples of one ANCF hub run (the columns of a model's hub Result)."""
@@ -488,7 +459,7 @@ def simulate_ancf_hub(scene, elements: int = DEFAULT_HUB_ELEMENTS, step: float |
         off += ap.n
     bus = off
     loads = _HubLoads(scene, apps, n_coord, bus)
-    loop = _HubLoop(scene, step) if scene.controllers else None
+    loop = _AncfLoop(scene, step, [a.label for a in scene.appendages]) if scene.controllers else None
     ref0 = np.zeros(n_coord)  # the reference values of every coordinate: apps' rows, the bus at θ0
     for ap in apps:
         ref0[ap.offset:ap.offset + ap.n] = ap.ref.reshape(-1)
@@ -609,17 +580,7 @@ def simulate_ancf_hub(scene, elements: int = DEFAULT_HUB_ELEMENTS, step: float |
             ok, status, message = False, "failed", f"Exudyn failed: {exc}"
         finally:
             exu.config.printToConsole = to_console
-        exc = st["exc"]
-        if isinstance(exc, KeyboardInterrupt):
-            raise exc
-        if exc is not None:
-            raise SolverError(f"the ANCF hub run failed at t = {st['k'] * step:.6g} s: "
-                              f"{type(exc).__name__}: {exc}") from exc
-        if st["status"] != "success":
-            status, message = st["status"], st["message"]
-        elif not ok and status == "success":
-            status, message = "failed", f"Exudyn SolveDynamic failed at t = {st['k'] * step:.6g} s"
-    from flexbeam.references.ancf_hub import _newton_iterations
+        status, message = solve_outcome(st, ok, status, message, step, "the ANCF hub run")
 
     newton = _newton_iterations(mbs)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0

@@ -244,6 +244,22 @@ def _newton_iterations(mbs) -> int:
         return 0
 
 
+def solve_outcome(st: dict, ok: bool, status: str, message: str, step: float, what: str) -> tuple[str, str]:
+    """(status, message) after a guarded SolveDynamic: an exception kept by a user function is raised again
+    (KeyboardInterrupt as itself, anything else as a SolverError naming ``what`` and the time), a stop asked
+    by the post-step check (st['status']) is reported, and a failed solve becomes 'failed'."""
+    exc = st["exc"]
+    if isinstance(exc, KeyboardInterrupt):
+        raise exc
+    if exc is not None:
+        raise SolverError(f"{what} failed at t = {st['k'] * step:.6g} s: {type(exc).__name__}: {exc}") from exc
+    if st["status"] != "success":
+        return st["status"], st["message"]
+    if not ok and status == "success":
+        return "failed", f"Exudyn SolveDynamic failed at t = {st['k'] * step:.6g} s"
+    return status, message
+
+
 def simulate_hub(profile: HubProfile, beam: Beam | None = None, *, radius: float = 0.0,
                  elements: int = DEFAULT_ELEMENTS, step: float = DEFAULT_STEP,
                  t_end: float = KANE_T_END, dt_out: float = 0.05,
@@ -409,17 +425,7 @@ def simulate_hub(profile: HubProfile, beam: Beam | None = None, *, radius: float
             ok, status, message = False, "failed", f"Exudyn failed: {exc}"
         finally:
             exu.config.printToConsole = to_console
-        exc = st["exc"]
-        if isinstance(exc, KeyboardInterrupt):
-            raise exc
-        if exc is not None:
-            raise SolverError(f"the hub run failed at t = {st['k'] * step:.6g} s: "
-                              f"{type(exc).__name__}: {exc}") from exc
-        if st["status"] != "success":
-            status, message = st["status"], st["message"]
-        elif not ok and status == "success":
-            status, message = "failed", (f"Exudyn SolveDynamic failed at t = "
-                                         f"{st['k'] * step:.6g} s")
+        status, message = solve_outcome(st, ok, status, message, step, "the hub run")
     newton = _newton_iterations(mbs)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     if progress is not None:
