@@ -59,6 +59,7 @@ import numpy as np
 
 from flexbeam.errors import OptionError
 from flexbeam.runtime.model import EFFECTS, PRESETS
+from flexbeam.scenes.profiles import Profile
 from flexbeam.structure.modes import axial_frequencies, bending_frequencies, first_bending_frequency, modal_integrals, point_eval
 
 #: the reference the advice is measured against: F with these mode counts
@@ -67,6 +68,19 @@ REFERENCE_BENDING = 10
 #: bending modes of the pilot run (at least the highest perturbed mode)
 PILOT_BENDING = 4
 PILOT_RTOL = 1e-6
+#: under point moments free-free modes converge slowly (the displacement like 1/n², docs/control.md):
+#: a scene with point moments is advised against F with PM_REFERENCE_BENDING bending modes (the
+#: candidates go up to it), and the predicted response of the modes beyond it, up to PM_TAIL_BENDING,
+#: is added to every candidate's error (the reference's own truncation), so the prediction bounds the
+#: error against the converged answer (validated against F with PM_CHECK_BENDING modes)
+PM_REFERENCE_BENDING = 20
+PM_TAIL_BENDING = 40
+PM_CHECK_BENDING = 30
+#: a closed loop whose pilot's flexible energy in the last quarter of the run exceeds this many times
+#: its largest in the first half is taken as growing (spillover): the reference is advised
+LOOP_GROWTH = 2.0
+#: relative frequency error of a mode left out, for the phase of its free vibration (_free_vibration)
+PHASE_COHERENCE = 0.01
 #: largest bending / axial mode counts the advisor considers
 MAX_BENDING = REFERENCE_BENDING
 MAX_AXIAL = REFERENCE_AXIAL
@@ -169,12 +183,83 @@ def _check_tol(name, v):
 
 
 # ------------------------------------------------------------------------------------------------
+# a closed loop as the open-loop loads it commanded along the pilot
+# ------------------------------------------------------------------------------------------------
+class _Held(Profile):
+    """A zero-order-hold profile: ``values[k]`` from ``times[k]`` on (0 before the first instant), the
+    held command of a controller along the pilot run (the profile interface of flexbeam.scenes.profiles)."""
+
+    kind = "held"
+
+    def __init__(self, times, values):
+        self.times = tuple(float(v) for v in times)
+        self.values = tuple(float(v) for v in values)
+
+    def __call__(self, t: float) -> float:
+        import bisect
+
+        i = bisect.bisect_right(self.times, t) - 1
+        return self.values[i] if i >= 0 else 0.0
+
+    @property
+    def breakpoints(self):
+        return self.times
+
+    @property
+    def support(self):
+        return (self.times[0], math.inf) if any(self.values) else (0.0, 0.0)
+
+    @property
+    def is_zero(self) -> bool:
+        return not any(self.values)
+
+    def scaled(self, c):
+        return _Held(self.times, [c * v for v in self.values])
+
+    def describe(self) -> str:
+        return f"held command at {len(self.times)} sample instants"
+
+    def to_dict(self) -> dict:
+        return {"kind": "held", "t": list(self.times), "value": list(self.values)}
+
+
+def open_loop_equivalent(scene, res):
+    """The scene with its controllers replaced by the loads they commanded along the run ``res`` (its
+    ``res.control``): the held command of each actuator as a zero-order-hold profile — a torque as a
+    generalized load on θ, a couple as body-frame forces ∓u/L at the ends, a point moment at its
+    station. The advisor's error channels see a closed loop through it (module docstring)."""
+    from flexbeam.runtime.control import actuator_name
+    from flexbeam.scenes import GeneralizedLoad, PointForce, PointMoment
+
+    rec = res.control
+    forces, gen, moments = list(scene.point_forces), list(scene.generalized), list(scene.point_moments)
+    L = scene.beam.length
+    done = set()
+    for ct in scene.controllers:
+        key = ("point_moment", float(ct.actuator_x)) if ct.actuator == "point_moment" else ct.actuator
+        nm = actuator_name(key)
+        if nm in done:  # the record holds the total command of an actuator
+            continue
+        done.add(nm)
+        u = _Held(rec.t, rec.commands[nm])
+        if ct.actuator == "torque":
+            gen.append(GeneralizedLoad("theta", u, f"commanded torque ({ct.label})"))
+        elif ct.actuator == "couple":
+            forces += [PointForce(-0.5 * L, "body", fy=u.scaled(-1.0 / L), label="commanded couple (left)"),
+                       PointForce(0.5 * L, "body", fy=u.scaled(1.0 / L), label="commanded couple (right)")]
+        else:
+            moments.append(PointMoment(float(ct.actuator_x), u, f"commanded point moment ({ct.label})"))
+    return dataclasses.replace(scene, point_forces=tuple(forces), generalized=tuple(gen),
+                               point_moments=tuple(moments), controllers=())
+
+
+# ------------------------------------------------------------------------------------------------
 # the pilot and the quantities along it
 # ------------------------------------------------------------------------------------------------
 class _Along:
     """Samples of the pilot run and of the scene's loads on them."""
 
-    def __init__(self, scene, res, I, nb_ref, na_ref):
+    def __init__(self, scene, res, I, nb_ref, na_ref, commanded=()):
         beam = scene.beam
         self.beam = beam
         mdl = res.model
@@ -245,8 +330,57 @@ class _Along:
                 k = int(g.dof[1:]) - 1
                 if k < na_ref:
                     self.gen_q[:, k] += v
+        # point moments (a wheel or a moment actuator at x): virtual work M·δ(θ + ∂u₂/∂x), so
+        # F_θ = M and F_η = φ'(x)ᵀM, state-independent in every model (no arm, no axial part, no
+        # geometric stiffness): they enter the generalized loads on θ and η, and through these every
+        # channel that uses the load projections (quasi-static response, modal truncation)
+        pm = list(getattr(scene, "point_moments", ()))
+        self.xm = np.array([p.x for p in pm])
+        self.Pm = point_eval(beam, tuple(self.xm), na_ref, nb_ref) if pm else None
+        self.mom = np.zeros((n, len(pm)))
+        for j, p in enumerate(pm):
+            self.mom[:, j] = [p.moment(tt) for tt in t]
+        # the η-loads whose time history sets the free vibration of the modes left out (the point
+        # moments' and, in a closed loop, the commanded loads): _free_vibration, not the doubling rule
+        self.hist_eta = np.zeros((n, nb_ref))
+        if pm:
+            self.gen_theta += self.mom.sum(axis=1)
+            self.hist_eta += self.mom @ np.asarray(self.Pm.dphi)
+            self.gen_eta += self.hist_eta
+        com = list(commanded)  # the point forces a controller commanded (already in by @ Pl.phi)
+        if com:
+            self.hist_eta += self.by[:, com] @ np.asarray(self.Pl.phi)[com]
+        self.pm_tail = np.zeros((n, len(self.xs)))
+        if pm:
+            self.pm_tail = _moment_tail(beam, self, nb_ref)
         Qp = self.Qp + self.gen_eta[:, :npil]
         self.eta_qs = np.where(self._Kd > 0, Qp / np.where(self._Kd > 0, self._Kd, 1.0), 0.0)
+
+
+def _moment_tail(beam, al, nb_ref):
+    """(n, np): the response of the free-free modes nb_ref < k <= PM_TAIL_BENDING at the tracked
+    points, in a scene with point moments: to the moments, φ_k'(x_m) M / K_k(θ̇) quasi-static plus the
+    free vibration its history leaves (_free_vibration), and to the stiffening coupling θ̇²G with the
+    pilot's modes (doubled, as in _static_truncation); their displacement and their share of w_c.
+    The displacement under a concentrated moment converges like 1/n² (the slope there like 1/n,
+    docs/control.md): this is the reference's own truncation, shared by every candidate."""
+    nt = PM_TAIL_BENDING
+    if nt <= nb_ref:
+        return np.zeros((len(al.t), len(al.xs)))
+    I2 = modal_integrals(beam, 0, nt)
+    sl = slice(nb_ref, nt)
+    npil = al.np_
+    Kd = (np.diag(I2.Kphi)[None, sl] + (al.thd**2)[:, None]
+          * (np.diag(I2.G) - np.diag(I2.Mphiphi) - np.diag(I2.Rphiphi))[None, sl])
+    Kd = np.where(Kd > 0, Kd, np.inf)
+    s = (al.mom @ np.asarray(point_eval(beam, tuple(al.xm), 0, nt).dphi)[:, sl]) / Kd
+    A = _free_vibration(al.t, np.where(np.isfinite(Kd), Kd, 0.0), s)
+    eta_s = s - 2.0 * (al.thd**2)[:, None] * (al.eta @ np.asarray(I2.G)[sl, :npil].T) / Kd
+    Pt = point_eval(beam, tuple(al.xs), 0, nt)
+    phi = np.asarray(Pt.phi)[:, sl]  # (np, m)
+    v = np.einsum("ti,jik->tjk", al.eta, np.asarray(Pt.C)[:, :npil, sl])  # (n, np, m)
+    return (np.abs(eta_s @ phi.T) + A @ np.abs(phi).T
+            + np.abs(np.einsum("tjk,tk->tj", v, eta_s)) + np.einsum("tjk,tk->tj", np.abs(v), A))
 
 
 def worst_of(group) -> float:
@@ -342,6 +476,32 @@ def _axial_quasistatic(al, I, Pl):
     return Fq / K44, spin / K44
 
 
+def _free_vibration(t, Kd, s):
+    """(n, m) amplitude of the free vibration that the history of a quasi-static response s(t) (n, m)
+    leaves in undamped modes of (diagonal) stiffness Kd(t) (n, m; mass-normalised). By Duhamel's
+    integral η_k − s_k = −∫ cos(ω_k(t − τ)) ds_k(τ): the increments of s between samples, taken as
+    steps, add as Δs e^{−iφ_k(τ)}, φ_k = ∫ω_k dt (exact for piecewise-constant loads: a step from 0
+    leaves |s|, the doubling of a suddenly applied load; little for a slow load). The phase of a mode
+    left out is known only to a relative frequency error PHASE_COHERENCE, so increments more than
+    1/PHASE_COHERENCE rad of phase apart add by magnitude (a reversal +s → −s then leaves up to 3|s|
+    more, whatever the spacing): coherent within blocks of that phase, magnitudes across them."""
+    ds = np.diff(s, axis=0, prepend=np.zeros((1, s.shape[1])))  # the first sample: a step from 0
+    ph = _cumtrapz(np.sqrt(np.maximum(Kd, 0.0)), t)
+    z = ds * np.exp(-1j * ph)
+    out = np.zeros(s.shape)
+    for k in range(s.shape[1]):
+        blk = np.floor(PHASE_COHERENCE * ph[:, k]).astype(np.int64)
+        start = np.flatnonzero(np.r_[True, blk[1:] != blk[:-1]])  # first sample of each block
+        cz = np.cumsum(z[:, k])
+        base = np.r_[0.0, cz[start[1:] - 1]]  # the sum before each block
+        idx = np.cumsum(np.r_[True, blk[1:] != blk[:-1]]) - 1  # block of each sample
+        part = cz - base[idx]
+        totals = np.abs(np.r_[cz[start[1:] - 1], cz[-1]] - base)  # each block's coherent sum
+        done = np.r_[0.0, np.cumsum(totals)[:-1]]  # the blocks before
+        out[:, k] = done[idx] + np.abs(part)
+    return out
+
+
 def _static_truncation(al, I, Pl, Pt, nb_ref, Kg=None):
     """(n, np, nb_ref + 1) array: for every n_b = 0..nb_ref, the predicted point error of leaving out
     the bending modes n_b < k <= nb_ref: their displacement φ_k η_k and their share of the
@@ -363,8 +523,14 @@ def _static_truncation(al, I, Pl, Pt, nb_ref, Kg=None):
     Kd = np.diag(I.Kphi)[None, :] + (al.thd**2)[:, None] * (np.diag(I.G) - np.diag(I.Mphiphi) - np.diag(I.Rphiphi))[None, :]
     Kd = Kd + np.einsum("tii->ti", Kg)
     Kd = np.where(Kd > 0, Kd, np.inf)
-    eta_s = 2.0 * Q / Kd  # (n, nb_ref), static response with the dynamic amplification
+    # the η-loads of al.hist_eta (point moments, commanded loads) by their history: quasi-static part
+    # plus the free vibration their changes leave (_free_vibration); the others doubled, as validated
+    s_hist = al.hist_eta / Kd
+    A = (_free_vibration(al.t, np.where(np.isfinite(Kd), Kd, 0.0), s_hist) if np.any(al.hist_eta)
+         else np.zeros_like(s_hist))
+    eta_s = 2.0 * (Q - al.hist_eta) / Kd + s_hist  # (n, nb_ref), static response with the dynamic amplification
     eta_s[:, :npil] = al.eta  # the pilot's own modes: their actual motion
+    A[:, :npil] = 0.0
     phi_t = np.asarray(Pt.phi)
     disp = eta_s[:, None, :] * phi_t[None, :, :]  # (n, np, nb_ref)
     v = np.einsum("ti,jik->tjk", al.eta, np.asarray(Pt.C)[:, :npil, :])  # Σ_i η_i C_ik(x_j)
@@ -373,8 +539,17 @@ def _static_truncation(al, I, Pl, Pt, nb_ref, Kg=None):
     def tails(c):
         return np.abs(np.cumsum(c[:, :, ::-1], axis=2)[:, :, ::-1])
 
+    def mag_tails(c):  # the free vibrations have unknown phases: their magnitudes add
+        return np.cumsum(np.abs(c)[:, :, ::-1], axis=2)[:, :, ::-1]
+
     out = np.zeros((n, phi_t.shape[0], nb_ref + 1))
-    out[:, :, :nb_ref] = tails(disp) + tails(cross)
+    out[:, :, :nb_ref] = tails(disp) + tails(cross) + mag_tails(A[:, None, :] * phi_t[None]) \
+        + mag_tails(A[:, None, :] * v)
+    # the magnitude of each left-out mode (the rotation channel below): quasi-static and free parts
+    eta_s = eta_s + np.where(eta_s < 0, -A, A)
+    # the point moments' static response of the modes beyond the reference's nb_ref (free-free modes
+    # converge slowly under a concentrated moment): a share of the error of every mode count
+    out += al.pm_tail[:, :, None]
     # the modes left out also change the moment of the loads (deformed arms) and m33: rotation channel
     if Pl is not None:
         u2l = eta_s[:, None, :] * np.asarray(Pl.phi)[None, :, :]  # (n, nl, nb_ref)
@@ -503,16 +678,11 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                           "(its pilot run and error channels are built on it); choose the model yourself — for a "
                           "spin-up beyond the first clamped-free frequency the first-order effects (foreshortening) "
                           "are needed, see docs/hub.md")
-    if getattr(scene, "controllers", ()):
-        raise OptionError(f"scene {scene.name!r} has controllers ([[controller]]): the advisor estimates the errors "
-                          "from the scene's open-loop loads and does not model a closed loop yet; choose --model and "
-                          "--n-bending yourself (docs/control.md)")
-    if getattr(scene, "point_moments", ()):
-        raise OptionError(f"scene {scene.name!r} has point moments ([[load]] type = 'point_moment'): the advisor "
-                          "does not model them yet (it would ignore them); choose --model and --n-bending yourself")
     if tol_rel == 0 and tol_abs == 0:
         raise OptionError("tol_rel and tol_abs are both 0: no model but the reference meets that; give a tolerance > 0")
-    for nm, v, hi in (("n_axial", n_axial, MAX_AXIAL), ("n_bending", n_bending, MAX_BENDING)):
+    has_pm = bool(scene.point_moments) or any(c.actuator == "point_moment" for c in scene.controllers)
+    max_b = PM_REFERENCE_BENDING if has_pm else MAX_BENDING
+    for nm, v, hi in (("n_axial", n_axial, MAX_AXIAL), ("n_bending", n_bending, max_b)):
         if v is not None and (isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 0 <= v <= hi):
             raise OptionError(f"{nm} = {v!r} is not allowed: the advisor chooses from 0 to {hi} (or leave it unset)")
     cpu0 = time.process_time()
@@ -530,8 +700,10 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     if n_axial is not None and n_axial < na_min:
         raise OptionError(f"n_axial = {n_axial}: the scene perturbs or loads axial mode {na_min}, so it needs at "
                           f"least {na_min} axial modes")
-    nb_ref, na_ref = REFERENCE_BENDING, REFERENCE_AXIAL
+    nb_ref, na_ref = (PM_REFERENCE_BENDING if has_pm else REFERENCE_BENDING), REFERENCE_AXIAL
     npil = max(pilot_bending or PILOT_BENDING, nb_min)
+    if scene.controllers:  # the loop may feed back any mode of the reference (spillover): fly them all
+        npil = max(npil, nb_ref)
     pilot_eff = frozenset(EFFECTS) - {"axial", "relief"}
     if scene.initial.axial:
         pilot_eff = frozenset(EFFECTS) - {"relief"}
@@ -559,7 +731,10 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
             advice_cpu=time.process_time() - cpu0, pilot={"status": res.status, "cpu": res.cpu_time}, candidates=0)
 
     I = modal_integrals(beam, na_ref, nb_ref)
-    al = _Along(scene, res, I, nb_ref, na_ref)
+    closed = bool(scene.controllers)
+    # a closed loop: the error channels see the loads the controllers commanded along the pilot
+    loads = open_loop_equivalent(scene, res) if closed else scene
+    al = _Along(loads, res, I, nb_ref, na_ref, commanded=range(len(scene.point_forces), len(loads.point_forces)))
     Pt, Pl = al.Pt, al.Pl
     phi_t = np.asarray(Pt.phi)  # (np, nb_ref)
     phi_p = phi_t[:, :npil]
@@ -644,7 +819,7 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     # axial: quasi-static stretch along the pilot
     q_load, q_spin = _axial_quasistatic(al, I, Pl)
     psi_t = np.asarray(Pt.psi)  # (np, na_ref)
-    excited = scene.initial.omega != 0.0 or bool(scene.breakpoints()) or bool(scene.initial.axial)
+    excited = scene.initial.omega != 0.0 or bool(loads.breakpoints()) or bool(scene.initial.axial)
     amp = 2.0 if excited else 1.0
 
     def axial_error(q, modes):
@@ -666,13 +841,13 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     red_ok, red_why, red_eps = _reduction_check(scene, beam, na_ref, min(nb_ref, 6))
     red_direct = (1.0 if excited else red_eps**2) * np.abs(q_all @ psi_t.T)
     red_err = [red_direct + red_eps**2 * ax_err[0] + ax_err[k] for k in range(na_ref + 1)]
-    red_nb = {k: _reduction_check(scene, beam, na_ref, k)[0] for k in range(nb_min, MAX_BENDING + 1)}
+    red_nb = {k: _reduction_check(scene, beam, na_ref, k)[0] for k in range(nb_min, max_b + 1)}
     # Un-like candidates with axial dofs: their q has no spin part
     ax_err_uncoupled = [axial_error(q_spin, slice(0, None)) + ax_err[k] for k in range(na_ref + 1)]
     trunc = _static_truncation(al, I, Pl, Pt, nb_ref, al.Kg + al.Kg_relief if reference == "FR" else None)  # (n, np, nb_ref+1)
 
     # ---- candidates -------------------------------------------------------------------------------
-    nb_choices = [n_bending] if n_bending is not None else list(range(nb_min, MAX_BENDING + 1))
+    nb_choices = [n_bending] if n_bending is not None else list(range(nb_min, max_b + 1))
     na_all = [n_axial] if n_axial is not None else [0] + list(range(max(1, na_min), MAX_AXIAL + 1))
     if na_min:
         na_all = [k for k in na_all if k >= na_min]
@@ -752,6 +927,21 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
                      **{f"truncation n_b={k}": float(trunc[:, :, k].max()) for k in range(nb_ref + 1)},
                      **{f"axial n_a={k}": float(ax_err[k].max()) for k in range(na_ref + 1)}}
     ok = [c for c in cands if SAFETY * c[0] <= tol]
+    loop_grows = False
+    if closed:
+        # the closed loop fed back a mode unstably (spillover): the flexible energy of the pilot keeps
+        # growing; the model errors then grow with it and no first-order estimate bounds them
+        E = 0.5 * np.sum(al.etad**2 + np.diag(I.Kphi)[None, :npil] * al.eta**2, axis=1)
+        h, q = max(n // 2, 1), min(3 * n // 4, n - 1)
+        loop_grows = bool(np.max(E[q:]) > LOOP_GROWTH * max(np.max(E[:h]), 1e-300))
+        if loop_grows:
+            full = ref_effects if relief_matters or reference == "F" else ref_effects - {"relief"}
+            ok = [c for c in cands if c[2] == full and c[3] == na_all[-1] and c[4] == nb_choices[-1]]
+            reasons.append(f"the closed loop grows along the pilot ({npil} bending modes): the flexible energy of "
+                           f"its last quarter is {np.max(E[q:]) / max(np.max(E[:h]), 1e-300):.3g} x its largest in the "
+                           f"first half (> {LOOP_GROWTH:g}), a controller feeding a mode back unstably (spillover); "
+                           "the error of a reduced model then grows with the motion, so the reference configuration "
+                           "is advised")
     if ref_unstable:
         full = ref_effects if relief_matters or reference == "F" else ref_effects - {"relief"}
         ok = [c for c in cands if c[2] == full and c[3] == na_all[-1] and c[4] == nb_choices[-1]]
