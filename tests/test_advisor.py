@@ -25,6 +25,8 @@ from flexbeam.cli import main
 from flexbeam.errors import OptionError
 from flexbeam.scenes import builtin_scene
 
+from conftest import requires_cc
+
 BUILD = dict(CASES)
 
 
@@ -243,6 +245,56 @@ def test_committed_validation_report_is_current_and_all_within():
     assert ac.promise(rows) in readme, "README's advisor paragraph is not the one of the committed data"
 
 
-def test_closed_loop_scenes_are_refused_not_misjudged():
-    with pytest.raises(OptionError, match="closed loop"):
-        advise(builtin_scene("slew"))
+def test_point_moments_enter_the_truncation_channel():
+    """A moment at the centre excites only the antisymmetric modes, through φ_k'(0)M: the predicted
+    truncation error scales with the moment, and an odd mode count buys nothing over the even one below."""
+    from flexbeam.tools import advisor
+    from flexbeam.tools.advisor_check import wheel_scene
+
+    tr = {}
+    for M in (1000.0, 2000.0):
+        advise(wheel_scene(0.0, M, t_slew=4.0, t_end=6.0), n_bending=4)
+        tr[M] = {k: advisor.LAST_CHANNELS[f"truncation n_b={k}"] for k in (2, 3, 4)}
+    assert tr[1000.0][2] > tr[1000.0][4] > 0
+    assert tr[2000.0][4] == pytest.approx(2 * tr[1000.0][4], rel=0.05)
+    assert tr[1000.0][3] == pytest.approx(tr[1000.0][2], rel=1e-6)  # mode 3 is symmetric: φ_3'(0) = 0
+
+
+def test_point_moment_scene_is_advised_against_the_finer_reference():
+    from flexbeam.tools import advisor
+    from flexbeam.tools.advisor_check import wheel_scene
+
+    adv = advise(wheel_scene(100.0, 2000.0, t_slew=4.0, t_end=6.0))
+    assert adv.n_bending <= advisor.PM_REFERENCE_BENDING
+    assert any(f"against F with {advisor.PM_REFERENCE_BENDING} free-free bending modes" in r for r in adv.reasons)
+    with pytest.raises(OptionError, match=f"0 to {advisor.PM_REFERENCE_BENDING}"):
+        advise(wheel_scene(100.0, 2000.0, t_slew=4.0, t_end=6.0), n_bending=advisor.PM_REFERENCE_BENDING + 1)
+
+
+def test_open_loop_equivalent_replays_the_closed_loop():
+    """The held commands of a closed loop, as open-loop loads, give the same run (couple and wheel)."""
+    from flexbeam.tools.advisor import open_loop_equivalent
+    from flexbeam.tools.advisor_check import wheel_slew_scene
+
+    for scene in (builtin_scene("slew", t_end=8.0, t_slew=5.0), wheel_slew_scene(0.0, t_end=8.0, t_slew=5.0)):
+        closed = flexbeam.simulate(scene, "Sz", n_bending=4)
+        eq = open_loop_equivalent(scene, closed)
+        assert not eq.controllers
+        opened = flexbeam.simulate(eq, "Sz", n_bending=4)
+        assert tracked_error(closed, opened) < 1e-8
+
+
+def test_closed_loop_is_advised_and_says_what_it_does_not_model():
+    adv = advise(builtin_scene("slew", t_end=10.0, t_slew=5.0))
+    assert any("closed loop" in r and "not modelled" in r for r in adv.reasons)
+    assert adv.predicted_error <= adv.tolerance or any("no configuration" in r for r in adv.reasons)
+
+
+@requires_cc
+def test_unstable_closed_loop_gets_the_reference():
+    """The star tracker at the middle feeds mode 6 back unstably (docs/control.md): a perturbation grows
+    by orders of magnitude along the pilot, and the advisor advises the reference instead of a reduced model."""
+    adv = advise(builtin_scene("slew", t_end=40.0, bandwidth=0.5, tangent_sensor=1.0, sensor_x=0.0, notch=3.464),
+                 backend="c")
+    assert any("amplifies a perturbation" in r for r in adv.reasons)
+    assert adv.effects == flexbeam.PRESETS["F"] and adv.n_bending == REFERENCE_BENDING

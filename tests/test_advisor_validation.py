@@ -13,6 +13,11 @@ properties, each recomputed, none read from committed results:
 - **the checks can fail**: with every prediction halved (advisor.PREDICTION_SCALE = 0.5) the bound
   check fails on some case, and with every prediction inflated five times the cost check fails on
   some case.
+
+The held-out kinds (point moments, closed loops; issue 25 item 1) have short variants of their own,
+checked the same way against recomputed references (under point moments the converged answer), with
+two mutations: halved predictions (the closed loops fail) and the moments dropped from the modal
+truncation channel (the point-moment cases fail).
 """
 
 from __future__ import annotations
@@ -22,7 +27,8 @@ import pytest
 import flexbeam
 from flexbeam.tools import advisor
 from flexbeam.tools.advisor import REFERENCE_AXIAL, REFERENCE_BENDING, advise
-from flexbeam.tools.advisor_check import VALIDATION, tracked_error
+from flexbeam.scenes import builtin_scene
+from flexbeam.tools.advisor_check import VALIDATION, tracked_error, wheel_scene, wheel_slew_scene
 
 from conftest import requires_cc
 
@@ -117,3 +123,63 @@ def test_inflated_predictions_fail_the_cost_check(on_c, monkeypatch):
     monkeypatch.setattr(advisor, "PREDICTION_SCALE", 5.0)
     ratios = [_cost_ratio(label) for label in COST_CASES]
     assert max(r for r, _ in ratios) > COST_FACTOR, [m for _, m in ratios]
+
+
+# --------------------------------------------------------------------------------------------
+# held-out kinds (issue 25 item 1): point moments and a closed loop, short variants of the cases of
+# advisor_check.HELD_OUT, against recomputed references (under point moments the converged answer,
+# F with PM_CHECK_BENDING free-free modes)
+# --------------------------------------------------------------------------------------------
+
+HELD_OUT_QUICK = {
+    "wheel at the centre, 10 s slew": lambda: wheel_scene(0.0, 3500.0, t_slew=10.0, t_end=15.0),
+    "moment at the right end, 10 s": lambda: wheel_scene(100.0, 2000.0, t_slew=10.0, t_end=15.0),
+    "slew PD on the end couple, 30 s": lambda: builtin_scene("slew", t_slew=20.0, t_end=30.0, bandwidth=0.5),
+    "wheel slew PD, 30 s": lambda: wheel_slew_scene(0.0, t_end=30.0, t_slew=20.0, bandwidth=0.5),
+}
+
+
+def _held_out_bound(label) -> tuple[bool, str]:
+    scene = HELD_OUT_QUICK[label]()
+    has_pm = bool(scene.point_moments) or any(c.actuator == "point_moment" for c in scene.controllers)
+    adv = advise(scene, backend="c")
+    run = flexbeam.simulate(scene, **adv.simulate_kwargs(), backend="c")
+    nb = advisor.PM_CHECK_BENDING if has_pm else REFERENCE_BENDING
+    ref = flexbeam.simulate(scene, "F", n_axial=REFERENCE_AXIAL, n_bending=nb, axial="dynamic", backend="c")
+    assert run.ok and ref.ok
+    err = tracked_error(run, ref)
+    ok = err <= adv.tolerance and err <= adv.predicted_error
+    return ok, (f"{label}: advised {adv.model_name} n_a={adv.n_axial} n_b={adv.n_bending}: measured {err:.3g} m "
+                f"(against F n_b={nb}), predicted {adv.predicted_error:.3g} m, tolerance {adv.tolerance:.3g} m")
+
+
+@pytest.mark.parametrize("label", list(HELD_OUT_QUICK))
+def test_held_out_advice_within_the_tolerance_and_under_its_prediction(label):
+    ok, msg = _held_out_bound(label)
+    assert ok, msg
+
+
+def test_halved_predictions_fail_the_held_out_bound_check_on_the_closed_loops(monkeypatch):
+    """The mutation of issue 25 on the closed loops: with every prediction halved the bound fails on both
+    (their measured/predicted ratio is close to 1). On the point-moment cases halving is not enough (their
+    predictions are about twice the measured error): the next test mutates their channel instead."""
+    monkeypatch.setattr(advisor, "PREDICTION_SCALE", 0.5)
+    res = [_held_out_bound(k) for k in ("slew PD on the end couple, 30 s", "wheel slew PD, 30 s")]
+    assert not any(ok for ok, _ in res), [m for _, m in res]
+
+
+def test_point_moments_dropped_from_the_truncation_channel_fail_the_bound_check(monkeypatch):
+    """The mutation of the point-moment channel: the moments' η-loads (φ'(x)M) and the response of the modes
+    beyond the reference removed from the modal truncation (the pilot still flies them). The advice then
+    keeps too few modes and both point-moment cases fail."""
+    orig = advisor._Along.__init__
+
+    def drop(self, *a, **k):
+        orig(self, *a, **k)
+        self.gen_eta = self.gen_eta - self.hist_eta
+        self.hist_eta = 0.0 * self.hist_eta
+        self.pm_tail = 0.0 * self.pm_tail
+
+    monkeypatch.setattr(advisor._Along, "__init__", drop)
+    res = [_held_out_bound(k) for k in ("wheel at the centre, 10 s slew", "moment at the right end, 10 s")]
+    assert not any(ok for ok, _ in res), [m for _, m in res]

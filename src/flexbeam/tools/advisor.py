@@ -39,12 +39,44 @@ How the errors are predicted (each estimate is checked against full runs in
    - *modal truncation*: the static response of the modes left out, n_b < k ≤ REFERENCE_BENDING,
      to the loads and to the stiffening coupling θ̇²G of the kept modes, doubled for the dynamic
      amplification of a suddenly applied load.
+   Loads whose time history matters — the point moments and the commanded loads of a closed loop —
+   leave in each mode k left out the free vibration of Duhamel's integral, |Σ Δs_k e^{−iφ_k}| over the
+   increments of its quasi-static response s_k (coherent within 1/PHASE_COHERENCE rad of phase, by
+   magnitude beyond: a reversal leaves up to 3|s_k| more) instead of the doubling (the point forces keep
+   the doubling, as validated in docs/advisor.md).
 3. **The cheapest configuration** whose summed predicted error, times ``SAFETY``, is within the tolerance, by a
    cost model of the integration (evaluations ∝ t_end × the highest frequency kept; cost per
    evaluation ∝ the state size), reported as the predicted CPU time.
 
 The inertial, centrifugal and Coriolis terms come from the same kinetic-energy terms: they are
 kept or left out together (a model with part of them is not energy-consistent).
+
+**Point moments** (a wheel or a moment actuator at a station x: ``flexbeam.scenes.PointMoment``) are in
+the pilot run, and their virtual work M·δ(θ + ∂u₂/∂x) gives F_θ = M and F_η = φ'(x)ᵀM in every model —
+state-independent: no arm, no axial part, no geometric stiffness. They enter the rotation channel
+through the pilot's θ̇ (an omitted effect does not change their F_θ, so they add no ΔF_θ), and the
+channels that use the load projections through F_η: the quasi-static response of the pilot's modes
+(frequency channel) and the modal truncation, whose omitted modes respond as φ_k'(x)M/ω_k² (plus their
+free vibration). The free-free modes converge slowly under a concentrated moment (the displacement of
+the tracked points like 1/n²): such a scene is advised against F with ``PM_REFERENCE_BENDING`` bending
+modes, the candidates go up to that count, and the predicted response of the modes beyond it up to
+``PM_TAIL_BENDING`` (the reference's own truncation) is added to every candidate, so the prediction is a
+bound against the converged answer. The advisor keeps the free-free modes: the load-adapted basis
+(docs/control.md) converges the slope under the moment, which the advisor does not track, and on the
+held-out cases (docs/advisor.md, column "load-adapted, same count") it was better for the tracked points in
+some cases and worse in others, and these estimates are derived for the free-free modes only.
+
+**Controllers** (``[[controller]]``, :class:`flexbeam.scenes.AttitudeController`): the pilot flies the
+closed loop, with all the reference's bending modes (a loop can feed back any of them: spillover), and
+the error channels treat the commands it held along the pilot as the scene's loads
+(:func:`open_loop_equivalent`: a torque on θ, a couple as end forces, a point moment at its station),
+with their history as above. *Limitation*: the channels estimate how a model error moves the points
+under the pilot's loads; in the closed loop a model error also changes the loads (the controller reacts
+to the error it sees), which can damp the error or amplify it — the estimates do not model that
+feedback, and only the held-out validation (docs/advisor.md) shows whether the prediction still bounds
+the measured error. A loop that amplifies a small perturbation of every mode more than ``LOOP_GROWTH``
+times along a second pilot (:func:`_loop_gain`: a mode fed back unstably, spillover) is given the
+reference configuration: a model error would grow exponentially with it.
 """
 
 from __future__ import annotations
@@ -76,9 +108,11 @@ PILOT_RTOL = 1e-6
 PM_REFERENCE_BENDING = 20
 PM_TAIL_BENDING = 40
 PM_CHECK_BENDING = 30
-#: a closed loop whose pilot's flexible energy in the last quarter of the run exceeds this many times
-#: its largest in the first half is taken as growing (spillover): the reference is advised
-LOOP_GROWTH = 2.0
+#: a closed loop that amplifies a perturbation of its pilot's modes (LOOP_PERTURBATION × L at the right
+#: end, each) more than LOOP_GROWTH times over the run is taken as unstable (spillover): the reference
+#: is advised (a stable loop keeps it at its start; the unstable slews of docs/control.md grow it 10⁴ times)
+LOOP_GROWTH = 10.0
+LOOP_PERTURBATION = 1e-6
 #: relative frequency error of a mode left out, for the phase of its free vibration (_free_vibration)
 PHASE_COHERENCE = 0.01
 #: largest bending / axial mode counts the advisor considers
@@ -221,6 +255,24 @@ class _Held(Profile):
 
     def to_dict(self) -> dict:
         return {"kind": "held", "t": list(self.times), "value": list(self.values)}
+
+
+def _loop_gain(scene, res, effects, npil, backend) -> float:
+    """Largest distance of the tracked points between the pilot ``res`` and a pilot started with every
+    bending mode perturbed by LOOP_PERTURBATION × L (end deflection), over its value at the start
+    (inf when the perturbed pilot fails)."""
+    from flexbeam.runtime.simulate import simulate
+
+    d = LOOP_PERTURBATION * scene.beam.length
+    bend = dict(scene.initial.bending)
+    ini = dataclasses.replace(scene.initial, bending=tuple((k, bend.get(k, 0.0) + d) for k in range(1, npil + 1)))
+    pert = simulate(dataclasses.replace(scene, initial=ini), effects=effects, n_bending=npil, rtol=PILOT_RTOL,
+                    n_axial=res.model.n_axial if "axial" in effects else None,
+                    atol=PILOT_RTOL, backend=backend, axial="dynamic")
+    if pert.status != "success" or len(pert.t) != len(res.t):
+        return math.inf
+    D = np.max([np.hypot(*(pert.points[k] - res.points[k]).T) for k in res.points], axis=0)
+    return float(np.max(D) / D[0]) if D[0] > 0 else math.inf
 
 
 def open_loop_equivalent(scene, res):
@@ -651,6 +703,9 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     The advisor's error estimates (mode truncation, pilot, quasi-static stiffness) assume the plain
     free-free modes: ``basis`` must be None, 'free-free' or ``Basis()``; any other basis (e.g. the
     load-adapted one) is refused with an OptionError rather than advised on wrongly.
+    Point moments and controllers are advised (module docstring): under point moments the reference
+    has PM_REFERENCE_BENDING bending modes (``n_bending`` up to it); a closed loop is judged along the
+    commands its pilot held.
     """
     from flexbeam.structure.modes import Basis
 
@@ -929,19 +984,19 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
     ok = [c for c in cands if SAFETY * c[0] <= tol]
     loop_grows = False
     if closed:
-        # the closed loop fed back a mode unstably (spillover): the flexible energy of the pilot keeps
-        # growing; the model errors then grow with it and no first-order estimate bounds them
-        E = 0.5 * np.sum(al.etad**2 + np.diag(I.Kphi)[None, :npil] * al.eta**2, axis=1)
-        h, q = max(n // 2, 1), min(3 * n // 4, n - 1)
-        loop_grows = bool(np.max(E[q:]) > LOOP_GROWTH * max(np.max(E[:h]), 1e-300))
+        # does the loop amplify a small error? A second pilot from every mode perturbed by LOOP_PERTURBATION × L
+        # at the right end: in a stable loop the difference stays at its start (the loop may damp it), in a loop
+        # that feeds a mode back unstably (spillover) it grows exponentially; a model error would grow with it,
+        # so no first-order estimate bounds it
+        gain = _loop_gain(scene, res, pilot_eff, npil, backend)
+        loop_grows = not gain <= LOOP_GROWTH
         if loop_grows:
             full = ref_effects if relief_matters or reference == "F" else ref_effects - {"relief"}
             ok = [c for c in cands if c[2] == full and c[3] == na_all[-1] and c[4] == nb_choices[-1]]
-            reasons.append(f"the closed loop grows along the pilot ({npil} bending modes): the flexible energy of "
-                           f"its last quarter is {np.max(E[q:]) / max(np.max(E[:h]), 1e-300):.3g} x its largest in the "
-                           f"first half (> {LOOP_GROWTH:g}), a controller feeding a mode back unstably (spillover); "
-                           "the error of a reduced model then grows with the motion, so the reference configuration "
-                           "is advised")
+            reasons.append(f"the closed loop amplifies a perturbation of every mode by {gain:.3g} along the pilot "
+                           f"({npil} bending modes; > {LOOP_GROWTH:g}): a controller feeding a mode back unstably "
+                           "(spillover); the error of a reduced model then grows with the motion, so the reference "
+                           "configuration is advised")
     if ref_unstable:
         full = ref_effects if relief_matters or reference == "F" else ref_effects - {"relief"}
         ok = [c for c in cands if c[2] == full and c[3] == na_all[-1] and c[4] == nb_choices[-1]]
@@ -1002,6 +1057,15 @@ def advise(scene, *, tol_rel=TOL_REL, tol_abs=TOL_ABS, n_axial=None, n_bending=N
         f"pilot run: F without axial dofs, {npil} bending modes, rtol {PILOT_RTOL:g} ({res.backend}); peak spin rate "
         f"{thd_max:.4g} rad/s = {thd_max / w1:.3g} ω_1 (ω_1 = {w1:.5g} rad/s); peak deflection of the tracked points "
         f"{peak:.3g} m")
+    if has_pm:
+        reasons.append(f"point moments: advised against F with {nb_ref} free-free bending modes (they converge slowly "
+                       f"under a concentrated moment); the modes {nb_ref + 1}..{PM_TAIL_BENDING} are predicted to move "
+                       f"the tracked points by {float(np.max(al.pm_tail)):.3g} m, included in every prediction")
+    if closed:
+        reasons.append(f"closed loop ({len(scene.controllers)} controller{'s' if len(scene.controllers) != 1 else ''}): "
+                       f"the pilot flew it with {npil} bending modes and the error channels take the commands it held "
+                       "as open-loop loads; how the controller reacts to a model error (damping or amplifying it) is "
+                       "not modelled")
     if fallback:
         reasons.append(f"no configuration is predicted within the tolerance {tol:.3g} m: the one with the smallest "
                        f"predicted error ({_fmt_err(pred)}) is advised")
