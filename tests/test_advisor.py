@@ -298,3 +298,15 @@ def test_unstable_closed_loop_gets_the_reference():
                  backend="c")
     assert any("amplifies a perturbation" in r for r in adv.reasons)
     assert adv.effects == flexbeam.PRESETS["F"] and adv.n_bending == REFERENCE_BENDING
+
+
+def test_committed_held_out_section_is_the_one_of_its_data():
+    """docs/advisor.md's held-out section is rendered from docs/data/advisor_heldout.json (the rows are
+    the cases of HELD_OUT); not evidence of the advice — tests/test_advisor_validation.py reruns that."""
+    from pathlib import Path
+
+    from flexbeam.tools import advisor_check as ac
+    root = Path(__file__).resolve().parents[1]
+    rows = json.loads((root / "docs/data/advisor_heldout.json").read_text())["rows"]
+    assert [r["case"] for r in rows] == [c for c, _, _ in ac.HELD_OUT], "re-run python -m flexbeam.tools.advisor_check --held-out"
+    assert ac.held_out_table(rows) in (root / "docs/advisor.md").read_text()
