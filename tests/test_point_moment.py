@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexbeam.errors import OptionError, SceneError
+from flexbeam.errors import SceneError
 from flexbeam.runtime.model import load_model
 from flexbeam.structure.modes import Beam
 from flexbeam.scenes.profiles import CosineTorque
@@ -126,10 +126,14 @@ def test_moment_equals_a_close_force_couple_in_a_run():
     assert 3.0 < errs[0] / errs[1] < 5.0        # ... and it converges to it as d²
 
 
-def test_unsupported_consumers_refuse_point_moments():
-    """The advisor does not know point moments yet and says so (the ANCF cross-check applies them:
-    tests/test_crosscheck.py)."""
-    from flexbeam.tools.advisor import advise
+def test_the_advisor_takes_point_moments_into_account():
+    """The advisor advises point moments (issue 25): against F with PM_REFERENCE_BENDING modes, the moment's
+    response in the truncation channel (tests/test_advisor_validation.py checks the advice against runs)."""
+    import dataclasses
 
-    with pytest.raises(OptionError, match="point moments"):
-        advise(moment_scene())
+    from flexbeam.tools import advisor
+
+    adv = advisor.advise(dataclasses.replace(moment_scene(), t_end=3.0), backend="c" if HAVE_CC else "numpy")
+    assert any("point moments: advised against F" in r for r in adv.reasons)
+    assert 0 < adv.predicted_error < float("inf") and adv.n_bending <= advisor.PM_REFERENCE_BENDING
+    assert advisor.LAST_CHANNELS["truncation n_b=1"] > advisor.LAST_CHANNELS["truncation n_b=2"] > 0
