@@ -314,8 +314,19 @@ def _advisor(rows, map_rows) -> str:
            f"Un, Z or Sz come within 10 cm of F (n_b = 4) on the map above (closest: {zero_min:.2g} m).\n"))
 
 
-def _advisor_loose(rows) -> str:
+#: the map's model that a zero-order advice is like (its effects, with the rotary inertia or not)
+_LIKE = {"ick": "Sz", "ickr": "Sz", "aick": "Z", "aickr": "Z"}
+
+
+def _advisor_loose(rows, map_rows) -> str:
     _, s = _accuracy(rows)
+    M = _Map(map_rows)
+    zo = [r for r in rows if _code(r) in _LIKE]
+    zo_ok = sum(M.v(_LIKE[_code(r)], r["fac"], r["T_e"]) < 1.0 for r in zo)
+    zo_txt = (f"The zero-order advices ({', '.join(f'`{c}`' for c in sorted({_code(r) for r in zo}))}) "
+              f"are all at fac ≤ {max(r['fac'] for r in zo):g}; at {zo_ok} of their {len(zo)} points the "
+              "map above has the model they are like (Sz for `ick`, Z for `aick`) within 1 m of F.\n"
+              if zo else "")
     tol = [r["tolerance"] for r in rows]
     pd = max(r["peak_deflection"] for r in rows)
     codes = Counter(_code(r) for r in rows)
@@ -323,7 +334,7 @@ def _advisor_loose(rows) -> str:
     for c, k in codes.most_common():
         rs = [r for r in rows if _code(r) == c]
         nbs = Counter(int(r["n_bending"]) for r in rs)
-        extra = (f", deflection below {max(r['peak_deflection'] for r in rs):.2g} m" if c == "-" else
+        extra = (f", estimated peak deflection below {max(r['peak_deflection'] for r in rs):.2g} m" if c == "-" else
                  f", bending modes {_span(min(nbs), max(nbs))}")
         groups.append(f"`{c}` ({_NAMES.get(c, c)}, {_pts(k)}, {_where(rs)}{extra})")
     facs = sorted({r["fac"] for r in rows})
@@ -345,7 +356,7 @@ def _advisor_loose(rows) -> str:
         f"and is within the tolerance at {s['within']}\n"
         f"(actual / tolerance median {_g(np.median(s['rat']))}, largest {_g(s['rat'].max())}; "
         f"measured / predicted error median {_g(np.median(s['mp']))}, range "
-        f"{_g(s['mp'].min())}–{_g(s['mp'].max())}). The advice:\n" + ";\n".join(groups) + ".\n" + stiff_txt +
+        f"{_g(s['mp'].min())}–{_g(s['mp'].max())}). The advice:\n" + ";\n".join(groups) + ".\n" + zo_txt + stiff_txt +
         f"The advised runs took {_g(np.median(s['cr']))} of the reference's CPU time at the median "
         f"({s['adv']:.3g} s against {s['ref']:.3g} s over the map), and the {s['n']} advices {s['advice']:.3g} s.\n")
 
@@ -357,7 +368,7 @@ def render_sections(data: dict) -> dict[str, str]:
             "map": _map(data["results"], data["record"]),
             "advisor": adv,
             "advisor-picks": adv2,
-            "advisor-loose": _advisor_loose(data["advisor_loose"])}
+            "advisor-loose": _advisor_loose(data["advisor_loose"], data["results"])}
 
 
 def doc_sections(text: str) -> dict[str, str]:
