@@ -251,11 +251,11 @@ def test_kane_scene_from_the_cli_and_toml(tmp_path):
         flexbeam.advise(sc)
 
 
-@pytest.mark.parametrize("argv", [["crosscheck", "kane", "--out", "cc"],
-                                  ["advise", "kane"]])
+@pytest.mark.parametrize("argv", [["advise", "kane"]])
 def test_free_beam_tools_refuse_hub_scenes_plainly(argv, tmp_path, monkeypatch):
-    """The tools that do not know hub scenes yet (docs/ARCHITECTURE.md) say so in one message;
-    `flexbeam campbell kane` runs (tests/test_hub_linear.py)."""
+    """The tools that do not know hub scenes yet (docs/ARCHITECTURE.md: the advisor) say so in one message;
+    `flexbeam campbell kane` runs (tests/test_hub_linear.py), and so does `flexbeam crosscheck` on a hub scene
+    (tests/test_crosscheck_hub.py)."""
     from flexbeam.cli import main
 
     monkeypatch.chdir(tmp_path)
