@@ -55,8 +55,8 @@ from typing import Callable
 import numpy as np
 
 from flexbeam.errors import OptionError, ParameterError, SolverError
-from flexbeam.references.ancf import AncfMesh, _AncfLoop, _add_cable, _exudyn, _rk4_settings, common_step, exudyn_energies, \
-    exudyn_version
+from flexbeam.references.ancf import AncfMesh, _AncfLoop, _add_cable, _exudyn, _rk4_settings, _rot, common_step, \
+    exudyn_energies, exudyn_version
 from flexbeam.references.ancf_hub import NEWTON_REL_TOL, SPECTRAL_RADIUS, _newton_iterations, solve_outcome
 
 __all__ = ["AncfHubResult", "simulate_ancf_hub", "default_hub_step", "DEFAULT_HUB_ELEMENTS"]
@@ -108,11 +108,6 @@ def _check_scene(scene) -> None:
                               "rad/s): the ANCF reference starts a prescribed bus from rest only (Exudyn's initial "
                               "accelerations ignore the constraints' time dependence and velocity terms); "
                               "start the motion from rest, e.g. hub.motion kind = 'kane'")
-
-
-def _rot(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s], [s, c]])
 
 
 class _Appendage:
